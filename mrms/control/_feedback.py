@@ -1,0 +1,127 @@
+"""Shared pieces of the consensus laws: gains, the τ3 solve, nominal RNEA.
+
+``tau3`` of (37)–(39) solves ``H T = b ⊗ â_l − Kp E_p − Kv E_v`` over
+followers, column by column over joints. ``centralized`` uses the cached LU
+factorization of H (factorized once); ``distributed`` runs Jacobi sweeps in
+which each follower combines only its in-neighbours' τ3 (eq. (46)).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mrms.errors import ConfigError, DimensionError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mrms.team.team import Team
+
+FloatArray = NDArray[np.float64]
+
+MODES: tuple[str, ...] = ("centralized", "distributed")
+
+
+def gain_array(name: str, value: Any, n: int, m: int) -> FloatArray:
+    """A gain given as a number, ``(m,)`` per joint or ``(n, m)``, as ``(n, m)``."""
+    arr = np.asarray(value, dtype=float)
+    try:
+        out = np.broadcast_to(arr, (n, m)).copy()
+    except ValueError as exc:
+        raise DimensionError(
+            f"controller.{name} must be a number, {m} values (one per joint) or an "
+            f"({n}, {m}) array, got shape {arr.shape}"
+        ) from exc
+    if not np.all(np.isfinite(out)) or np.any(out <= 0):
+        raise ConfigError(f"controller.{name} must be > 0 and finite, got {value!r}")
+    return out
+
+
+def check_positive(name: str, value: Any) -> float:
+    """A finite number > 0, else ConfigError naming ``controller.<name>``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"controller.{name} must be a finite number, got {value!r}")
+    if value <= 0:
+        raise ConfigError(f"controller.{name} must be > 0, got {value}")
+    return float(value)
+
+
+class ConsensusSolver:
+    """Solves ``H T = r`` for the followers' τ3 in either execution mode.
+
+    Args:
+        team: The team (its topology gives H and the edges).
+        mode: ``"centralized"`` or ``"distributed"``.
+        sweeps: Jacobi sweeps per solve in distributed mode (warm-started
+            from the previous solve's τ3, i.e. what neighbours sent last).
+    """
+
+    def __init__(self, team: Team, mode: str, sweeps: int) -> None:
+        if mode not in MODES:
+            raise ConfigError(f"controller.mode must be one of {list(MODES)}, got {mode!r}")
+        if isinstance(sweeps, bool) or not isinstance(sweeps, int) or sweeps < 1:
+            raise ConfigError(f"controller.sweeps must be an integer >= 1, got {sweeps!r}")
+        topo = team.topology
+        self.mode = mode
+        self.sweeps = sweeps
+        self.topology = topo
+        n, m = team.n_followers, team.nv
+        self._lu = topo.H_lu() if mode == "centralized" else None
+        follower_edges = [(j, i, w) for (j, i, w) in topo.edges if j != 0]
+        self._senders = np.array([j - 1 for j, _, _ in follower_edges], dtype=np.intp)
+        self._receivers = np.array([i - 1 for _, i, _ in follower_edges], dtype=np.intp)
+        self._weights = np.array([w for _, _, w in follower_edges], dtype=float)[:, None]
+        self._inv_diag = (1.0 / np.diag(topo.H))[:, None]
+        self._tau3 = np.zeros((n, m))
+        self._acc = np.zeros((n, m))
+
+    def reset(self) -> None:
+        """Forget the warm start (distributed mode)."""
+        self._tau3[:] = 0.0
+
+    def solve(self, rhs: FloatArray, out: FloatArray) -> FloatArray:
+        """Write the solution of ``H T = rhs`` (``(n, m)``) into ``out``."""
+        if self._lu is not None:
+            import scipy.linalg
+
+            out[:] = scipy.linalg.lu_solve(self._lu, rhs, check_finite=False)
+            return out
+        # Jacobi (46): τ3_i = (d_i + b_i)^-1 (Σ_j a_ij τ3_j + r_i), messages along edges.
+        t = self._tau3
+        for _ in range(self.sweeps):
+            acc = self._acc
+            acc[:] = rhs
+            if self._senders.size:
+                np.add.at(acc, self._receivers, self._weights * t[self._senders])
+            np.multiply(acc, self._inv_diag, out=t)
+        out[:] = t
+        return out
+
+    def transpose_apply(self, s: FloatArray, out: FloatArray) -> FloatArray:
+        """``out = Hᵀ s`` computed from each follower's out-neighbours' values.
+
+        ``(Hᵀ s)_i = (d_i + b_i) s_i − Σ_{k : i → k} a_ki s_k``: follower i
+        needs the ``s`` of the followers that listen to it.
+        """
+        np.divide(s, self._inv_diag, out=out)
+        if self._senders.size:
+            np.subtract.at(out, self._senders, self._weights * s[self._receivers])
+        return out
+
+
+class NominalDynamics:
+    """One nominal RNEA per follower: τ_i = C0 q̇ + G0 + M0 a (eq. (29))."""
+
+    def __init__(self, team: Team) -> None:
+        self.models = [arm.model for arm in team.followers]
+        self.datas = [arm.model.createData() for arm in team.followers]
+
+    def rnea(self, q: FloatArray, v: FloatArray, a: FloatArray, out: FloatArray) -> FloatArray:
+        """Write RNEA of every follower's nominal model into ``out`` (n, m)."""
+        import pinocchio as pin
+
+        for i, (model, data) in enumerate(zip(self.models, self.datas)):
+            out[i] = pin.rnea(model, data, q[i], v[i], a[i])
+        return out

@@ -1,0 +1,264 @@
+r"""The paper's neuro-agent synchronized controller (Sections 3–4).
+
+For follower i (0-based row i of every array), with errors (11):
+
+* compensator (25): ``ĥ_i = θ̂_i φ_i(x_i)``, ``x_i`` = ``[e_i^p, e_i^v]``
+  (the paper), ``[s_i, q̇_i]`` (the arm's own state) or both;
+* leader-acceleration estimator (32): ``â_l = θ̂_l φ_l(x_l)``, ``x_l = [s_l, q̇_l]``;
+* synchronizing term (37)–(39): ``T = H⁻¹ (b ⊗ â_l − Kp E_p − Kv E_v)``;
+* torque (29): ``τ_i = C0 q̇_i + G0 + M0 (τ3_i − ĥ_i)``, computed as one RNEA
+  at the commanded acceleration ``τ3_i − ĥ_i``;
+* adaptive laws (42), (44) with the standard projection (see
+  :mod:`mrms.control.adaptive`): with ``S = P21 E_p + P22 E_v``,
+  ``θ̂̇_i = −r_f (B1ᵀP𝔼)_i φ_iᵀ = r_f (Hᵀ S)_i φ_iᵀ`` and
+  ``θ̂̇_l = −r_l (Σ_i b_i S_i) φ_lᵀ``; ``r = 1/Γ`` (``rate="inverse"``, the
+  paper's literal reading) or ``r = Γ`` (``rate="direct"``).
+
+Weights are held as one batched tensor ``theta_f`` of shape
+``(n, m, n_features)`` and ``theta_l`` of shape ``(1, m, n_features_l)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mrms.control import adaptive as _ad
+from mrms.control import lyapunov as _ly
+from mrms.control._feedback import (
+    MODES,
+    ConsensusSolver,
+    NominalDynamics,
+    check_positive,
+    gain_array,
+)
+from mrms.control.base import Controller, TeamState
+from mrms.control.rbf import RBFNetwork, RBFSpec
+from mrms.errors import ConfigError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mrms.team.team import Team
+
+__all__ = ["NN_INPUTS", "NeuroSyncConfig", "NeuroSyncController"]
+
+FloatArray = NDArray[np.float64]
+
+#: Choices of the follower network's input.
+NN_INPUTS: tuple[str, ...] = ("error", "state", "both")
+RATES: tuple[str, ...] = ("direct", "inverse")
+
+
+@dataclass(frozen=True)
+class NeuroSyncConfig:
+    """Parameters of :class:`NeuroSyncController` (the paper leaves most open).
+
+    Attributes:
+        kp: Position gain Kp (number, per joint, or (n, m)); paper: 2.
+        kv: Velocity gain Kv; paper: 10.
+        gamma_f: Γf of the follower compensators; paper: 20.
+        gamma_l: Γl of the leader estimator; paper: 20.
+        rate: ``"inverse"`` (rate 1/Γ, the paper read literally) or
+            ``"direct"`` (rate Γ).
+        q_p: Q's position block (Q = diag(q_p I, q_v I)).
+        q_v: Q's velocity block.
+        m_theta_f: Projection radius M_θ of each follower's weights.
+        m_theta_l: Projection radius of the leader estimator's weights.
+        nn_input: ``"error"`` (paper: [e_p, e_v]), ``"state"`` ([s, q̇]) or ``"both"``.
+        rbf_f: Follower network layout (None: a line of 7 nodes over
+            ±error_scale / ±velocity scale; see :meth:`NeuroSyncController.bind`).
+        rbf_l: Leader estimator layout (None: a line of 7 nodes over the
+            leader's home ± 0.5 rad and ± 1 rad/s).
+        error_scale: Half-width of the follower error box [rad] (default layout).
+        mode: ``"centralized"`` (H factorized once) or ``"distributed"``.
+        sweeps: Jacobi sweeps per evaluation in distributed mode.
+    """
+
+    kp: Any = 2.0
+    kv: Any = 10.0
+    gamma_f: float = 20.0
+    gamma_l: float = 20.0
+    rate: str = "direct"
+    q_p: float = 1.0
+    q_v: float = 1.0
+    m_theta_f: float = 100.0
+    m_theta_l: float = 100.0
+    nn_input: str = "error"
+    rbf_f: RBFSpec | None = None
+    rbf_l: RBFSpec | None = None
+    error_scale: float = 0.5
+    mode: str = "centralized"
+    sweeps: int = 50
+
+    def __post_init__(self) -> None:
+        for name in ("gamma_f", "gamma_l", "q_p", "q_v", "m_theta_f", "m_theta_l", "error_scale"):
+            check_positive(name, getattr(self, name))
+        if self.rate not in RATES:
+            raise ConfigError(f"controller.rate must be one of {list(RATES)}, got {self.rate!r}")
+        if self.nn_input not in NN_INPUTS:
+            raise ConfigError(
+                f"controller.nn_input must be one of {list(NN_INPUTS)}, got {self.nn_input!r}"
+            )
+        if self.mode not in MODES:
+            raise ConfigError(f"controller.mode must be one of {list(MODES)}, got {self.mode!r}")
+        if isinstance(self.sweeps, bool) or not isinstance(self.sweeps, int) or self.sweeps < 1:
+            raise ConfigError(f"controller.sweeps must be an integer >= 1, got {self.sweeps!r}")
+        for name in ("kp", "kv"):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+                raise ConfigError(f"controller.{name} must be > 0 and finite, got {getattr(self, name)!r}")
+
+    def with_(self, **changes: Any) -> NeuroSyncConfig:
+        """A copy with some fields changed."""
+        return replace(self, **changes)
+
+
+class NeuroSyncController(Controller):
+    """The neuro-agent law (29), (37)–(39), (42)–(45). See the module docstring."""
+
+    name: ClassVar[str] = "neuro"
+
+    def __init__(self, config: NeuroSyncConfig | None = None, **kwargs: Any) -> None:
+        super().__init__()
+        self.config = config if config is not None else NeuroSyncConfig(**kwargs)
+        if config is not None and kwargs:
+            self.config = replace(config, **kwargs)
+
+    # ----------------------------------------------------------------- setup
+    def bind(self, team: Team) -> None:
+        """Allocate networks, P blocks and workspaces for ``team``."""
+        super().bind(team)
+        c = self.config
+        n, m = team.n_followers, team.nv
+        self.kp = gain_array("kp", c.kp, n, m)
+        self.kv = gain_array("kv", c.kv, n, m)
+        self.blocks = _ly.solve_lyapunov_blocks(self.kp, self.kv, c.q_p, c.q_v)
+        self.rate_f = _ad.learning_rate(c.gamma_f, c.rate)  # type: ignore[arg-type]
+        self.rate_l = _ad.learning_rate(c.gamma_l, c.rate)  # type: ignore[arg-type]
+        s_home = team.leader.s_home
+        err_scale = (c.error_scale,) * m + (2.0 * c.error_scale,) * m
+        state_center = tuple(s_home) + (0.0,) * m
+        state_scale = (0.5,) * m + (1.0,) * m
+        if c.nn_input == "error":
+            in_dim, center, scale = 2 * m, (0.0,) * (2 * m), err_scale
+        elif c.nn_input == "state":
+            in_dim, center, scale = 2 * m, state_center, state_scale
+        else:
+            in_dim = 4 * m
+            center, scale = (0.0,) * (2 * m) + state_center, err_scale + state_scale
+        spec_f = c.rbf_f or RBFSpec(layout="line", n_nodes=7, width=1.0,
+                                    input_scale=scale, input_center=center)
+        spec_l = c.rbf_l or RBFSpec(layout="line", n_nodes=7, width=1.0,
+                                    input_scale=state_scale, input_center=state_center)
+        self.net_f = RBFNetwork.from_spec(spec_f, in_dim, m)
+        self.net_l = RBFNetwork.from_spec(spec_l, 2 * m, m)
+        self.solver = ConsensusSolver(team, c.mode, c.sweeps)
+        self.nominal = NominalDynamics(team)
+        self.b = team.topology.leader_gains.astype(float)
+        # workspaces
+        self._x = np.zeros((n, in_dim))
+        self._xl = np.zeros((1, 2 * m))
+        self._phi = np.zeros((n, self.net_f.n_features))
+        self._phil = np.zeros((1, self.net_l.n_features))
+        self._h = np.zeros((n, m))
+        self._al = np.zeros((1, m))
+        self._rhs = np.zeros((n, m))
+        self._tau3 = np.zeros((n, m))
+        self._acc = np.zeros((n, m))
+        self._S = np.zeros((n, m))
+        self._g = np.zeros((n, m))
+
+    def initial_state(self) -> dict[str, FloatArray]:
+        """Zero weights: ``theta_f`` (n, m, N_f) and ``theta_l`` (1, m, N_l)."""
+        assert self.team is not None
+        n, m = self.team.n_followers, self.team.nv
+        return {
+            "theta_f": np.zeros((n, m, self.net_f.n_features)),
+            "theta_l": np.zeros((1, m, self.net_l.n_features)),
+        }
+
+    # ------------------------------------------------------------- the law
+    def _inputs(self, st: TeamState) -> None:
+        m = st.v.shape[1]
+        mode = self.config.nn_input
+        x = self._x
+        if mode in ("error", "both"):
+            x[:, :m], x[:, m:2 * m] = st.e_p, st.e_v
+        if mode == "state":
+            x[:, :m], x[:, m:] = st.s, st.v
+        elif mode == "both":
+            x[:, 2 * m:3 * m], x[:, 3 * m:] = st.s, st.v
+        self._xl[0, :m], self._xl[0, m:] = st.s_leader, st.v_leader
+
+    def compute(
+        self,
+        state: TeamState,
+        adaptive: dict[str, FloatArray],
+        tau: FloatArray,
+        d_adaptive: dict[str, FloatArray],
+    ) -> None:
+        """Torques (29) and weight derivatives (42)/(44) with projection."""
+        theta_f, theta_l = adaptive["theta_f"], adaptive["theta_l"]
+        self._inputs(state)
+        phi = self.net_f.features(self._x, out=self._phi)
+        phil = self.net_l.features(self._xl, out=self._phil)
+        h = self.net_f.output(theta_f, phi, out=self._h)          # (25): ĥ_i = θ̂_i φ_i
+        al = self.net_l.output(theta_l, phil, out=self._al)       # (32): â_l = θ̂_l φ_l
+        # (37)-(39): H τ3 = b ⊗ â_l − Kp E_p − Kv E_v
+        rhs = self._rhs
+        np.multiply(self.b[:, None], al, out=rhs)
+        rhs -= self.kp * state.e_p
+        rhs -= self.kv * state.e_v
+        tau3 = self.solver.solve(rhs, self._tau3)
+        # (29): τ_i = RNEA0(q_i, q̇_i, τ3_i − ĥ_i)
+        np.subtract(tau3, h, out=self._acc)
+        self.nominal.rnea(state.q, state.v, self._acc, tau)
+        # adaptive laws: S = P21 E_p + P22 E_v, B1ᵀP𝔼 = −Hᵀ S, B2ᵀP𝔼 = bᵀ S
+        S = self._S
+        np.multiply(self.blocks.p12, state.e_p, out=S)
+        S += self.blocks.p22 * state.e_v
+        g = self.solver.transpose_apply(S, self._g)
+        np.negative(g, out=g)                                     # g = B1ᵀP𝔼
+        gl = (self.b @ S)[None, :]                                # B2ᵀP𝔼, (1, m)
+        df = _ad.weight_derivative(g, phi, self.rate_f, self.net_f.mask, out=d_adaptive["theta_f"])
+        _ad.projected_update(theta_f, df, self.config.m_theta_f, out=df)      # (42)-(43)
+        dl = _ad.weight_derivative(gl, phil, self.rate_l, self.net_l.mask, out=d_adaptive["theta_l"])
+        _ad.projected_update(theta_l, dl, self.config.m_theta_l, out=dl)      # (44)-(45)
+
+    def project(self, adaptive: dict[str, FloatArray]) -> None:
+        """Clip the weights back onto their balls after a discrete step."""
+        _ad.clip_to_ball(adaptive["theta_f"], self.config.m_theta_f)
+        _ad.clip_to_ball(adaptive["theta_l"], self.config.m_theta_l)
+
+    def leader_acceleration_estimate(self, state: TeamState, adaptive: dict[str, FloatArray]) -> FloatArray:
+        """``θ̂_l φ_l(x_l)``, shape ``(m,)``."""
+        self._inputs(state)
+        phil = self.net_l.features(self._xl)
+        return self.net_l.output(adaptive["theta_l"], phil)[0].copy()
+
+    def compensation(self, state: TeamState, adaptive: dict[str, FloatArray]) -> FloatArray:
+        """``ĥ_i = θ̂_i φ_i``, shape ``(n, m)``."""
+        self._inputs(state)
+        phi = self.net_f.features(self._x)
+        return self.net_f.output(adaptive["theta_f"], phi).copy()
+
+    def describe(self) -> dict[str, Any]:
+        """Parameters for the result metadata (learning-rate reading included)."""
+        c = self.config
+        d = {k: v for k, v in asdict(c).items() if k not in ("rbf_f", "rbf_l")}
+        for k in ("kp", "kv"):
+            d[k] = np.asarray(d[k]).tolist()
+        d["name"] = self.name
+        d["rate_f"] = self.rate_f
+        d["rate_l"] = self.rate_l
+        d["rate_reading"] = (
+            "inverse: rate = 1/Γ (the paper's V read literally)" if c.rate == "inverse"
+            else "direct: rate = Γ"
+        )
+        d["rbf_f"] = {"layout": self.net_f.layout, "n_features": self.net_f.n_features}
+        d["rbf_l"] = {"layout": self.net_l.layout, "n_features": self.net_l.n_features}
+        d["lambda_max_P"] = float(self.blocks.lambda_max())
+        d["lambda_min_Q"] = float(min(c.q_p, c.q_v))
+        return d

@@ -1,0 +1,352 @@
+"""Uncertainty models: how the true plant differs from the nominal arm.
+
+Two kinds compose freely in a :class:`mrms.Plant`:
+
+* *inertial* models change the link inertias of the plant's private copy
+  of the model (:meth:`Uncertainty.perturb_model`); because M, C and G are
+  linear in the inertial parameters, the paper's
+  ``f = 0.2 (M0 q̈ + C0 q̇ + G0)`` is exactly :class:`InertialScaling` (0.8)
+  and its Case 3 (ΔM = 0.1 M0, …) is :class:`InertialScaling` (1.1);
+* *torque* models add a generalized force (:meth:`Uncertainty.torque`):
+  joint friction and external disturbances.
+
+All randomness comes from the generator the plant passes in, so a plant is
+a deterministic function of (arm, models, seed). Every model round-trips
+through :meth:`to_dict` / :func:`uncertainty_from_dict`.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mrms.errors import ConfigError
+
+__all__ = [
+    "Disturbance",
+    "InertialScaling",
+    "JointFriction",
+    "RandomInertial",
+    "TipPayload",
+    "Uncertainty",
+    "uncertainty_from_dict",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+def _check_finite(name: str, value: float, *, positive: bool = False, nonneg: bool = False) -> None:
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+        raise ConfigError(f"{name} must be a finite number, got {value!r}")
+    if positive and not value > 0:
+        raise ConfigError(f"{name} must be > 0, got {value}")
+    if nonneg and not value >= 0:
+        raise ConfigError(f"{name} must be >= 0, got {value}")
+
+
+class Uncertainty(ABC):  # noqa: B024 - both hooks are optional
+    """Base class: a model changes inertias, adds a torque, or both."""
+
+    kind: ClassVar[str] = ""
+    is_inertial: ClassVar[bool] = False
+    has_torque: ClassVar[bool] = False
+
+    def perturb_model(self, model: Any, rng: np.random.Generator) -> None:
+        """Modify the plant's private model in place (inertial models)."""
+
+    def prepare(self, nv: int, rng: np.random.Generator) -> dict[str, FloatArray]:
+        """Draw one plant's random quantities for a torque model (called once).
+
+        The returned state belongs to the plant, so one model instance can be
+        shared by many plants.
+        """
+        return {}
+
+    def torque(
+        self, state: dict[str, FloatArray], t: float, q: FloatArray, v: FloatArray,
+        out: FloatArray,
+    ) -> None:
+        """Add this model's generalized force [N·m] at (t, q, v) to ``out``."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """TOML/JSON-friendly description with a ``kind`` key."""
+        d: dict[str, Any] = {"kind": self.kind}
+        for f in fields(self):  # type: ignore[arg-type]
+            if f.name.startswith("_"):
+                continue
+            value = getattr(self, f.name)
+            d[f.name] = list(value) if isinstance(value, tuple) else value
+        return d
+
+
+@dataclass(frozen=True)
+class InertialScaling(Uncertainty):
+    """Scale every link's mass and rotational inertia by ``factor`` (COM kept).
+
+    The true dynamics become ``factor · (M0 q̈ + C0 q̇ + G0)``. The paper's
+    Cases 1, 2, 4 use ``factor = 0.8``; Case 3 uses ``1.1``.
+    """
+
+    factor: float = 0.8
+    kind: ClassVar[str] = "inertial-scaling"
+    is_inertial: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        _check_finite("inertial-scaling.factor", self.factor, positive=True)
+
+    def perturb_model(self, model: Any, rng: np.random.Generator) -> None:
+        import pinocchio as pin
+
+        for i in range(1, model.njoints):
+            old = model.inertias[i]
+            model.inertias[i] = pin.Inertia(
+                old.mass * self.factor, old.lever.copy(), old.inertia * self.factor
+            )
+
+
+def _pseudo_inertia(mass: float, com: FloatArray, inertia_c: FloatArray) -> FloatArray:
+    sigma = 0.5 * np.trace(inertia_c) * np.eye(3) - inertia_c
+    J = np.zeros((4, 4))
+    J[:3, :3] = sigma + mass * np.outer(com, com)
+    J[:3, 3] = J[3, :3] = mass * com
+    J[3, 3] = mass
+    return J
+
+
+def _from_pseudo_inertia(J: FloatArray) -> tuple[float, FloatArray, FloatArray]:
+    mass = float(J[3, 3])
+    com = J[:3, 3] / mass
+    sigma = J[:3, :3] - mass * np.outer(com, com)
+    inertia_c = np.trace(sigma) * np.eye(3) - sigma
+    return mass, com, 0.5 * (inertia_c + inertia_c.T)
+
+
+@dataclass(frozen=True)
+class RandomInertial(Uncertainty):
+    """Random per-link perturbation of mass, COM and inertia that stays physical.
+
+    Each body's 4×4 pseudo-inertia ``J`` (positive definite exactly when the
+    mass, COM and inertia are physically realizable) is replaced by
+    ``A J Aᵀ`` with ``A = I + G``, ``G`` Gaussian with standard deviation
+    ``scale``: a congruence keeps ``J`` positive definite, so the perturbed
+    link always satisfies the triangle inequality. Mass changes by about
+    ``±2·scale`` relative, the COM by about ``scale`` times the link's size.
+
+    Attributes:
+        scale: Standard deviation of the entries of ``G`` (e.g. 0.1).
+    """
+
+    scale: float = 0.1
+    kind: ClassVar[str] = "random-inertial"
+    is_inertial: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        _check_finite("random-inertial.scale", self.scale, nonneg=True)
+        if self.scale >= 0.5:
+            raise ConfigError(f"random-inertial.scale must be < 0.5, got {self.scale}")
+
+    def perturb_model(self, model: Any, rng: np.random.Generator) -> None:
+        import pinocchio as pin
+
+        for i in range(1, model.njoints):
+            old = model.inertias[i]
+            G = rng.normal(0.0, self.scale, size=(4, 4))
+            if old.mass <= 0:
+                continue
+            J = _pseudo_inertia(old.mass, np.array(old.lever), np.array(old.inertia))
+            A = np.eye(4) + G
+            mass, com, inertia_c = _from_pseudo_inertia(A @ J @ A.T)
+            model.inertias[i] = pin.Inertia(mass, com, inertia_c)
+
+
+@dataclass(frozen=True)
+class TipPayload(Uncertainty):
+    """A payload rigidly attached at the arm's end-effector frame.
+
+    Modelled as a solid sphere of ``mass`` [kg] and ``radius`` [m] whose
+    centre is ``offset`` [m] from the frame (in the frame's axes).
+    """
+
+    mass: float = 1.0
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.05)
+    radius: float = 0.05
+    frame: str = ""
+    kind: ClassVar[str] = "tip-payload"
+    is_inertial: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        _check_finite("tip-payload.mass", self.mass, positive=True)
+        _check_finite("tip-payload.radius", self.radius, nonneg=True)
+        off = tuple(float(x) for x in self.offset)
+        if len(off) != 3 or not all(math.isfinite(x) for x in off):
+            raise ConfigError(f"tip-payload.offset must be 3 finite numbers [m], got {self.offset!r}")
+        object.__setattr__(self, "offset", off)
+
+    def perturb_model(self, model: Any, rng: np.random.Generator) -> None:
+        import pinocchio as pin
+
+        if self.frame:
+            if not model.existFrame(self.frame):
+                names = [f.name for f in model.frames]
+                raise ConfigError(f"tip-payload.frame {self.frame!r} does not exist; frames: {names}")
+            frame = model.frames[model.getFrameId(self.frame)]
+        else:
+            last = model.njoints - 1
+            frame = [f for f in model.frames if f.parentJoint == last][-1]
+        inertia = 0.4 * self.mass * self.radius**2 * np.eye(3)
+        payload = pin.Inertia(self.mass, np.array(self.offset), inertia)
+        jid = frame.parentJoint
+        model.inertias[jid] = model.inertias[jid] + frame.placement.act(payload)
+
+
+def _per_joint(name: str, value: float | Sequence[float], nv: int) -> FloatArray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(nv, float(arr))
+    if arr.shape != (nv,):
+        raise ConfigError(f"{name} must be a number or {nv} numbers (one per joint), got {value!r}")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ConfigError(f"{name} must be finite and >= 0, got {value!r}")
+    return arr
+
+
+@dataclass(frozen=True)
+class JointFriction(Uncertainty):
+    """Smooth viscous + Coulomb joint friction.
+
+    ``τ_f = −viscous · v − coulomb · tanh(v / smoothing)``; the tanh keeps
+    the dynamics smooth for fixed-step integration. Values are per joint or
+    one number for all; ``spread`` draws each plant's coefficients from
+    ``value · (1 + spread · U(−1, 1))`` so followers differ.
+
+    Attributes:
+        viscous: [N·m·s/rad].
+        coulomb: [N·m].
+        smoothing: Velocity scale of the tanh [rad/s].
+        spread: Relative per-plant variation in [0, 1).
+    """
+
+    viscous: float | tuple[float, ...] = 0.5
+    coulomb: float | tuple[float, ...] = 0.2
+    smoothing: float = 0.05
+    spread: float = 0.0
+    kind: ClassVar[str] = "joint-friction"
+    has_torque: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        _check_finite("joint-friction.smoothing", self.smoothing, positive=True)
+        _check_finite("joint-friction.spread", self.spread, nonneg=True)
+        if self.spread >= 1:
+            raise ConfigError(f"joint-friction.spread must be < 1, got {self.spread}")
+        for name in ("viscous", "coulomb"):
+            value = getattr(self, name)
+            if isinstance(value, list):
+                object.__setattr__(self, name, tuple(value))
+            _per_joint(f"joint-friction.{name}", getattr(self, name), 1
+                       if np.ndim(getattr(self, name)) == 0 else len(getattr(self, name)))
+
+    def prepare(self, nv: int, rng: np.random.Generator) -> dict[str, FloatArray]:
+        b = _per_joint("joint-friction.viscous", self.viscous, nv)
+        c = _per_joint("joint-friction.coulomb", self.coulomb, nv)
+        if self.spread:
+            b = b * (1 + self.spread * rng.uniform(-1, 1, nv))
+            c = c * (1 + self.spread * rng.uniform(-1, 1, nv))
+        return {"b": b, "c": c}
+
+    def torque(
+        self, state: dict[str, FloatArray], t: float, q: FloatArray, v: FloatArray,
+        out: FloatArray,
+    ) -> None:
+        out -= state["b"] * v + state["c"] * np.tanh(v / self.smoothing)
+
+
+@dataclass(frozen=True)
+class Disturbance(Uncertainty):
+    """An external joint torque: a sinusoid or seeded band-limited noise.
+
+    ``sinusoid``: ``amplitude · sin(2π frequency t + phase_k)`` with the
+    phases spread over joints. ``noise``: a random-phase multisine of
+    ``n_terms`` frequencies uniform in (0, ``frequency``] scaled to RMS
+    ``amplitude`` per joint; it is a smooth, deterministic function of time
+    (so RK4's intermediate stages see a consistent signal) with its band
+    limited to ``frequency`` [Hz].
+    """
+
+    signal: str = "sinusoid"
+    amplitude: float = 0.5
+    frequency: float = 1.0
+    n_terms: int = 16
+    kind: ClassVar[str] = "disturbance"
+    has_torque: ClassVar[bool] = True
+    SIGNALS: ClassVar[tuple[str, ...]] = ("sinusoid", "noise")
+
+    def __post_init__(self) -> None:
+        if self.signal not in self.SIGNALS:
+            raise ConfigError(
+                f"disturbance.signal must be one of {list(self.SIGNALS)}, got {self.signal!r}"
+            )
+        _check_finite("disturbance.amplitude", self.amplitude, nonneg=True)
+        _check_finite("disturbance.frequency", self.frequency, positive=True)
+        if not isinstance(self.n_terms, int) or isinstance(self.n_terms, bool) or self.n_terms < 1:
+            raise ConfigError(f"disturbance.n_terms must be an integer >= 1, got {self.n_terms!r}")
+
+    def prepare(self, nv: int, rng: np.random.Generator) -> dict[str, FloatArray]:
+        if self.signal == "sinusoid":
+            return {
+                "w": np.full((nv, 1), 2 * math.pi * self.frequency),
+                "phase": (2 * math.pi * np.arange(nv) / max(nv, 1))[:, None],
+                "amp": np.full((nv, 1), self.amplitude),
+            }
+        k = self.n_terms
+        # The RMS of a sum of k unit sinusoids is sqrt(k/2).
+        return {
+            "w": 2 * math.pi * self.frequency * rng.uniform(1e-3, 1.0, (nv, k)),
+            "phase": rng.uniform(0, 2 * math.pi, (nv, k)),
+            "amp": np.full((nv, k), self.amplitude / math.sqrt(k / 2)),
+        }
+
+    def torque(
+        self, state: dict[str, FloatArray], t: float, q: FloatArray, v: FloatArray,
+        out: FloatArray,
+    ) -> None:
+        s = state
+        out += np.sum(s["amp"] * np.sin(s["w"] * t + s["phase"]), axis=1)
+
+
+_KINDS: dict[str, type[Uncertainty]] = {
+    cls.kind: cls
+    for cls in (InertialScaling, RandomInertial, TipPayload, JointFriction, Disturbance)
+}
+
+
+def uncertainty_from_dict(d: Mapping[str, Any], *, key: str = "uncertainty") -> Uncertainty:
+    """Rebuild an uncertainty model from :meth:`Uncertainty.to_dict` output.
+
+    Raises:
+        ConfigError: Unknown kind (lists the kinds) or unknown parameter.
+    """
+    if not isinstance(d, Mapping) or "kind" not in d:
+        raise ConfigError(f"{key} must be a table with a 'kind' key; kinds: {sorted(_KINDS)}")
+    kind = d["kind"]
+    cls = _KINDS.get(kind)
+    if cls is None:
+        raise ConfigError(f"{key}.kind must be one of {sorted(_KINDS)}, got {kind!r}")
+    allowed = {f.name for f in fields(cls) if not f.name.startswith("_")}
+    params = {k: v for k, v in d.items() if k != "kind"}
+    unknown = sorted(set(params) - allowed)
+    if unknown:
+        raise ConfigError(f"{key}: unknown keys {unknown} for kind {kind!r}; valid: {sorted(allowed)}")
+    for k, v in params.items():
+        if isinstance(v, list):
+            params[k] = tuple(v)
+    try:
+        return cls(**params)
+    except TypeError as exc:
+        raise ConfigError(f"{key}: {exc}") from exc
+

@@ -1,0 +1,433 @@
+"""Loading arms: :func:`load_arm` for registry names and custom URDF files.
+
+The pipeline, in order (nothing reaches Pinocchio before it is validated):
+
+1. read the file (size cap, binary check) and parse it with a safe XML
+   parser that refuses DTDs, entities and XInclude;
+2. validate structure, physics and mesh paths
+   (:mod:`mrms.robots.validation`), raising the first error;
+3. build the Pinocchio model from the validated text and check that
+   Pinocchio did not silently zero any mass;
+4. lock the requested joints (``pinocchio.buildReducedModel``);
+5. choose a home pose: an SRDF group state if valid, else the registry's
+   default, else the middle of the limits.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mrms.errors import ArmNotFoundError, ConfigError, URDFStructureError
+from mrms.robots import validation as _val
+from mrms.robots._erd import erd_robots_dir, erd_share_dir
+from mrms.robots.arm import Arm, JointInfo
+from mrms.robots.registry import ARM_SPECS, ArmSpec, builtin_arm_names, repo_robots_dir
+
+__all__ = ["load_arm"]
+
+log = logging.getLogger(__name__)
+
+_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+_CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
+               "JointModelRevoluteUnboundedUnaligned"}
+_PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+
+# A home pose must sit at least this fraction of the range inside the limits.
+HOME_MARGIN = 0.02
+
+
+def _finding(severity: str, code: str, element: str, message: str) -> _val.Finding:
+    return _val.Finding(severity=severity, code=code, element=element, message=message,
+                        error_type=None)
+
+
+def load_arm(
+    name_or_path: str | Path,
+    *,
+    package_dirs: Sequence[str | Path] | None = None,
+    lock_joints: Sequence[str] = (),
+    srdf: str | Path | None = None,
+    home: Sequence[float] | Mapping[str, float] | None = None,
+    gravity: float | None = None,
+    name: str | None = None,
+    geometry: bool = False,
+) -> Arm:
+    """Load a built-in arm or a URDF file.
+
+    Args:
+        name_or_path: A built-in name (see ``mrms robots``), ``chain-N`` /
+            ``chain-N-planar`` for N in 1..64, or a path to a URDF file.
+        package_dirs: Folders in which ``package://`` mesh URIs are resolved
+            (custom URDFs; built-ins know theirs). The URDF's own folder is
+            always allowed.
+        lock_joints: Names of joints to fix (e.g. gripper fingers), added to
+            the registry's own list for built-ins.
+        srdf: SRDF file whose first valid ``group_state`` gives the home pose.
+        home: Home pose in joint coordinates (``nv`` values after locking, or
+            a mapping joint name -> value). Overrides SRDF and registry.
+        gravity: Gravity magnitude [m/s²] along -z (default: the registry's,
+            else 9.81).
+        name: Name for the arm (default: registry name or file stem).
+        geometry: Load and check visual and collision meshes now (otherwise
+            they load on first use of :meth:`Arm.geometry`).
+
+    Returns:
+        The validated :class:`Arm`.
+
+    Raises:
+        ArmNotFoundError: Unknown name and no such file.
+        URDFError: Any validation failure (subclass says which kind).
+        ConfigError: Bad chain size, locked joint or home pose.
+    """
+    key = str(name_or_path)
+    spec: ArmSpec | None = ARM_SPECS.get(key)
+    extra_pkg = [Path(p) for p in (package_dirs or ())]
+    if spec is not None:
+        base = repo_robots_dir() if spec.source == "mrms" else erd_robots_dir()
+        urdf_path = base / spec.urdf
+        pkg = [erd_share_dir()] if spec.source == "example-robot-data" else []
+        srdf_path = Path(srdf) if srdf is not None else (base / spec.srdf if spec.srdf else None)
+        return _load(
+            urdf_path.read_bytes() if urdf_path.is_file() else _missing_builtin(key, urdf_path),
+            source=str(urdf_path), base_dir=urdf_path.parent, package_dirs=pkg + extra_pkg,
+            lock=tuple(spec.lock_joints) + tuple(lock_joints), srdf_path=srdf_path,
+            home_states=spec.home_states, registry_home=spec.home, home=home,
+            gravity=gravity if gravity is not None else spec.gravity,
+            name=name or spec.name, ee_frame=spec.ee_frame, geometry=geometry,
+        )
+    from mrms.robots.chain import chain_urdf, parse_chain_name
+
+    chain = parse_chain_name(key)
+    if chain is not None:
+        n_links, planar = chain
+        text = chain_urdf(n_links, planar=planar, name=key)
+        return _load(
+            text.encode(), source=f"generated:{key}", base_dir=None, package_dirs=extra_pkg,
+            lock=tuple(lock_joints), srdf_path=Path(srdf) if srdf else None, home_states=(),
+            registry_home=None, home=home, gravity=gravity, name=name or key,
+            ee_frame="tool0", geometry=geometry,
+        )
+    path = Path(key).expanduser()
+    if not path.is_file():
+        if path.exists():
+            raise ArmNotFoundError(f"{key}: is not a file (expected a URDF file)")
+        raise ArmNotFoundError(
+            f"unknown arm {key!r}: not a built-in name and no such file. Built-in arms: "
+            f"{', '.join(builtin_arm_names())}, chain-N and chain-N-planar (N = 1..64)"
+        )
+    return _load(
+        _val.read_urdf_bytes(path), source=str(path), base_dir=path.resolve().parent,
+        package_dirs=extra_pkg, lock=tuple(lock_joints),
+        srdf_path=Path(srdf) if srdf else None, home_states=(), registry_home=None, home=home,
+        gravity=gravity, name=name or path.stem, ee_frame="", geometry=geometry,
+    )
+
+
+def _missing_builtin(key: str, path: Path) -> bytes:
+    raise ArmNotFoundError(f"built-in arm {key!r}: its URDF {path} is missing from the install")
+
+
+def _load(
+    data: bytes,
+    *,
+    source: str,
+    base_dir: Path | None,
+    package_dirs: list[Path],
+    lock: tuple[str, ...],
+    srdf_path: Path | None,
+    home_states: tuple[str, ...],
+    registry_home: tuple[float, ...] | None,
+    home: Sequence[float] | Mapping[str, float] | None,
+    gravity: float | None,
+    name: str,
+    ee_frame: str,
+    geometry: bool,
+) -> Arm:
+    import pinocchio as pin
+
+    root = _val.parse_urdf(data, source=source)
+    findings = _val.validate_urdf_tree(
+        root, source=source, base_dir=base_dir, package_dirs=package_dirs, check_meshes=geometry
+    )
+    _val.raise_for_errors(findings)
+    text = data.decode("utf-8")
+    try:
+        full = pin.buildModelFromXML(text)
+    except Exception as exc:  # Pinocchio's parser errors are RuntimeError/ValueError
+        raise URDFStructureError(f"{source}: Pinocchio could not build a model: {exc}") from exc
+    mass_findings = _val.check_model_masses(full, root, source=source)
+    _val.raise_for_errors(mass_findings)
+    findings = list(findings) + list(mass_findings)
+
+    if gravity is not None:
+        if not (math.isfinite(gravity) and gravity >= 0):
+            raise ConfigError(f"gravity must be a finite magnitude >= 0 [m/s²], got {gravity}")
+        full.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+
+    srdf_states = _read_srdf_states(srdf_path) if srdf_path is not None else {}
+    q_ref = pin.neutral(full)
+    srdf_used = ""
+    for state in home_states or tuple(srdf_states):
+        if state in srdf_states:
+            _apply_state(full, q_ref, srdf_states[state])
+            srdf_used = state
+            break
+
+    lock_ids = []
+    for joint in lock:
+        if not full.existJointName(joint):
+            movable = [full.names[i] for i in range(1, full.njoints)]
+            raise ConfigError(
+                f"{source}: cannot lock joint {joint!r}: no such joint; joints are {movable}"
+            )
+        lock_ids.append(full.getJointId(joint))
+    model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+    if gravity is not None:
+        model.gravity.linear = full.gravity.linear.copy()
+
+    joints = _joint_infos(model, source, findings)
+    if not joints:
+        raise URDFStructureError(f"{source}: no movable joint left after locking {list(lock)}")
+
+    kept_q = _kept_reference(full, model, q_ref)
+    q_home, home_source = _choose_home(
+        model, joints, source=source, home=home, registry_home=registry_home,
+        srdf_q=kept_q if srdf_used else None, srdf_name=srdf_used, findings=findings,
+    )
+
+    if not ee_frame or not model.existFrame(ee_frame):
+        ee_frame = _tip_frame(model)
+
+    def build_geometry(kind: str) -> Any:
+        gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
+        _val.raise_for_errors(_val.validate_urdf_tree(
+            root, source=source, base_dir=base_dir, package_dirs=package_dirs, check_meshes=True
+        ))
+        dirs = [str(p) for p in package_dirs] + ([str(base_dir)] if base_dir else [])
+        geom = pin.buildGeomFromUrdfString(full, text, gtype, package_dirs=dirs)
+        if lock_ids:
+            _, geom = pin.buildReducedModel(full, geom, lock_ids, q_ref)
+        return geom
+
+    arm = Arm(
+        name=name, model=model, data=model.createData(), source=source, joints=joints,
+        q_home=q_home, home_source=home_source, urdf_text=text,
+        package_dirs=tuple(package_dirs), findings=tuple(findings), ee_frame=ee_frame,
+        _geometry_builder=build_geometry,
+    )
+    if geometry:
+        arm.geometry("visual")
+        arm.geometry("collision")
+    return arm
+
+
+def _joint_infos(model: Any, source: str, findings: list[Any]) -> tuple[JointInfo, ...]:
+    out = []
+    for jid in range(1, model.njoints):
+        joint = model.joints[jid]
+        short = joint.shortname()
+        jname = model.names[jid]
+        iq, iv = joint.idx_q, joint.idx_v
+        if short in _CONTINUOUS:
+            kind, lo, hi = "continuous", -math.inf, math.inf
+        elif short in _REVOLUTE or short in _PRISMATIC:
+            kind = "revolute" if short in _REVOLUTE else "prismatic"
+            lo = float(model.lowerPositionLimit[iq])
+            hi = float(model.upperPositionLimit[iq])
+            if lo == hi:
+                findings.append(_finding(
+                    "warning", "limits-missing", f"joint {jname!r}",
+                    f"{source}: joint {jname!r}: no position limits given (lower = upper = {lo}); "
+                    "treated as unbounded",
+                ))
+                lo, hi = -math.inf, math.inf
+        else:
+            raise URDFStructureError(
+                f"{source}: joint {jname!r} is of type {short}; an arm may only have revolute, "
+                "continuous or prismatic joints (lock or remove the others)"
+            )
+        vel = float(model.velocityLimit[iv])
+        eff = float(model.effortLimit[iv])
+        if not vel > 0:
+            findings.append(_finding("warning", "velocity-limit-missing", f"joint {jname!r}",
+                                     f"{source}: joint {jname!r}: no velocity limit; unbounded"))
+            vel = math.inf
+        if not eff > 0:
+            findings.append(_finding("warning", "effort-limit-missing", f"joint {jname!r}",
+                                     f"{source}: joint {jname!r}: no effort limit; unbounded"))
+            eff = math.inf
+        out.append(JointInfo(jname, kind, iq, iv, lo, hi, vel, eff))
+    return tuple(out)
+
+
+def _read_srdf_states(path: Path) -> dict[str, dict[str, list[float]]]:
+    """Group states of an SRDF, parsed with the same safe parser as URDFs."""
+    if not path.is_file():
+        raise ArmNotFoundError(f"SRDF file {path} does not exist")
+    root = _val.parse_urdf(_val.read_urdf_bytes(path), source=str(path))
+    states: dict[str, dict[str, list[float]]] = {}
+    for gs in root.iter("group_state"):
+        values: dict[str, list[float]] = {}
+        for j in gs.iter("joint"):
+            try:
+                values[j.get("name", "")] = [float(x) for x in j.get("value", "").split()]
+            except ValueError:
+                continue
+        states.setdefault(gs.get("name", ""), values)
+    return states
+
+
+def _apply_state(model: Any, q: np.ndarray, values: dict[str, list[float]]) -> None:
+    for jname, vals in values.items():
+        if not model.existJointName(jname):
+            continue
+        joint = model.joints[model.getJointId(jname)]
+        if len(vals) == 1 and joint.nq == 2 and joint.nv == 1:  # continuous joint as angle
+            q[joint.idx_q:joint.idx_q + 2] = (math.cos(vals[0]), math.sin(vals[0]))
+        elif len(vals) == joint.nq:
+            q[joint.idx_q:joint.idx_q + joint.nq] = vals
+
+
+def _kept_reference(full: Any, model: Any, q_ref: np.ndarray) -> np.ndarray:
+    q = np.zeros(model.nq)
+    for jid in range(1, model.njoints):
+        fj = full.joints[full.getJointId(model.names[jid])]
+        mj = model.joints[jid]
+        q[mj.idx_q:mj.idx_q + mj.nq] = q_ref[fj.idx_q:fj.idx_q + fj.nq]
+    return q
+
+
+def _choose_home(
+    model: Any,
+    joints: tuple[JointInfo, ...],
+    *,
+    source: str,
+    home: Sequence[float] | Mapping[str, float] | None,
+    registry_home: tuple[float, ...] | None,
+    srdf_q: np.ndarray | None,
+    srdf_name: str,
+    findings: list[Any],
+) -> tuple[np.ndarray, str]:
+    nv = len(joints)
+    names = [j.name for j in joints]
+
+    def coords_of_q(q: np.ndarray) -> np.ndarray:
+        s = np.empty(nv)
+        for k, j in enumerate(joints):
+            if j.kind == "continuous":
+                s[k] = math.atan2(q[j.idx_q + 1], q[j.idx_q])
+            else:
+                s[k] = q[j.idx_q]
+        return s
+
+    if home is not None:
+        if isinstance(home, Mapping):
+            unknown = sorted(set(home) - set(names))
+            if unknown:
+                raise ConfigError(f"home: unknown joints {unknown}; the arm's joints are {names}")
+            s = coords_of_q(_kept_neutral(model))
+            s = np.array([float(home.get(n, s[k])) for k, n in enumerate(names)])
+        else:
+            s = np.asarray(home, dtype=float)
+            if s.shape != (nv,):
+                raise ConfigError(f"home must have {nv} values (one per joint {names}), "
+                                  f"got shape {s.shape}")
+        bad = [names[k] for k in range(nv) if not _inside(joints[k], s[k], margin=0.0)]
+        if bad or not np.all(np.isfinite(s)):
+            raise ConfigError(f"home: joints {bad} are outside their position limits "
+                              f"{[(joints[names.index(b)].lower, joints[names.index(b)].upper) for b in bad]}")
+        return _q_of(joints, model.nq, s), "user"
+
+    if srdf_q is not None:
+        s, origin = coords_of_q(srdf_q), f"SRDF state {srdf_name!r}"
+    elif registry_home is not None:
+        s, origin = np.asarray(registry_home, dtype=float), "registry"
+    else:
+        s = np.array([_midpoint(j) for j in joints])
+        return _q_of(joints, model.nq, s), "middle of the limits"
+    if s.shape != (nv,):
+        raise ConfigError(f"{source}: home from {origin} has {s.size} values, expected {nv}")
+    fixed = []
+    for k, j in enumerate(joints):
+        if _inside(j, s[k], HOME_MARGIN):
+            continue
+        wrapped = _wrap_into(j, s[k])
+        if wrapped is not None:
+            findings.append(_finding(
+                "info", "home-wrapped", f"joint {j.name!r}",
+                f"{source}: joint {j.name!r}: home value {s[k]:.6g} from {origin} is outside "
+                f"[{j.lower:.6g}, {j.upper:.6g}]; using the same angle {wrapped:.6g}",
+            ))
+            s[k] = wrapped
+        else:
+            mid = _midpoint(j)
+            findings.append(_finding(
+                "warning", "home-outside-limits", f"joint {j.name!r}",
+                f"{source}: joint {j.name!r}: home value {s[k]:.6g} from {origin} is not inside "
+                f"[{j.lower:.6g}, {j.upper:.6g}]; using the middle of the limits {mid:.6g}",
+            ))
+            s[k] = mid
+            fixed.append(j.name)
+    if fixed:
+        origin += f" (joints {fixed} moved to the middle of their limits)"
+    return _q_of(joints, model.nq, s), origin
+
+
+def _kept_neutral(model: Any) -> np.ndarray:
+    import pinocchio as pin
+
+    return pin.neutral(model)
+
+
+def _inside(j: JointInfo, value: float, margin: float) -> bool:
+    if not math.isfinite(value):
+        return False
+    if not (math.isfinite(j.lower) and math.isfinite(j.upper)):
+        return j.lower <= value <= j.upper
+    pad = margin * (j.upper - j.lower)
+    return j.lower + pad <= value <= j.upper - pad
+
+
+def _wrap_into(j: JointInfo, value: float) -> float | None:
+    if j.kind != "revolute":
+        return None
+    for k in (-2, -1, 1, 2):
+        candidate = value + 2 * math.pi * k
+        if _inside(j, candidate, HOME_MARGIN):
+            return candidate
+    return None
+
+
+def _midpoint(j: JointInfo) -> float:
+    if math.isfinite(j.lower) and math.isfinite(j.upper):
+        return 0.5 * (j.lower + j.upper)
+    if math.isfinite(j.lower):
+        return j.lower + 1.0
+    if math.isfinite(j.upper):
+        return j.upper - 1.0
+    return 0.0
+
+
+def _q_of(joints: tuple[JointInfo, ...], nq: int, s: np.ndarray) -> np.ndarray:
+    q = np.zeros(nq)
+    for k, j in enumerate(joints):
+        if j.kind == "continuous":
+            q[j.idx_q], q[j.idx_q + 1] = math.cos(s[k]), math.sin(s[k])
+        else:
+            q[j.idx_q] = s[k]
+    return q
+
+
+def _tip_frame(model: Any) -> str:
+    """The last frame attached to the last joint (the chain's tip)."""
+    last = model.njoints - 1
+    for frame in reversed(list(model.frames)):
+        if frame.parentJoint == last:
+            return str(frame.name)
+    return str(model.frames[len(model.frames) - 1].name)
