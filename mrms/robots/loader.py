@@ -187,7 +187,7 @@ def _load(
                 f"{source}: cannot lock joint {joint!r}: no such joint; joints are {movable}"
             )
         lock_ids.append(full.getJointId(joint))
-    model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+    model = _reduce(full, lock_ids, q_ref) if lock_ids else full
     if gravity is not None:
         model.gravity.linear = full.gravity.linear.copy()
 
@@ -212,7 +212,7 @@ def _load(
         dirs = [str(p) for p in package_dirs] + ([str(base_dir)] if base_dir else [])
         geom = pin.buildGeomFromUrdfString(full, text, gtype, package_dirs=dirs)
         if lock_ids:
-            _, geom = pin.buildReducedModel(full, geom, lock_ids, q_ref)
+            _, geom = _reduce(full, lock_ids, q_ref, geom)
         return geom
 
     arm = Arm(
@@ -225,6 +225,25 @@ def _load(
         arm.geometry("visual")
         arm.geometry("collision")
     return arm
+
+
+def _reduce(full: Any, lock_ids: list[int], q_ref: np.ndarray, geom: Any = None) -> Any:
+    """``pinocchio.buildReducedModel`` on a copy whose frame names are unambiguous.
+
+    Pinocchio refuses to lock a joint whose name is also a link's name (the
+    SO-ARM100's ``gripper``); the copy renames such link frames
+    ``<name>_link`` (geometry refers to frames by index, so it is unaffected).
+    """
+    import pinocchio as pin
+
+    model = pin.Model(full)
+    locked = {full.names[j] for j in lock_ids}
+    for k, frame in enumerate(model.frames):
+        if frame.name in locked and frame.type != pin.FrameType.JOINT:
+            model.frames[k].name = f"{frame.name}_link"
+    if geom is None:
+        return pin.buildReducedModel(model, lock_ids, q_ref)
+    return pin.buildReducedModel(model, geom, lock_ids, q_ref)
 
 
 def _joint_infos(model: Any, source: str, findings: list[Any]) -> tuple[JointInfo, ...]:

@@ -83,6 +83,7 @@ ARM_SPECS: dict[str, ArmSpec] = {
             "kinova", "example-robot-data", "kinova_description/robots/kinova.urdf",
             "Kinova Jaco2 j2s6s200, 6-DOF with 3 continuous joints (nq = 9, nv = 6)",
             srdf="kinova_description/srdf/kinova.srdf", home_states=("arm_up",),
+            ee_frame="j2s6s200_end_effector",
         ),
         ArmSpec(
             "xarm7", "example-robot-data", "xarm_description/urdf/xarm7.urdf",

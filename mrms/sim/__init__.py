@@ -1,1 +1,14 @@
-"""mrms.sim."""
+"""Fixed-step closed-loop simulation of leader-follower teams."""
+
+from mrms.sim.config import INTEGRATORS, LEADER_MODES, InitialConditions, LeaderConfig, SimConfig
+from mrms.sim.simulator import Simulator, simulate
+
+__all__ = [
+    "INTEGRATORS",
+    "LEADER_MODES",
+    "InitialConditions",
+    "LeaderConfig",
+    "SimConfig",
+    "Simulator",
+    "simulate",
+]

@@ -1,0 +1,133 @@
+"""Simulation settings: integrator, step, duration, recording, leader, start."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from mrms.errors import ConfigError
+
+__all__ = ["INTEGRATORS", "LEADER_MODES", "InitialConditions", "LeaderConfig", "SimConfig"]
+
+#: Fixed-step integrators.
+INTEGRATORS: tuple[str, ...] = ("rk4", "euler")
+#: How the leader moves.
+LEADER_MODES: tuple[str, ...] = ("computed-torque", "kinematic")
+
+
+def _pos(key: str, value: Any, *, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{key} must be a finite number, got {value!r}")
+    if value < 0 or (value == 0 and not allow_zero):
+        raise ConfigError(f"{key} must be {'>= 0' if allow_zero else '> 0'}, got {value}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """How to integrate.
+
+    Attributes:
+        duration: Simulated time [s].
+        dt: Fixed step [s].
+        integrator: ``"rk4"`` (classical Runge–Kutta, default) or ``"euler"``
+            (semi-implicit: velocity first, then configuration with the new
+            velocity). Configurations are integrated on the manifold.
+        record_every: Record one sample every this many steps.
+        divergence_bound: A joint speed [rad/s] or position coordinate beyond
+            this (or any non-finite value) stops the run as diverged.
+        progress: Show a progress bar (None: only on an interactive terminal).
+    """
+
+    duration: float = 20.0
+    dt: float = 1e-3
+    integrator: str = "rk4"
+    record_every: int = 10
+    divergence_bound: float = 1e3
+    progress: bool | None = None
+
+    def __post_init__(self) -> None:
+        _pos("sim.duration", self.duration)
+        _pos("sim.dt", self.dt)
+        if self.dt > self.duration:
+            raise ConfigError(f"sim.dt ({self.dt}) must not exceed sim.duration ({self.duration})")
+        if self.integrator not in INTEGRATORS:
+            raise ConfigError(
+                f"sim.integrator must be one of {list(INTEGRATORS)}, got {self.integrator!r}"
+            )
+        if (isinstance(self.record_every, bool) or not isinstance(self.record_every, int)
+                or self.record_every < 1):
+            raise ConfigError(f"sim.record_every must be an integer >= 1, got {self.record_every!r}")
+        _pos("sim.divergence_bound", self.divergence_bound)
+        if self.n_steps > 50_000_000:
+            raise ConfigError(f"sim.duration / sim.dt = {self.n_steps} steps is more than 5e7")
+
+    @property
+    def n_steps(self) -> int:
+        """Number of integration steps."""
+        return int(round(self.duration / self.dt))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dictionary (TOML-friendly; ``progress`` omitted)."""
+        d = asdict(self)
+        d.pop("progress")
+        return d
+
+
+@dataclass(frozen=True)
+class LeaderConfig:
+    """How the leader follows its desired trajectory.
+
+    Attributes:
+        mode: ``"computed-torque"``: the leader is a simulated arm under
+            computed-torque tracking on its nominal model,
+            ``τ = RNEA0(q, q̇, q̈_d + kp (q_d ⊖ q) + kd (q̇_d − q̇))``;
+            ``"kinematic"``: exact playback of the trajectory.
+        kp: Leader position gain [1/s²].
+        kd: Leader velocity gain [1/s].
+    """
+
+    mode: str = "computed-torque"
+    kp: float = 400.0
+    kd: float = 40.0
+
+    def __post_init__(self) -> None:
+        if self.mode not in LEADER_MODES:
+            raise ConfigError(f"leader.mode must be one of {list(LEADER_MODES)}, got {self.mode!r}")
+        _pos("leader.kp", self.kp)
+        _pos("leader.kd", self.kd)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dictionary."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class InitialConditions:
+    """Where the followers start (the paper does not say).
+
+    Follower i starts at the leader's initial configuration displaced by
+    ``offset`` [rad] per joint, with a seeded random sign and magnitude in
+    ``[0.5, 1] · offset`` so followers differ, clipped inside the joint
+    limits, and at rest (``velocity = 0``) unless ``velocity`` is given.
+
+    Attributes:
+        offset: Size of the initial displacement [rad].
+        seed: Seed of the displacements.
+        velocity: Initial speed offset [rad/s] (same pattern).
+    """
+
+    offset: float = 0.1
+    seed: int = 1
+    velocity: float = 0.0
+
+    def __post_init__(self) -> None:
+        _pos("initial.offset", self.offset, allow_zero=True)
+        _pos("initial.velocity", self.velocity, allow_zero=True)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"initial.seed must be an integer >= 0, got {self.seed!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dictionary."""
+        return asdict(self)
