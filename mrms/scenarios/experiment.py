@@ -1,0 +1,192 @@
+"""An experiment as data: everything a run needs, validated, as plain tables.
+
+An :class:`Experiment` is a frozen dataclass of plain values (strings,
+numbers, lists, dicts), so it converts to and from TOML/JSON and takes
+``--set key=value`` overrides with dotted key paths
+(``controller.kp=3``, ``sim.dt=0.002``, ``controller=oracle``).
+:func:`mrms.scenarios.build.build_simulator` turns it into a simulator.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from mrms.errors import ConfigError
+
+__all__ = ["CONTROLLERS", "Experiment", "apply_override", "parse_value"]
+
+#: Controller names accepted by ``controller.name``.
+CONTROLLERS: tuple[str, ...] = ("neuro", "pd", "conventional", "oracle")
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A complete, runnable description of one team run.
+
+    Attributes:
+        name: Scenario name (recorded as ``scenario`` in the results).
+        arms: Follower arm names or URDF paths, cycled over the followers.
+        leader_arm: The leader's arm (default: the first of ``arms``).
+        topology: ``{"preset": NAME}``, ``{"generator": KIND, "n": N, ...}``
+            or ``{"n_followers": N, "edges": [[j, i, w], ...]}``.
+        uncertainty: Follower uncertainty models as tables with a ``kind``.
+        controller: ``{"name": NAME, ...parameters}``.
+        trajectory: ``{"kind": ...}``: ``paper`` (``omega``), ``around-home``
+            (``omega``, ``amplitude``, ``margin``) or any kind of
+            :func:`mrms.trajectories.trajectory_from_dict`.
+        sim: :class:`mrms.sim.SimConfig` fields.
+        leader: :class:`mrms.sim.LeaderConfig` fields.
+        initial: :class:`mrms.sim.InitialConditions` fields.
+        seed: Root seed of the plants' random draws.
+        description: One line for ``mrms scenarios``.
+    """
+
+    name: str
+    arms: tuple[str, ...]
+    topology: dict[str, Any]
+    controller: dict[str, Any]
+    trajectory: dict[str, Any]
+    uncertainty: tuple[dict[str, Any], ...] = ()
+    leader_arm: str = ""
+    sim: dict[str, Any] = field(default_factory=dict)
+    leader: dict[str, Any] = field(default_factory=dict)
+    initial: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise ConfigError(f"name must be a string, got {self.name!r}")
+        arms = self.arms
+        if isinstance(arms, str):
+            arms = (arms,)
+        if not isinstance(arms, Sequence) or not arms or not all(isinstance(a, str) for a in arms):
+            raise ConfigError(f"arms must be a non-empty list of arm names or paths, got {arms!r}")
+        object.__setattr__(self, "arms", tuple(arms))
+        for key in ("topology", "controller", "trajectory", "sim", "leader", "initial"):
+            if not isinstance(getattr(self, key), Mapping):
+                raise ConfigError(f"{key} must be a table, got {getattr(self, key)!r}")
+            object.__setattr__(self, key, dict(getattr(self, key)))
+        unc = self.uncertainty
+        if isinstance(unc, Mapping) or not isinstance(unc, Sequence):
+            raise ConfigError(f"uncertainty must be a list of tables, got {unc!r}")
+        for k, u in enumerate(unc):
+            if not isinstance(u, Mapping):
+                raise ConfigError(f"uncertainty[{k}] must be a table with a 'kind', got {u!r}")
+        object.__setattr__(self, "uncertainty", tuple(dict(u) for u in unc))
+        name = self.controller.get("name")
+        if name not in CONTROLLERS:
+            raise ConfigError(f"controller.name must be one of {list(CONTROLLERS)}, got {name!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
+        _check_finite_tree(self.to_dict(), "")
+
+    # ---------------------------------------------------------- plain data
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dictionary (TOML/JSON friendly)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, tuple):
+                value = [copy.deepcopy(v) for v in value]
+            out[f.name] = copy.deepcopy(value)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Experiment:
+        """Build from :meth:`to_dict` output; unknown keys are refused."""
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"an experiment must be a table, got {type(data).__name__}")
+        allowed = [f.name for f in fields(cls)]
+        unknown = sorted(set(data) - set(allowed))
+        if unknown:
+            raise ConfigError(f"unknown keys {unknown}; valid top-level keys: {allowed}")
+        missing = [k for k in ("name", "arms", "topology", "controller", "trajectory")
+                   if k not in data]
+        if missing:
+            raise ConfigError(f"missing keys {missing}")
+        kwargs = dict(data)
+        if isinstance(kwargs.get("arms"), list):
+            kwargs["arms"] = tuple(kwargs["arms"])
+        if isinstance(kwargs.get("uncertainty"), list):
+            kwargs["uncertainty"] = tuple(kwargs["uncertainty"])
+        return cls(**kwargs)
+
+    def with_overrides(self, overrides: Sequence[str]) -> Experiment:
+        """A copy with ``key.path=value`` overrides applied (see :func:`apply_override`)."""
+        data = self.to_dict()
+        for item in overrides:
+            apply_override(data, item)
+        return Experiment.from_dict(data)
+
+
+def parse_value(text: str) -> Any:
+    """Parse an override value: JSON if it parses (numbers, lists, true), else a string."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def apply_override(data: dict[str, Any], item: str) -> None:
+    """Apply ``key.path=value`` to a nested experiment dictionary in place.
+
+    ``controller=NAME`` switches the law and keeps the gains ``kp``/``kv``
+    (other parameters belong to the old law and are dropped).
+
+    Raises:
+        ConfigError: Malformed override or unknown top-level key.
+    """
+    if "=" not in item:
+        raise ConfigError(f"--set expects key=value, got {item!r}")
+    key, raw = item.split("=", 1)
+    key = key.strip()
+    value = parse_value(raw.strip())
+    if not key:
+        raise ConfigError(f"--set expects key=value, got {item!r}")
+    parts = key.split(".")
+    top = parts[0]
+    allowed = [f.name for f in fields(Experiment)]
+    if top not in allowed:
+        raise ConfigError(f"--set {key}: unknown key {top!r}; valid top-level keys: {allowed}")
+    if parts == ["controller"]:
+        if value not in CONTROLLERS:
+            raise ConfigError(f"--set controller: must be one of {list(CONTROLLERS)}, got {value!r}")
+        old = data.get("controller", {})
+        data["controller"] = {"name": value, **{k: old[k] for k in ("kp", "kv") if k in old}}
+        return
+    node: Any = data
+    for p in parts[:-1]:
+        if isinstance(node, list):
+            try:
+                node = node[int(p)]
+            except (ValueError, IndexError) as exc:
+                raise ConfigError(f"--set {key}: no element {p!r}") from exc
+            continue
+        if p not in node or not isinstance(node[p], (dict, list)):
+            node[p] = {}
+        node = node[p]
+    last = parts[-1]
+    if isinstance(node, list):
+        try:
+            node[int(last)] = value
+        except (ValueError, IndexError) as exc:
+            raise ConfigError(f"--set {key}: no element {last!r}") from exc
+    else:
+        node[last] = value
+
+
+def _check_finite_tree(value: Any, path: str) -> None:
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{path or 'value'} must be finite, got {value}")
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            _check_finite_tree(v, f"{path}.{k}" if path else str(k))
+    elif isinstance(value, (list, tuple)):
+        for k, v in enumerate(value):
+            _check_finite_tree(v, f"{path}[{k}]")
