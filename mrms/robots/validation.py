@@ -1,23 +1,56 @@
 """Validation of untrusted URDF files before Pinocchio sees them.
 
-URDFs come from strangers, so mrms checks them itself. The work happens in
-three steps, and each one reports in the form
-``"<source>: <element>: <what is wrong> (<value>)"``:
+URDFs come from strangers, so mrms checks them itself, in three steps. Every
+message has the form ``"<source>: <element>: <what is wrong>, got <value>"``.
 
 1. :func:`read_urdf_bytes` and :func:`parse_urdf` refuse oversized, binary,
-   malformed and hostile XML. A raw-text pre-scan rejects every ``<!DOCTYPE``
-   and ``<!ENTITY`` (entity-expansion bombs, XXE, parameter entities,
-   external DTDs) and XInclude *before* any expansion can happen. The
-   document is then parsed with an expat parser whose DTD, entity and
+   malformed and hostile XML. A pre-scan of the raw text refuses every
+   ``<!DOCTYPE`` and ``<!ENTITY`` (entity-expansion bombs, XXE, parameter
+   entities, external DTDs) and XInclude *before* anything can be expanded.
+   The document is then parsed by an expat parser whose DTD, entity and
    external-reference handlers all refuse, so nothing is ever fetched from
    the file system or the network.
-2. :func:`validate_urdf_tree` checks the structure (one fixed-base serial
-   chain), the physics (masses, inertia tensors) and the mesh references (no
-   path may leave the allowed roots). It returns one :class:`Finding` per
-   problem; :func:`raise_for_errors` turns the first error into the matching
-   :mod:`mrms.errors` exception.
-3. :func:`check_model_masses` compares the model Pinocchio built against the
-   XML masses, to catch masses the parser dropped without raising.
+2. :func:`validate_urdf_tree` checks the structure (a fixed-base serial
+   chain), the physics (masses, inertia tensors), the shape sizes and the
+   mesh references (no path may leave the allowed roots). It returns one
+   :class:`Finding` per problem, and :func:`raise_for_errors` raises the
+   first error as the matching :mod:`mrms.errors` exception.
+3. :func:`check_model_masses` compares the model Pinocchio built with the XML
+   masses, to catch masses the parser dropped without raising.
+
+Policy for things real arm URDFs do. An ``<inertial>`` with mass 0 and an
+all-zero tensor is a massless frame, the same as having no ``<inertial>``
+(Panda, UR and Kinova mark their tool frames this way). A positive mass with
+an all-zero tensor is a point mass, which gets a warning (TALOS's
+force-torque sensor links). A branch is a warning only when at least two
+child joints lead to movable joints (gripper fingers); fixed side branches to
+frames do not count.
+
+Finding codes. Errors:
+
+* structure (:class:`~mrms.errors.URDFStructureError`): ``robot-name-missing``,
+  ``no-links``, ``link-name-missing``, ``duplicate-link``, ``joint-name-missing``,
+  ``duplicate-joint``, ``joint-type-missing``, ``joint-type-unsupported``
+  (floating, planar), ``joint-type-unknown``, ``joint-parent-missing``,
+  ``joint-child-missing``, ``link-multiple-parents``, ``several-roots``,
+  ``cycle``, ``no-movable-joint``, ``origin-malformed``, ``origin-nonfinite``,
+  ``axis-malformed``, ``axis-nonfinite``, ``axis-zero``, ``limit-missing``,
+  ``limit-incomplete``, ``limit-malformed``, ``limit-nonfinite``,
+  ``limit-negative``, ``limit-inverted``, ``geometry-malformed``,
+  ``mesh-filename-missing``;
+* physics (:class:`~mrms.errors.URDFPhysicsError`): ``inertial-duplicate``,
+  ``mass-missing``, ``mass-malformed``, ``mass-nonfinite``, ``mass-nonpositive``,
+  ``inertia-missing``, ``inertia-malformed``, ``inertia-nonfinite``,
+  ``inertia-not-pd``, ``inertia-triangle``, and from :func:`check_model_masses`
+  ``mass-zeroed``, ``mass-mismatch``, ``mass-total-mismatch`` (``origin-*``
+  inside an ``<inertial>`` are physics errors too);
+* ``mesh-escape`` (:class:`~mrms.errors.URDFSecurityError`) and
+  ``mesh-missing`` (:class:`~mrms.errors.MeshNotFoundError`);
+* ``root-not-robot`` (:class:`~mrms.errors.URDFSyntaxError`) and
+  ``internal-error`` (:class:`~mrms.errors.URDFError`, a bug in this module).
+
+Warnings: ``tree-branch``, ``massless-subtree``, ``inertia-point-mass``,
+``mass-unmapped``.
 
 What Pinocchio 4.1 (with urdfdom) does with bad input, as measured with
 ``pin.buildModelFromXML``:
@@ -26,11 +59,11 @@ What Pinocchio 4.1 (with urdfdom) does with bad input, as measured with
 * ``mass="-1"`` is accepted silently, and the negative mass is kept. A link
   merged through a fixed joint adds its mass to the parent body, so a -1 kg
   tool on a 1 kg link gives a body of 0 kg.
-* ``mass="nan"``, ``"inf"``, ``"abc"``, a missing ``<mass>`` and a non-finite
-  inertial ``<origin>`` all make urdfdom write
-  ``Could not parse inertial element for Link [l1]`` to stderr. It then drops
-  the whole ``<inertial>``, so the link silently becomes massless (0 kg). No
-  exception is raised.
+* ``mass="nan"``, ``"inf"``, ``"abc"``, ``"1.0 "`` (trailing space), a
+  missing ``<mass>`` and a non-finite inertial ``<origin>`` all make urdfdom
+  print ``Could not parse inertial element for Link [l1]`` to stderr. It then
+  drops the whole ``<inertial>``, so the link silently becomes massless
+  (0 kg). No exception is raised.
 * An ``<inertial>`` without ``<inertia>`` keeps its mass but has zero
   rotational inertia. Tensors that are not positive definite, or that break
   the triangle inequality, are accepted silently.
@@ -40,12 +73,13 @@ What Pinocchio 4.1 (with urdfdom) does with bad input, as measured with
   raises ``ValueError("Some components of min_effort are greater than
   max_effort")``.
 * A revolute or prismatic joint without ``<limit>``, a ``<limit>`` without
-  ``effort`` or ``velocity``, a robot without a name, and non-finite or
-  wrong-length joint origins and axes all raise
-  ``ValueError("The XML stream does not contain a valid URDF model.")``,
-  which does not say what is wrong. For that reason this module makes a
-  missing limit an error rather than a warning.
+  ``effort`` or ``velocity``, a robot without a name, a joint type with stray
+  whitespace, and non-finite or wrong-length origins, axes or box sizes all
+  raise ``ValueError("The XML stream does not contain a valid URDF model.")``,
+  which does not say what is wrong. That is why a missing limit is an error
+  here, not a warning.
 """
+
 from __future__ import annotations
 
 import logging
@@ -57,7 +91,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import TYPE_CHECKING, Literal, NoReturn
-from urllib.parse import unquote
 from xml.parsers import expat
 
 import numpy as np
@@ -112,9 +145,8 @@ _ENTITY_RE = re.compile(
     re.IGNORECASE,
 )
 _XINCLUDE_RE = re.compile(r"<\s{0,64}xi:include\b|www\.w3\.org/2001/xinclude", re.IGNORECASE)
-_SCHEME_RE = re.compile(r"^([A-Za-z][A-Za-z0-9+.-]*)://")
 
-Severity = Literal["error", "warning", "info"]
+_Severity = Literal["error", "warning", "info"]
 
 
 @dataclass(frozen=True)
@@ -132,7 +164,7 @@ class Finding:
             warnings and infos.
     """
 
-    severity: Severity
+    severity: _Severity
     code: str
     element: str
     message: str
@@ -902,10 +934,14 @@ def _mesh_candidates(
     base_dir: Path | None,
     package_dirs: Sequence[Path],
 ) -> tuple[list[Path], list[Path]]:
-    """Resolve a mesh reference to the candidate paths, all inside the allowed roots.
+    """Resolve a mesh reference to candidate paths, all inside the allowed roots.
 
-    Touches the file system only through :meth:`Path.resolve` (which follows
-    symlinks); no file is opened.
+    Mirrors Pinocchio's ``retrieveResourcePath``: ``package://`` (and
+    Gazebo's ``model://``) are looked up in each package directory,
+    ``file://`` is taken literally (no percent-decoding), and Pinocchio also
+    tries relative paths in every package directory, so all of those
+    candidates must stay inside the roots. Touches the file system only
+    through :meth:`Path.resolve` (which follows symlinks); no file is opened.
 
     Returns:
         ``(candidates, roots)``: the resolved candidates in search order (empty
@@ -913,30 +949,35 @@ def _mesh_candidates(
 
     Raises:
         URDFSecurityError: If a candidate leaves every allowed root, or the
-            reference uses a URL scheme other than ``package://`` and ``file://``.
+            reference is a URL other than ``package://``, ``model://`` and
+            ``file:///absolute/path``.
     """
     roots = _allowed_roots(base_dir, package_dirs)
-    scheme_match = _SCHEME_RE.match(filename)
-    scheme = scheme_match.group(1).lower() if scheme_match else ""
-    rest = filename[scheme_match.end():] if scheme_match else filename
-    if scheme == "file":
-        rest = unquote(rest)
-        rest = rest[len("localhost"):] if rest.startswith("localhost/") else rest
-    elif scheme and scheme != "package":
+    scheme, sep, rest = filename.partition("://")
+    if not sep:
+        scheme, rest = "", filename
+    scheme = scheme.lower()
+    if scheme and scheme not in ("package", "model", "file"):
         raise URDFSecurityError(
             f"{source}: {element}: mesh path {_q(filename)} uses the URL scheme {_q(scheme)}; only "
             "package://, file:// and plain paths are allowed (nothing is fetched from the network)"
         )
-    if scheme == "package":  # 'package:///pkg/x' (talos) means 'package://pkg/x'
+    if scheme == "file" and not rest.startswith("/"):
+        raise URDFSecurityError(
+            f"{source}: {element}: mesh path {_q(filename)} is a file:// URL without an absolute "
+            "path (file:///...); host names and paths relative to the working directory are refused"
+        )
+    anchors = ([Path(base_dir)] if base_dir is not None else []) + [Path(d) for d in package_dirs]
+    if scheme in ("package", "model"):  # 'package:///pkg/x' (TALOS) means 'package://pkg/x'
         raw = [Path(d) / rest.lstrip("/") for d in package_dirs]
     elif Path(rest).is_absolute():
         raw = [Path(rest)]
-    elif base_dir is not None:
-        raw = [Path(base_dir) / rest]
+    elif anchors:
+        raw = [anchor / rest for anchor in anchors]
     elif ".." in PurePosixPath(rest).parts:
         raise URDFSecurityError(
-            f"{source}: {element}: mesh path {_q(filename)} climbs with '..' but the URDF has no "
-            "base directory to anchor it; refused"
+            f"{source}: {element}: mesh path {_q(filename)} climbs with '..' but there is no base "
+            "or package directory to anchor it; refused"
         )
     else:
         raw = []
@@ -961,10 +1002,11 @@ def resolve_mesh_path(
     """Find the file that a URDF ``<mesh filename=...>`` refers to.
 
     ``package://pkg/rest`` is looked up as ``<dir>/pkg/rest`` in each package
-    directory in turn; relative paths are relative to ``base_dir``;
-    ``file://`` URLs and absolute paths are allowed only inside ``base_dir``
-    or a package directory. The containment check runs after symlinks are
-    followed.
+    directory in turn. Relative paths are looked up in ``base_dir`` first,
+    then in each package directory (where Pinocchio also looks for them).
+    ``file:///...`` URLs and absolute paths are allowed only inside
+    ``base_dir`` or a package directory. The containment check runs on every
+    candidate, after symlinks are followed.
 
     Args:
         filename: The ``filename`` attribute of the ``<mesh>``.
@@ -990,8 +1032,8 @@ def resolve_mesh_path(
     if not candidates:
         why = (
             "no package directories were given"
-            if filename.lower().startswith("package://")
-            else "the URDF has no base directory to resolve a relative path against"
+            if filename.lower().startswith(("package://", "model://"))
+            else "there is no base or package directory to resolve a relative path against"
         )
         raise MeshNotFoundError(f"{source}: {element}: mesh {_q(filename)} not found: {why}")
     searched = _names([str(c) for c in candidates], 300)
