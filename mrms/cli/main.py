@@ -2,18 +2,19 @@
 
 Every library error (:class:`mrms.MrmsError`) prints one line,
 ``mrms: error: <message>``, and exits with status 2; no traceback.
-Set ``MRMS_DEBUG=1`` to see tracebacks.
+Set ``MRMS_DEBUG=1`` to see tracebacks. Subcommands live in
+``mrms/cli/cmd_*.py`` modules, each with a ``register(subparsers)``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import importlib
 import logging
 import os
+import pkgutil
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 from mrms.errors import MrmsError
@@ -24,145 +25,6 @@ EXIT_ERROR = 2
 EXIT_INTERNAL = 70
 
 
-def _cmd_robots(args: argparse.Namespace) -> int:
-    from mrms.robots.loader import load_arm
-    from mrms.robots.registry import ARM_SPECS
-
-    rows = []
-    for name, spec in ARM_SPECS.items():
-        arm = load_arm(name)
-        rows.append({"name": name, "nq": arm.nq, "nv": arm.nv, "source": spec.source,
-                     "urdf": spec.urdf, "description": spec.description})
-    rows.append({"name": "chain-N", "nq": "N", "nv": "N", "source": "generated",
-                 "urdf": "", "description": "spatial N-link arm, N = 1..64 (chain-N-planar: planar)"})
-    if args.json:
-        print(json.dumps(rows, indent=2))
-        return 0
-    print(f"{'name':<16} {'nq':>3} {'nv':>3}  {'source':<19} description")
-    for r in rows:
-        print(f"{r['name']:<16} {r['nq']!s:>3} {r['nv']!s:>3}  {r['source']:<19} {r['description']}")
-    return 0
-
-
-def _arm_report(arm: Any) -> dict[str, Any]:
-    import numpy as np
-
-    model = arm.model
-    links = []
-    for i in range(1, model.njoints):
-        links.append({"body_of_joint": model.names[i], "mass_kg": float(model.inertias[i].mass)})
-    return {
-        "name": arm.name,
-        "source": arm.source,
-        "nq": arm.nq,
-        "nv": arm.nv,
-        "gravity_m_s2": float(np.linalg.norm(model.gravity.linear)),
-        "joints": [
-            {"name": j.name, "type": j.kind, "lower": j.lower, "upper": j.upper,
-             "velocity_limit": j.velocity_limit, "effort_limit": j.effort_limit}
-            for j in arm.joints
-        ],
-        "link_masses": links,
-        "total_mass_kg": arm.total_mass,
-        "home": arm.s_home.tolist(),
-        "home_source": arm.home_source,
-        "end_effector_frame": arm.ee_frame,
-        "findings": [
-            {"severity": f.severity, "code": f.code, "element": f.element, "message": f.message}
-            for f in arm.findings
-        ],
-    }
-
-
-def _cmd_inspect(args: argparse.Namespace) -> int:
-    from mrms.robots.loader import load_arm
-
-    arm = load_arm(args.arm, package_dirs=args.package_dir or None,
-                   lock_joints=args.lock or (), geometry=args.meshes)
-    rep = _arm_report(arm)
-    if args.json:
-        print(json.dumps(rep, indent=2, allow_nan=False, default=str).replace("Infinity", '"inf"'))
-        return 0
-    print(f"{rep['name']}  ({rep['source']})")
-    print(f"nq = {rep['nq']}, nv = {rep['nv']}, gravity = {rep['gravity_m_s2']:.4g} m/s², "
-          f"total mass = {rep['total_mass_kg']:.4g} kg")
-    print(f"home ({rep['home_source']}): {[round(x, 4) for x in rep['home']]}")
-    print(f"end-effector frame: {rep['end_effector_frame']}")
-    print("joints:")
-    print(f"  {'name':<28} {'type':<11} {'lower':>9} {'upper':>9} {'vel':>8} {'effort':>8}")
-    for j in rep["joints"]:
-        print(f"  {j['name']:<28} {j['type']:<11} {j['lower']:>9.4g} {j['upper']:>9.4g} "
-              f"{j['velocity_limit']:>8.4g} {j['effort_limit']:>8.4g}")
-    print("link masses (bodies moved by each joint, fixed children lumped):")
-    for link in rep["link_masses"]:
-        print(f"  {link['body_of_joint']:<28} {link['mass_kg']:.6g} kg")
-    print(f"validation findings: {len(rep['findings']) or 'none'}")
-    for f in rep["findings"]:
-        print(f"  [{f['severity']}] {f['code']}: {f['message']}")
-    return 0
-
-
-def _load_experiment(target: str) -> Any:
-    from mrms.scenarios.builtin import SCENARIOS, get_scenario
-
-    if target in SCENARIOS:
-        return get_scenario(target)
-    path = Path(target)
-    if path.suffix == ".toml" or path.is_file():
-        from mrms.scenarios.toml_io import load_experiment_file
-
-        return load_experiment_file(path)
-    return get_scenario(target)
-
-
-def _cmd_run(args: argparse.Namespace) -> int:
-    from mrms.errors import SimulationDiverged
-    from mrms.scenarios.build import build_simulator
-
-    exp = _load_experiment(args.scenario)
-    overrides = list(args.set or [])
-    if args.duration is not None:
-        overrides.append(f"sim.duration={args.duration}")
-    if args.dt is not None:
-        overrides.append(f"sim.dt={args.dt}")
-    if overrides:
-        exp = exp.with_overrides(overrides)
-    sim = build_simulator(exp, progress=None if not args.quiet else False)
-    out = Path(args.out) if args.out else None
-    try:
-        result = sim.run()
-    except SimulationDiverged as exc:
-        if out is not None and exc.result is not None:
-            exc.result.save(out)
-            print(f"partial result (flagged diverged) written to {out}", file=sys.stderr)
-        raise
-    summary = result.summary()
-    if out is not None:
-        result.save(out)
-    _print_summary(summary, out)
-    return 0
-
-
-def _print_summary(s: dict[str, Any], out: Path | None) -> None:
-    print(f"scenario {s['scenario']}: controller {s['controller']}, {s['n_followers']} followers, "
-          f"{s['dof']} joints, {s['duration_s']:.3g} s at dt = {s['dt_s']} s ({s['integrator']})")
-    if s.get("learning_rate_reading"):
-        print(f"  learning rate: {s['learning_rate_reading']}")
-    print(f"  ‖𝔼‖ over the second half: RMS {s['sync_error_rms_window']:.4g}, "
-          f"max {s['sync_error_max_window']:.4g}, L2 {s['sync_error_l2_window']:.4g}")
-    print(f"  wall time {s['wall_time_s']:.2f} s, diverged: {s['diverged']}")
-    if out is not None:
-        print(f"  wrote {out / 'result.npz'} and {out / 'summary.json'}")
-
-
-def _cmd_scenarios(args: argparse.Namespace) -> int:
-    from mrms.scenarios.builtin import SCENARIOS
-
-    for name, exp in SCENARIOS.items():
-        print(f"{name:<18} {exp.description}")
-    return 0
-
-
 def _parser() -> argparse.ArgumentParser:
     from mrms import __version__
 
@@ -171,32 +33,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"mrms {__version__}")
     p.add_argument("-v", "--verbose", action="store_true", help="log diagnostics to stderr")
     sub = p.add_subparsers(dest="command", required=True)
-
-    r = sub.add_parser("robots", help="list the built-in arms")
-    r.add_argument("--json", action="store_true", help="machine-readable output")
-    r.set_defaults(func=_cmd_robots)
-
-    i = sub.add_parser("inspect", help="joints, masses and validation findings of an arm")
-    i.add_argument("arm", help="built-in name, chain-N, or a URDF path")
-    i.add_argument("--package-dir", action="append", help="folder for package:// meshes")
-    i.add_argument("--lock", action="append", help="joint to lock (repeatable)")
-    i.add_argument("--meshes", action="store_true", help="also load and check the meshes")
-    i.add_argument("--json", action="store_true", help="machine-readable output")
-    i.set_defaults(func=_cmd_inspect)
-
-    run = sub.add_parser("run", help="run a scenario or experiment file")
-    run.add_argument("scenario", help="built-in scenario name (see `mrms scenarios`) or a .toml file")
-    run.add_argument("--out", help="folder for result.npz and summary.json")
-    run.add_argument("--duration", type=float, help="simulated time [s]")
-    run.add_argument("--dt", type=float, help="integration step [s]")
-    run.add_argument("--set", action="append", metavar="KEY=VALUE",
-                     help="override a setting, e.g. controller.kp=3 or controller=oracle")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
-    run.set_defaults(func=_cmd_run)
-
-    s = sub.add_parser("scenarios", help="list the built-in scenarios")
-    s.set_defaults(func=_cmd_scenarios)
+    for module in _command_modules():
+        module.register(sub)
     return p
+
+
+def _command_modules() -> list[Any]:
+    """Every ``mrms.cli.cmd_*`` module, in their ``ORDER``; each has ``register(sub)``."""
+    import mrms.cli as pkg
+
+    mods = [importlib.import_module(f"mrms.cli.{info.name}")
+            for info in pkgutil.iter_modules(pkg.__path__) if info.name.startswith("cmd_")]
+    return sorted(mods, key=lambda m: (getattr(m, "ORDER", 100), m.__name__))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
