@@ -61,6 +61,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"mrms: error: {exc}", file=sys.stderr)
         return EXIT_ERROR
+    except BrokenPipeError:  # e.g. `mrms robots | head`
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        return 0
     except KeyboardInterrupt:
         print("mrms: interrupted", file=sys.stderr)
         return 130

@@ -52,6 +52,10 @@ class Simulator:
         leader: Leader tracking settings.
         initial: Follower initial conditions.
         metadata: Extra entries for the result's metadata (scenario name...).
+        observer: Optional callable ``observer(t, q)`` called at every
+            recorded sample with the time [s] and all configurations
+            ``(n+1, nq)`` (leader first), e.g. a live viewer; it must not
+            modify ``q``.
     """
 
     def __init__(
@@ -64,8 +68,10 @@ class Simulator:
         leader: LeaderConfig | None = None,
         initial: InitialConditions | None = None,
         metadata: Mapping[str, Any] | None = None,
+        observer: Any = None,
     ) -> None:
         self.team = team
+        self.observer = observer
         self.controller = controller
         self.trajectory = trajectory
         self.sim = sim or SimConfig()
@@ -180,6 +186,8 @@ class Simulator:
                 if k % every == 0:
                     rec.record(t, st.q_leader, st.v_leader, Q, V, self._tau_l, self._tau, st, self._qd, al1,
                                self.controller.leader_acceleration_estimate(st, ad), ad)
+                    if self.observer is not None:
+                        self.observer(t, rec.q[rec.k - 1])
                 bad = _check(ql, vl, Q, V, arm, cfg.divergence_bound)
                 if bad is not None:
                     diverged = self._diverged(t, bad)
