@@ -602,7 +602,8 @@ def _check_joints(root: ET.Element, links: list[str], report: _Report) -> list[_
             end_el = joint_el.find(role)
             link = (end_el.get("link") or "") if end_el is not None else ""
             if not link:
-                report.structure(f"joint-{role}-missing", element, f"no <{role} link=...>")
+                report.structure(f"joint-{role}-missing", element,
+                                 f"the joint has no <{role} link=...>")
             elif link not in link_set:
                 report.structure(f"joint-{role}-missing", element,
                                  f"{role} link {_q(link)} does not exist; links: {_names(links)}")
@@ -926,6 +927,16 @@ def _allowed_roots(base_dir: Path | None, package_dirs: Sequence[Path]) -> list[
     return roots
 
 
+def _climbs_out(relative: str) -> bool:
+    """Whether a relative path climbs above its starting folder at some point."""
+    depth = 0
+    for part in PurePosixPath(relative.lstrip("/")).parts:
+        depth += -1 if part == ".." else 0 if part == "." else 1
+        if depth < 0:
+            return True
+    return False
+
+
 def _mesh_candidates(
     filename: str,
     *,
@@ -967,23 +978,32 @@ def _mesh_candidates(
             f"{source}: {element}: mesh path {_q(filename)} is a file:// URL without an absolute "
             "path (file:///...); host names and paths relative to the working directory are refused"
         )
-    anchors = ([Path(base_dir)] if base_dir is not None else []) + [Path(d) for d in package_dirs]
+    if scheme in ("package", "model") and _climbs_out(rest):
+        raise URDFSecurityError(
+            f"{source}: {element}: mesh path {_q(filename)} leaves the allowed package roots "
+            f"{_names([str(r) for r in roots], 300)} (it climbs above the package folder)"
+        )
+    # (path, strict): a strict candidate must stay inside the roots; a lenient one (a relative
+    # path tried in a package directory) only matters if it exists, as Pinocchio skips it if not.
+    raw: list[tuple[Path, bool]] = []
     if scheme in ("package", "model"):  # 'package:///pkg/x' (TALOS) means 'package://pkg/x'
-        raw = [Path(d) / rest.lstrip("/") for d in package_dirs]
+        raw = [(Path(d) / rest.lstrip("/"), True) for d in package_dirs]
     elif Path(rest).is_absolute():
-        raw = [Path(rest)]
-    elif anchors:
-        raw = [anchor / rest for anchor in anchors]
+        raw = [(Path(rest), True)]
+    elif base_dir is not None or package_dirs:
+        raw = [(Path(base_dir) / rest, True)] if base_dir is not None else []
+        raw += [(Path(d) / rest, base_dir is None) for d in package_dirs]
     elif ".." in PurePosixPath(rest).parts:
         raise URDFSecurityError(
             f"{source}: {element}: mesh path {_q(filename)} climbs with '..' but there is no base "
             "or package directory to anchor it; refused"
         )
-    else:
-        raw = []
-    candidates = [path.resolve() for path in raw]
-    for resolved in candidates:
-        if not any(resolved == r or resolved.is_relative_to(r) for r in roots):
+    candidates: list[Path] = []
+    for path, strict in raw:
+        resolved = path.resolve()
+        if any(resolved == r or resolved.is_relative_to(r) for r in roots):
+            candidates.append(resolved)
+        elif strict or resolved.exists():
             raise URDFSecurityError(
                 f"{source}: {element}: mesh path {_q(filename)} leaves the allowed package roots "
                 f"{_names([str(r) for r in roots], 300)}"
@@ -1137,11 +1157,11 @@ def _compare_masses(model: pin.Model, root: ET.Element, report: _Report) -> None
 
     xml = _xml_masses(root)
     body_links: dict[int, list[str]] = defaultdict(list)
+    mapped: set[str] = set()
     for frame in model.frames:
-        if frame.type == pin.FrameType.BODY and frame.name in xml:
-            if all(frame.name not in names for names in body_links.values()):
-                body_links[int(frame.parentJoint)].append(frame.name)
-    mapped = {name for names in body_links.values() for name in names}
+        if frame.type == pin.FrameType.BODY and frame.name in xml and frame.name not in mapped:
+            body_links[int(frame.parentJoint)].append(frame.name)
+            mapped.add(frame.name)
     for joint_id, names in sorted(body_links.items()):
         body_mass = float(model.inertias[joint_id].mass)
         body = f"body of joint {_q(model.names[joint_id])}"

@@ -1,0 +1,5 @@
+<?xml version="1.0"?>
+<!DOCTYPE robot SYSTEM "http://example.invalid/robot.dtd">
+<robot name="dtd">
+  <link name="base_link"/>
+</robot>
