@@ -1,8 +1,8 @@
 """Shared pieces of the consensus laws: gains, the τ3 solve, nominal RNEA.
 
 ``tau3`` of (37)–(39) solves ``H T = b ⊗ â_l − Kp E_p − Kv E_v`` over
-followers, column by column over joints. ``centralized`` uses the cached LU
-factorization of H (factorized once); ``distributed`` runs Jacobi sweeps in
+followers, column by column over joints. ``centralized`` factorizes H once
+(cached LU) and applies the inverse formed from it; ``distributed`` runs Jacobi sweeps in
 which each follower combines only its in-neighbours' τ3 (eq. (46)).
 """
 
@@ -68,7 +68,16 @@ class ConsensusSolver:
         self.sweeps = sweeps
         self.topology = topo
         n, m = team.n_followers, team.nv
-        self._lu = topo.H_lu() if mode == "centralized" else None
+        # Centralized: H is factorized once and its (n, n) inverse formed from the
+        # factors, so a step costs one small matmul. LAPACK's getrs on a 5x5 system
+        # is threaded in OpenBLAS and took ~1 ms per call on a loaded 2-core machine
+        # (15x the whole rest of an oracle step); a matmul of this size is not.
+        if mode == "centralized":
+            import scipy.linalg
+
+            self._h_inv: FloatArray | None = scipy.linalg.lu_solve(topo.H_lu(), np.eye(n))
+        else:
+            self._h_inv = None
         follower_edges = [(j, i, w) for (j, i, w) in topo.edges if j != 0]
         self._senders = np.array([j - 1 for j, _, _ in follower_edges], dtype=np.intp)
         self._receivers = np.array([i - 1 for _, i, _ in follower_edges], dtype=np.intp)
@@ -83,10 +92,8 @@ class ConsensusSolver:
 
     def solve(self, rhs: FloatArray, out: FloatArray) -> FloatArray:
         """Write the solution of ``H T = rhs`` (``(n, m)``) into ``out``."""
-        if self._lu is not None:
-            import scipy.linalg
-
-            out[:] = scipy.linalg.lu_solve(self._lu, rhs, check_finite=False)
+        if self._h_inv is not None:
+            np.matmul(self._h_inv, rhs, out=out)
             return out
         # Jacobi (46): τ3_i = (d_i + b_i)^-1 (Σ_j a_ij τ3_j + r_i), messages along edges.
         t = self._tau3
@@ -122,6 +129,6 @@ class NominalDynamics:
         """Write RNEA of every follower's nominal model into ``out`` (n, m)."""
         import pinocchio as pin
 
-        for i, (model, data) in enumerate(zip(self.models, self.datas)):
+        for i, (model, data) in enumerate(zip(self.models, self.datas, strict=True)):
             out[i] = pin.rnea(model, data, q[i], v[i], a[i])
         return out
