@@ -62,8 +62,9 @@ class NeuroSyncConfig:
         gamma_l: Γl of the leader estimator; paper: 20.
         rate: ``"inverse"`` (rate 1/Γ, the paper read literally) or
             ``"direct"`` (rate Γ).
-        q_p: Q's position block (Q = diag(q_p I, q_v I)).
-        q_v: Q's velocity block.
+        q_p: Q's position block (Q = diag(q_p I, q_v I)); default 5 as in the
+            paper's Example 1 (Q = 5 I).
+        q_v: Q's velocity block (default 5).
         m_theta_f: Projection radius M_θ of each follower's weights.
         m_theta_l: Projection radius of the leader estimator's weights.
         nn_input: ``"error"`` (paper: [e_p, e_v]), ``"state"`` ([s, q̇]) or ``"both"``.
@@ -81,8 +82,8 @@ class NeuroSyncConfig:
     gamma_f: float = 20.0
     gamma_l: float = 20.0
     rate: str = "direct"
-    q_p: float = 1.0
-    q_v: float = 1.0
+    q_p: float = 5.0
+    q_v: float = 5.0
     m_theta_f: float = 100.0
     m_theta_l: float = 100.0
     nn_input: str = "error"
