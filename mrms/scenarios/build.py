@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -12,7 +13,7 @@ from mrms.errors import ConfigError
 from mrms.scenarios.experiment import Experiment
 
 __all__ = ["build_controller", "build_simulator", "build_team", "build_topology",
-           "build_trajectory", "run_experiment"]
+           "build_trajectory", "load_arm_spec", "run_experiment"]
 
 
 def _kwargs(cls: type, data: Mapping[str, Any], key: str, skip: tuple[str, ...] = ()) -> dict[str, Any]:
@@ -104,18 +105,28 @@ def build_controller(spec: Mapping[str, Any]) -> Controller:
     return classes[name](**spec)
 
 
+def load_arm_spec(spec: str | Mapping[str, Any]) -> Any:
+    """An :class:`Arm` from an ``arms`` entry: a name/path or a table of load_arm arguments."""
+    from mrms.robots.loader import load_arm
+
+    if isinstance(spec, str):
+        return load_arm(spec)
+    kwargs = dict(spec)
+    return load_arm(kwargs.pop("urdf"), **kwargs)
+
+
 def build_team(exp: Experiment) -> Any:
     """Arms, plants and topology of ``exp``."""
     from mrms.plant.uncertainty import uncertainty_from_dict
-    from mrms.robots.loader import load_arm
     from mrms.team.team import Team
 
     cache: dict[str, Any] = {}
 
-    def arm(name: str) -> Any:
-        if name not in cache:
-            cache[name] = load_arm(name)
-        return cache[name]
+    def arm(spec: Any) -> Any:
+        key = json.dumps(spec, sort_keys=True)
+        if key not in cache:
+            cache[key] = load_arm_spec(spec)
+        return cache[key]
 
     topology = build_topology(exp.topology)
     unc = [uncertainty_from_dict(u, key=f"uncertainty[{k}]") for k, u in enumerate(exp.uncertainty)]
@@ -129,7 +140,7 @@ def build_simulator(exp: Experiment, *, progress: bool | None = None) -> Any:
     from mrms.sim.config import InitialConditions, LeaderConfig, SimConfig
     from mrms.sim.simulator import Simulator
 
-    sim = SimConfig(**_kwargs(SimConfig, exp.sim, "sim"), progress=progress)
+    sim = SimConfig(**{**_kwargs(SimConfig, exp.sim, "sim"), "progress": progress})
     leader = LeaderConfig(**_kwargs(LeaderConfig, exp.leader, "leader"))
     initial = InitialConditions(**_kwargs(InitialConditions, exp.initial, "initial"))
     team = build_team(exp)

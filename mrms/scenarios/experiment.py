@@ -18,10 +18,13 @@ from typing import Any
 
 from mrms.errors import ConfigError
 
-__all__ = ["CONTROLLERS", "Experiment", "apply_override", "parse_value"]
+__all__ = ["ARM_KEYS", "CONTROLLERS", "Experiment", "apply_override", "parse_value"]
 
 #: Controller names accepted by ``controller.name``.
 CONTROLLERS: tuple[str, ...] = ("neuro", "pd", "conventional", "oracle")
+#: Keys of an arm table in ``arms`` / ``leader_arm`` (arguments of :func:`mrms.load_arm`).
+ARM_KEYS: tuple[str, ...] = ("urdf", "package_dirs", "lock_joints", "srdf", "home", "gravity",
+                             "name")
 
 
 @dataclass(frozen=True)
@@ -30,8 +33,10 @@ class Experiment:
 
     Attributes:
         name: Scenario name (recorded as ``scenario`` in the results).
-        arms: Follower arm names or URDF paths, cycled over the followers.
-        leader_arm: The leader's arm (default: the first of ``arms``).
+        arms: Follower arms, cycled over the followers: built-in names, URDF
+            paths, or tables ``{"urdf": PATH_OR_NAME, "package_dirs": [...],
+            "lock_joints": [...], ...}`` with the keys :data:`ARM_KEYS`.
+        leader_arm: The leader's arm, same forms (default: the first of ``arms``).
         topology: ``{"preset": NAME}``, ``{"generator": KIND, "n": N, ...}``
             or ``{"n_followers": N, "edges": [[j, i, w], ...]}``.
         uncertainty: Follower uncertainty models as tables with a ``kind``.
@@ -62,12 +67,17 @@ class Experiment:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
             raise ConfigError(f"name must be a string, got {self.name!r}")
+        if not isinstance(self.description, str):
+            raise ConfigError(f"description must be a string, got {self.description!r}")
         arms = self.arms
-        if isinstance(arms, str):
+        if isinstance(arms, (str, Mapping)):
             arms = (arms,)
-        if not isinstance(arms, Sequence) or not arms or not all(isinstance(a, str) for a in arms):
+        if not isinstance(arms, Sequence) or not arms:
             raise ConfigError(f"arms must be a non-empty list of arm names or paths, got {arms!r}")
-        object.__setattr__(self, "arms", tuple(arms))
+        object.__setattr__(self, "arms", tuple(_check_arm(a, f"arms[{k}]")
+                                               for k, a in enumerate(arms)))
+        if self.leader_arm != "":
+            object.__setattr__(self, "leader_arm", _check_arm(self.leader_arm, "leader_arm"))
         for key in ("topology", "controller", "trajectory", "sim", "leader", "initial"):
             if not isinstance(getattr(self, key), Mapping):
                 raise ConfigError(f"{key} must be a table, got {getattr(self, key)!r}")
@@ -179,6 +189,38 @@ def apply_override(data: dict[str, Any], item: str) -> None:
             raise ConfigError(f"--set {key}: no element {last!r}") from exc
     else:
         node[last] = value
+
+
+def _check_arm(arm: Any, key: str) -> Any:
+    """A copy of one ``arms`` entry: a non-empty string or a table of :data:`ARM_KEYS`."""
+    if isinstance(arm, str):
+        if not arm:
+            raise ConfigError(f"{key} must not be empty")
+        return arm
+    if not isinstance(arm, Mapping):
+        raise ConfigError(f"{key} must be an arm name, a URDF path or a table with 'urdf', "
+                          f"got {arm!r}")
+    unknown = sorted(set(arm) - set(ARM_KEYS))
+    if unknown:
+        raise ConfigError(f"{key}: unknown keys {unknown}; valid: {list(ARM_KEYS)}")
+    if not isinstance(arm.get("urdf"), str) or not arm["urdf"]:
+        raise ConfigError(f"{key}.urdf must be a URDF path or built-in name, got "
+                          f"{arm.get('urdf')!r}")
+    for k in ("package_dirs", "lock_joints"):
+        v = arm.get(k, [])
+        if isinstance(v, str) or not isinstance(v, Sequence) or not all(
+                isinstance(x, str) for x in v):
+            raise ConfigError(f"{key}.{k} must be a list of strings, got {v!r}")
+    for k in ("srdf", "name"):
+        if k in arm and not isinstance(arm[k], str):
+            raise ConfigError(f"{key}.{k} must be a string, got {arm[k]!r}")
+    if "gravity" in arm and (isinstance(arm["gravity"], bool)
+                             or not isinstance(arm["gravity"], (int, float))):
+        raise ConfigError(f"{key}.gravity must be a number [m/s²], got {arm['gravity']!r}")
+    if "home" in arm and not isinstance(arm["home"], (Sequence, Mapping)):
+        raise ConfigError(f"{key}.home must be a list of joint values or a table "
+                          f"joint -> value, got {arm['home']!r}")
+    return copy.deepcopy(dict(arm))
 
 
 def _check_finite_tree(value: Any, path: str) -> None:
