@@ -32,6 +32,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["Arm", "JointInfo"]
 
 FloatArray = NDArray[np.float64]
+IndexArray = NDArray[np.intp]
 
 
 @dataclass(frozen=True)
@@ -150,7 +151,7 @@ class Arm:
         return self.to_coordinates(self.q_home)
 
     # --------------------------------------------------------- index helpers
-    def _index(self) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]:
+    def _index(self) -> tuple[IndexArray, IndexArray, IndexArray, IndexArray]:
         """(simple_q, simple_v, cont_q, cont_v) index arrays, cached."""
         cached = self._geometry_cache.get("_index")
         if cached is None:
@@ -202,7 +203,9 @@ class Arm:
             q[..., cq + 1] = np.sin(s[..., cv])
         return q
 
-    def difference(self, q0: FloatArray, q1: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    def difference(
+        self, q0: FloatArray, q1: FloatArray, out: FloatArray | None = None
+    ) -> FloatArray:
         """Tangent vector from ``q0`` to ``q1`` (batched ``pinocchio.difference``).
 
         Args:
@@ -215,7 +218,9 @@ class Arm:
             angle difference in ``(-pi, pi]``.
         """
         sq, sv, cq, cv = self._index()
-        shape = np.broadcast_shapes(np.shape(q0), np.shape(q1))[:-1] + (self.nv,)
+        q0 = np.asarray(q0, dtype=float)
+        q1 = np.asarray(q1, dtype=float)
+        shape = np.broadcast_shapes(q0.shape, q1.shape)[:-1] + (self.nv,)
         if out is None:
             out = np.empty(shape)
         out[..., sv] = q1[..., sq] - q0[..., sq]
@@ -229,16 +234,21 @@ class Arm:
         """Configuration reached from ``q`` by the tangent step ``v``.
 
         Batched ``pinocchio.integrate``: ``q`` has shape ``(..., nq)``, ``v``
-        shape ``(..., nv)``. ``out`` may alias ``q``.
+        shape ``(..., nv)``; the leading dimensions broadcast (one ``q``
+        against a batch of steps or the reverse). ``out`` may alias ``q``.
         """
         sq, sv, cq, cv = self._index()
+        v = np.asarray(v, dtype=float)
+        q_in = np.asarray(q, dtype=float)
+        shape = np.broadcast_shapes(q_in.shape[:-1], v.shape[:-1]) + (self.nq,)
         if out is None:
-            out = np.array(q, dtype=float, copy=True)
-        elif out is not q:
-            out[...] = q
+            out = np.empty(shape)
+        # Read the continuous joints' (cos, sin) before ``out`` (maybe ``q``) is written.
+        c, s = q_in[..., cq].copy(), q_in[..., cq + 1].copy()
+        if out is not q:
+            out[...] = q_in
         out[..., sq] += v[..., sv]
         if cq.size:
-            c, s = q[..., cq].copy(), q[..., cq + 1].copy()
             dc, ds = np.cos(v[..., cv]), np.sin(v[..., cv])
             nc = c * dc - s * ds
             ns = s * dc + c * ds

@@ -97,7 +97,8 @@ def load_arm(
             urdf_path.read_bytes() if urdf_path.is_file() else _missing_builtin(key, urdf_path),
             source=str(urdf_path), base_dir=urdf_path.parent, package_dirs=pkg + extra_pkg,
             lock=tuple(spec.lock_joints) + tuple(lock_joints), srdf_path=srdf_path,
-            home_states=spec.home_states, registry_home=spec.home, home=home,
+            home_states=spec.home_states if srdf is None else (),
+            registry_home=spec.home, registry_lock=spec.lock_joints, home=home,
             gravity=gravity if gravity is not None else spec.gravity,
             name=name or spec.name, ee_frame=spec.ee_frame, geometry=geometry,
         )
@@ -148,6 +149,7 @@ def _load(
     name: str,
     ee_frame: str,
     geometry: bool,
+    registry_lock: tuple[str, ...] = (),
 ) -> Arm:
     import pinocchio as pin
 
@@ -178,15 +180,27 @@ def _load(
             _apply_state(full, q_ref, srdf_states[state])
             srdf_used = state
             break
+    if not srdf_used and registry_home is not None:
+        # The registry's home lists the joints left after the registry's own locks;
+        # applied by name, so joints the caller locks on top stay at their home value.
+        movable = [full.names[i] for i in range(1, full.njoints)
+                   if full.names[i] not in registry_lock]
+        if len(movable) != len(registry_home):
+            raise ConfigError(f"{source}: the registry home has {len(registry_home)} values for "
+                              f"the {len(movable)} joints {movable}")
+        values = {n: [float(x)] for n, x in zip(movable, registry_home, strict=True)}
+        _apply_state(full, q_ref, values)
 
-    lock_ids = []
+    lock_ids: list[int] = []
     for joint in lock:
         if not full.existJointName(joint):
             movable = [full.names[i] for i in range(1, full.njoints)]
             raise ConfigError(
                 f"{source}: cannot lock joint {joint!r}: no such joint; joints are {movable}"
             )
-        lock_ids.append(full.getJointId(joint))
+        jid = full.getJointId(joint)
+        if jid not in lock_ids:  # naming a joint twice (e.g. one the registry locks) is harmless
+            lock_ids.append(jid)
     model = _reduce(full, lock_ids, q_ref) if lock_ids else full
     if gravity is not None:
         model.gravity.linear = full.gravity.linear.copy()
@@ -196,9 +210,16 @@ def _load(
         raise URDFStructureError(f"{source}: no movable joint left after locking {list(lock)}")
 
     kept_q = _kept_reference(full, model, q_ref)
+    if srdf_used:
+        default_origin: str | None = f"SRDF state {srdf_used!r}"
+    elif registry_home is not None:
+        default_origin = "registry"
+    else:
+        default_origin = None
     q_home, home_source = _choose_home(
-        model, joints, source=source, home=home, registry_home=registry_home,
-        srdf_q=kept_q if srdf_used else None, srdf_name=srdf_used, findings=findings,
+        joints, model.nq, source=source, home=home,
+        default_q=kept_q if default_origin else None, default_origin=default_origin or "",
+        findings=findings,
     )
 
     if not ee_frame or not model.existFrame(ee_frame):
@@ -323,55 +344,81 @@ def _kept_reference(full: Any, model: Any, q_ref: np.ndarray) -> np.ndarray:
 
 
 def _choose_home(
-    model: Any,
     joints: tuple[JointInfo, ...],
+    nq: int,
     *,
     source: str,
     home: Sequence[float] | Mapping[str, float] | None,
-    registry_home: tuple[float, ...] | None,
-    srdf_q: np.ndarray | None,
-    srdf_name: str,
+    default_q: np.ndarray | None,
+    default_origin: str,
     findings: list[Any],
 ) -> tuple[np.ndarray, str]:
+    """The home configuration and where it came from.
+
+    Without ``home``, the default is ``default_q`` (an SRDF state or the
+    registry's home, applied before locking) with out-of-range angles wrapped
+    by whole turns or else moved to the middle of the limits, or the middle of
+    the limits. A ``home`` sequence replaces it; a mapping overrides the named
+    joints of the default.
+    """
     nv = len(joints)
     names = [j.name for j in joints]
 
-    def coords_of_q(q: np.ndarray) -> np.ndarray:
-        s = np.empty(nv)
-        for k, j in enumerate(joints):
-            if j.kind == "continuous":
-                s[k] = math.atan2(q[j.idx_q + 1], q[j.idx_q])
-            else:
-                s[k] = q[j.idx_q]
-        return s
+    if home is None:
+        s, origin = _default_home(joints, source, default_q, default_origin, findings)
+        return _q_of(joints, nq, s), origin
 
-    if home is not None:
-        if isinstance(home, Mapping):
-            unknown = sorted(set(home) - set(names))
-            if unknown:
-                raise ConfigError(f"home: unknown joints {unknown}; the arm's joints are {names}")
-            s = coords_of_q(_kept_neutral(model))
-            s = np.array([float(home.get(n, s[k])) for k, n in enumerate(names)])
-        else:
-            s = np.asarray(home, dtype=float)
-            if s.shape != (nv,):
-                raise ConfigError(f"home must have {nv} values (one per joint {names}), "
-                                  f"got shape {s.shape}")
-        bad = [names[k] for k in range(nv) if not _inside(joints[k], s[k], margin=0.0)]
-        if bad or not np.all(np.isfinite(s)):
-            raise ConfigError(f"home: joints {bad} are outside their position limits "
-                              f"{[(joints[names.index(b)].lower, joints[names.index(b)].upper) for b in bad]}")
-        return _q_of(joints, model.nq, s), "user"
-
-    if srdf_q is not None:
-        s, origin = coords_of_q(srdf_q), f"SRDF state {srdf_name!r}"
-    elif registry_home is not None:
-        s, origin = np.asarray(registry_home, dtype=float), "registry"
+    if isinstance(home, Mapping):
+        unknown = sorted(set(home) - set(names))
+        if unknown:
+            raise ConfigError(f"home: unknown joints {unknown}; the arm's joints are {names}")
+        scratch: list[Any] = []
+        s, _ = _default_home(joints, source, default_q, default_origin, scratch)
+        # Keep the default's findings only for the joints the mapping leaves alone.
+        findings.extend(f for f in scratch if f.element not in {f"joint {n!r}" for n in home})
+        for k, n in enumerate(names):
+            if n in home:
+                s[k] = _home_number(home[n], n)
     else:
-        s = np.array([_midpoint(j) for j in joints])
-        return _q_of(joints, model.nq, s), "middle of the limits"
-    if s.shape != (nv,):
-        raise ConfigError(f"{source}: home from {origin} has {s.size} values, expected {nv}")
+        if isinstance(home, (str, bytes)) or not isinstance(home, Sequence | np.ndarray):
+            raise ConfigError(f"home must be {nv} numbers (one per joint {names}) or a mapping "
+                              f"joint name -> value, got {home!r}")
+        s = np.array([_home_number(x, names[k] if k < nv else str(k))
+                      for k, x in enumerate(home)], dtype=float)
+        if s.shape != (nv,):
+            raise ConfigError(f"home must have {nv} values (one per joint {names}), "
+                              f"got shape {s.shape}")
+    bad = [k for k in range(nv) if not _inside(joints[k], s[k], margin=0.0)]
+    if bad:
+        raise ConfigError(
+            f"home: joints {[names[k] for k in bad]} are outside their position limits "
+            f"{[(joints[k].lower, joints[k].upper) for k in bad]}, got {[float(s[k]) for k in bad]}"
+        )
+    return _q_of(joints, nq, s), "user"
+
+
+def _home_number(value: Any, joint: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ConfigError(f"home: the value for joint {joint!r} must be a number [rad or m], "
+                          f"got {value!r}")
+    return float(value)
+
+
+def _default_home(
+    joints: tuple[JointInfo, ...],
+    source: str,
+    default_q: np.ndarray | None,
+    origin: str,
+    findings: list[Any],
+) -> tuple[np.ndarray, str]:
+    if default_q is None:
+        return np.array([_midpoint(j) for j in joints]), "middle of the limits"
+    s = np.empty(len(joints))
+    for k, j in enumerate(joints):
+        if j.kind == "continuous":
+            s[k] = math.atan2(default_q[j.idx_q + 1], default_q[j.idx_q])
+        else:
+            s[k] = default_q[j.idx_q]
     fixed = []
     for k, j in enumerate(joints):
         if _inside(j, s[k], HOME_MARGIN):
@@ -395,13 +442,7 @@ def _choose_home(
             fixed.append(j.name)
     if fixed:
         origin += f" (joints {fixed} moved to the middle of their limits)"
-    return _q_of(joints, model.nq, s), origin
-
-
-def _kept_neutral(model: Any) -> np.ndarray:
-    import pinocchio as pin
-
-    return pin.neutral(model)
+    return s, origin
 
 
 def _inside(j: JointInfo, value: float, margin: float) -> bool:
