@@ -24,9 +24,30 @@ FloatArray = NDArray[np.float64]
 MODES: tuple[str, ...] = ("centralized", "distributed")
 
 
+def check_gain(name: str, value: Any) -> FloatArray:
+    """A gain (number or nested list of numbers), finite and > 0, as a float array.
+
+    Raises:
+        ConfigError: Booleans, strings or other non-numbers, non-finite or
+            non-positive entries; the message names ``controller.<name>``.
+    """
+    try:
+        raw = np.asarray(value)
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(
+            f"controller.{name} must be a number or a list of numbers, got {value!r}"
+        ) from exc
+    if raw.dtype.kind not in "iuf" or arr.size == 0:
+        raise ConfigError(f"controller.{name} must be a number or a list of numbers, got {value!r}")
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ConfigError(f"controller.{name} must be > 0 and finite, got {value!r}")
+    return arr
+
+
 def gain_array(name: str, value: Any, n: int, m: int) -> FloatArray:
     """A gain given as a number, ``(m,)`` per joint or ``(n, m)``, as ``(n, m)``."""
-    arr = np.asarray(value, dtype=float)
+    arr = check_gain(name, value)
     try:
         out = np.broadcast_to(arr, (n, m)).copy()
     except ValueError as exc:

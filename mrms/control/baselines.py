@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from mrms.control._feedback import ConsensusSolver, NominalDynamics, gain_array
+from mrms.control._feedback import ConsensusSolver, NominalDynamics, check_gain, gain_array
 from mrms.control.base import Controller, TeamState
 from mrms.errors import ConfigError
 
@@ -46,9 +46,7 @@ class _Consensus(Controller):
         super().__init__()
         self.kp_value, self.kv_value, self.mode, self.sweeps = kp, kv, mode, sweeps
         for name, value in (("kp", kp), ("kv", kv)):
-            arr = np.asarray(value, dtype=float)
-            if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-                raise ConfigError(f"controller.{name} must be > 0 and finite, got {value!r}")
+            check_gain(name, value)
 
     def bind(self, team: Team) -> None:
         super().bind(team)
@@ -98,7 +96,8 @@ class ConventionalController(_Consensus):
                  sweeps: int = 50) -> None:
         super().__init__(kp, kv, mode, sweeps)
         for name, value in (("h_factor", h_factor), ("leader_acc_factor", leader_acc_factor)):
-            if not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
+            if (isinstance(value, bool) or not isinstance(value, (int, float))
+                    or not np.isfinite(value) or value < 0):
                 raise ConfigError(f"controller.{name} must be a finite number >= 0, got {value!r}")
         self.h_factor = float(h_factor)
         self.leader_acc_factor = float(leader_acc_factor)

@@ -32,6 +32,7 @@ from mrms.control._feedback import (
     MODES,
     ConsensusSolver,
     NominalDynamics,
+    check_gain,
     check_positive,
     gain_array,
 )
@@ -107,9 +108,7 @@ class NeuroSyncConfig:
         if isinstance(self.sweeps, bool) or not isinstance(self.sweeps, int) or self.sweeps < 1:
             raise ConfigError(f"controller.sweeps must be an integer >= 1, got {self.sweeps!r}")
         for name in ("kp", "kv"):
-            arr = np.asarray(getattr(self, name), dtype=float)
-            if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-                raise ConfigError(f"controller.{name} must be > 0 and finite, got {getattr(self, name)!r}")
+            check_gain(name, getattr(self, name))
 
     def with_(self, **changes: Any) -> NeuroSyncConfig:
         """A copy with some fields changed."""

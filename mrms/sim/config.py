@@ -58,7 +58,8 @@ class SimConfig:
             )
         if (isinstance(self.record_every, bool) or not isinstance(self.record_every, int)
                 or self.record_every < 1):
-            raise ConfigError(f"sim.record_every must be an integer >= 1, got {self.record_every!r}")
+            raise ConfigError(
+                f"sim.record_every must be an integer >= 1, got {self.record_every!r}")
         _pos("sim.divergence_bound", self.divergence_bound)
         if self.n_steps > 50_000_000:
             raise ConfigError(f"sim.duration / sim.dt = {self.n_steps} steps is more than 5e7")

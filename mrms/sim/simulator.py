@@ -173,7 +173,9 @@ class Simulator:
         ql, vl, Q, V = self.initial_state()
         ad = self.controller.initial_state()
         d_ads = [{k: np.zeros_like(v) for k, v in ad.items()} for _ in range(4)]
-        n_rec = n_steps // every + 1
+        # one sample every `every` steps, plus the final state when `every` does not
+        # divide the number of steps (so the record always ends at t = n_steps * dt)
+        n_rec = n_steps // every + 1 + (1 if n_steps % every else 0)
         rec = _Recorder(n_rec, n, m, nq)
         wall0 = _time.perf_counter()
         bar = _progress(cfg, n_steps)
@@ -183,9 +185,10 @@ class Simulator:
             for k in range(n_steps + 1):
                 t = k * dt
                 al1, A1, st = self._evaluate(t, ql, vl, Q, V, ad, d_ads[0])
-                if k % every == 0:
-                    rec.record(t, st.q_leader, st.v_leader, Q, V, self._tau_l, self._tau, st, self._qd, al1,
-                               self.controller.leader_acceleration_estimate(st, ad), ad)
+                if k % every == 0 or k == n_steps:
+                    al_est = self.controller.leader_acceleration_estimate(st, ad)
+                    rec.record(t, st.q_leader, st.v_leader, Q, V, self._tau_l, self._tau, st,
+                               self._qd, al1, al_est, ad)
                     if self.observer is not None:
                         self.observer(t, rec.q[rec.k - 1])
                 bad = _check(ql, vl, Q, V, arm, cfg.divergence_bound)
@@ -301,18 +304,18 @@ def _check(ql: FloatArray, vl: FloatArray, Q: FloatArray, V: FloatArray, arm: An
            bound: float) -> tuple[int, str, str] | None:
     """First (arm index, joint name, what) that is non-finite or beyond ``bound``."""
     names = arm.joint_names
-    for idx, (q, v) in enumerate([(ql, vl)] + list(zip(Q, V))):
+    for idx, (q, v) in enumerate([(ql, vl)] + list(zip(Q, V, strict=True))):
         if np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and np.all(np.abs(v) <= bound) \
                 and np.all(np.abs(q) <= bound):
             continue
         s_bad = ~np.isfinite(v) | (np.abs(v) > bound)
         if s_bad.any():
             j = int(np.argmax(s_bad))
-            return idx, names[j], f"velocity {v[j]!r} rad/s (bound {bound})"
+            return idx, names[j], f"velocity {float(v[j]):.6g} rad/s (bound {bound:g})"
         jq = int(np.argmax(~np.isfinite(q) | (np.abs(q) > bound)))
         joint = next((jt.name for jt in arm.joints if jt.idx_q <= jq < jt.idx_q +
                       (2 if jt.kind == "continuous" else 1)), str(jq))
-        return idx, joint, f"position {q[jq]!r} (bound {bound})"
+        return idx, joint, f"position coordinate {float(q[jq]):.6g} (bound {bound:g})"
     return None
 
 
@@ -361,8 +364,10 @@ class _Recorder:
     def result(self, team: Team, metadata: dict[str, Any]) -> Result:
         k = self.k
         # a diverged last sample may hold non-finite values: keep only finite samples
-        while k > 0 and not (np.all(np.isfinite(self.q[k - 1])) and np.all(np.isfinite(self.dq[k - 1]))
-                             and np.all(np.isfinite(self.tau[k - 1]))):
+        # (leader_acc_est is NaN by design for laws without an estimate)
+        checked = (self.q, self.dq, self.tau, self.e_p, self.e_v, self.leader_acc,
+                   self.theta_f_norm, self.theta_l_norm)
+        while k > 0 and not all(np.all(np.isfinite(a[k - 1])) for a in checked):
             k -= 1
         return Result(
             t=self.t[:k].copy(), q=self.q[:k].copy(), dq=self.dq[:k].copy(),
