@@ -1,0 +1,28 @@
+"""``mrms paper``: regenerate the paper reproduction (figures, tables, report)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+ORDER = 20
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from mrms.reproduce import reproduce_paper
+
+    report = reproduce_paper(Path(args.out), quick=args.quick, workers=args.workers,
+                             doc=Path(args.doc) if args.doc else None)
+    print(f"wrote {report} and the figures and tables beside it")
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``mrms paper``."""
+    p = sub.add_parser("paper", help="reproduce the paper's figures, Table 1 and Example 1")
+    p.add_argument("--out", default="paper-out", help="output folder (default: paper-out)")
+    p.add_argument("--quick", action="store_true", help="shorter runs, same files (for CI)")
+    p.add_argument("--workers", type=int, help="processes for the runs (default: all cores)")
+    p.add_argument("--doc", help="also write the report as this Markdown file (figures beside it)")
+    p.set_defaults(func=_cmd_paper)
