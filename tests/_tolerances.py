@@ -42,3 +42,33 @@ ENERGY_DURATION = 5.0  # [s]
 
 # --- seeds -----------------------------------------------------------------------
 SEED = 20240601
+
+# --- closed loop: simulator, controllers, results (issue 3) -------------------
+# Oracle check (issue 3 acceptance): max_t ‖𝔼(t) − expm(𝔸t)𝔼(0)‖ / ‖𝔼(0)‖ over 5 s at
+# dt = 1 ms (RK4). RK4 applied to the linear error dynamics has a global error of
+# about (λ dt)⁵ per step for the fast mode (λ ≈ −9.8): measured ~1e-11.
+ORACLE_REL_TOL = 1e-6
+ORACLE_DURATION = 5.0  # [s]
+ORACLE_DT = 1e-3  # [s]
+# A conventional law with ĥ = h and the true leader acceleration *is* the oracle:
+# the same operations up to the solve of (I + K) τ1 = τ3 − c (a few ulps, amplified
+# by the closed loop over 1 s). Measured: 2e-13 N·m on torques, 1e-15 on errors.
+SAME_LAW_ATOL = 1e-9
+# e_p / e_v recomputed from result.npz by H q_F − b q_l: one matmul of O(1) numbers.
+RECOMPUTE_ATOL = 1e-12
+# Lyapunov residual ‖P𝔸 + 𝔸ᵀP + Q‖_max of the controller's P (closed form): ~1e-15.
+LYAPUNOV_RESIDUAL_TOL = 1e-10
+# ‖θ̂‖_F ≤ M_θ along a run: the discrete clip rescales onto the sphere, leaving
+# rounding of one multiply; relative to M_θ.
+PROJECTION_RTOL = 1e-12
+# Distributed (Jacobi, many sweeps) vs centralized (H⁻¹) τ3: the Jacobi iteration
+# converges to rounding after ~100 sweeps on paper5/paper9; relative to max |·|.
+DISTRIBUTED_REL_TOL = 1e-9
+# One Jacobi sweep per evaluation (warm-started): lags one step behind, so torques
+# differ by a few percent; errors by well under 1 % over 0.5 s (measured 0.08 %).
+ONE_SWEEP_ERROR_RTOL = 0.05
+# Computed-torque leader (kp = 400, kd = 40, nominal = true leader) vs its
+# trajectory: only RK4 error remains (measured 2e-12 rad).
+LEADER_TRACKING_ATOL = 1e-8
+# Metrics recomputed directly from the arrays (same sums, different order).
+METRIC_RTOL = 1e-12

@@ -303,6 +303,10 @@ def simulate(
 def _check(ql: FloatArray, vl: FloatArray, Q: FloatArray, V: FloatArray, arm: Any,
            bound: float) -> tuple[int, str, str] | None:
     """First (arm index, joint name, what) that is non-finite or beyond ``bound``."""
+    # fast path (every step): NaN compares False, so a non-finite value takes the slow path
+    # (not Python's max(), which drops a NaN that is not first)
+    if all(np.abs(x).max() <= bound for x in (ql, vl, Q, V)):
+        return None
     names = arm.joint_names
     for idx, (q, v) in enumerate([(ql, vl)] + list(zip(Q, V, strict=True))):
         if np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and np.all(np.abs(v) <= bound) \
