@@ -54,12 +54,11 @@ class Plant:
                 raise TypeError(f"uncertainties must be Uncertainty models, got {type(u).__name__}")
         rng = np.random.default_rng(seed)
         self.model = pin.Model(arm.model)
-        for u in self.uncertainties:
+        bound = [u.for_arm(arm) for u in self.uncertainties]  # e.g. the payload's tip frame
+        for u in bound:
             if u.is_inertial:
                 u.perturb_model(self.model, rng)
-        self._torque_models = [
-            (u, u.prepare(arm.nv, rng)) for u in self.uncertainties if u.has_torque
-        ]
+        self._torque_models = [(u, u.prepare(arm.nv, rng)) for u in bound if u.has_torque]
         self.data = self.model.createData()
         self._extra = np.zeros(arm.nv)
         self._tau = np.zeros(arm.nv)
@@ -79,7 +78,9 @@ class Plant:
         """True when friction or disturbance torques are present."""
         return bool(self._torque_models)
 
-    def extra_torque(self, t: float, q: FloatArray, v: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    def extra_torque(
+        self, t: float, q: FloatArray, v: FloatArray, out: FloatArray | None = None
+    ) -> FloatArray:
         """Generalized force of the torque models at (t, q, v) [N·m], shape ``(nv,)``."""
         if out is None:
             out = np.zeros(self.nv)
@@ -89,7 +90,9 @@ class Plant:
             model.torque(state, t, q, v, out)
         return out
 
-    def forward_dynamics(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+    def forward_dynamics(
+        self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
+    ) -> FloatArray:
         """Joint accelerations of the true plant [rad/s²], shape ``(nv,)``.
 
         Args:

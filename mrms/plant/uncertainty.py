@@ -17,7 +17,9 @@ through :meth:`to_dict` / :func:`uncertainty_from_dict`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import numbers
 from abc import ABC
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
@@ -41,8 +43,12 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
 def _check_finite(name: str, value: float, *, positive: bool = False, nonneg: bool = False) -> None:
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+    if not _is_number(value) or not math.isfinite(value):
         raise ConfigError(f"{name} must be a finite number, got {value!r}")
     if positive and not value > 0:
         raise ConfigError(f"{name} must be > 0, got {value}")
@@ -50,14 +56,18 @@ def _check_finite(name: str, value: float, *, positive: bool = False, nonneg: bo
         raise ConfigError(f"{name} must be >= 0, got {value}")
 
 
-class Uncertainty(ABC):  # noqa: B024 - both hooks are optional
+class Uncertainty(ABC):  # noqa: B024 - every hook is optional
     """Base class: a model changes inertias, adds a torque, or both."""
 
     kind: ClassVar[str] = ""
     is_inertial: ClassVar[bool] = False
     has_torque: ClassVar[bool] = False
 
-    def perturb_model(self, model: Any, rng: np.random.Generator) -> None:
+    def for_arm(self, arm: Any) -> Uncertainty:
+        """This model with its arm-dependent defaults filled in (e.g. the tip frame)."""
+        return self
+
+    def perturb_model(self, model: Any, rng: np.random.Generator) -> None:  # noqa: B027
         """Modify the plant's private model in place (inertial models)."""
 
     def prepare(self, nv: int, rng: np.random.Generator) -> dict[str, FloatArray]:
@@ -68,7 +78,7 @@ class Uncertainty(ABC):  # noqa: B024 - both hooks are optional
         """
         return {}
 
-    def torque(
+    def torque(  # noqa: B027
         self, state: dict[str, FloatArray], t: float, q: FloatArray, v: FloatArray,
         out: FloatArray,
     ) -> None:
@@ -90,7 +100,9 @@ class InertialScaling(Uncertainty):
     """Scale every link's mass and rotational inertia by ``factor`` (COM kept).
 
     The true dynamics become ``factor · (M0 q̈ + C0 q̇ + G0)``. The paper's
-    Cases 1, 2, 4 use ``factor = 0.8``; Case 3 uses ``1.1``.
+    Cases 1, 2, 4 use ``factor = 0.8``; Case 3 uses ``1.1``. Rotor inertias
+    (``model.armature``, zero for URDF arms) are scaled too, so the identity
+    holds for any model.
     """
 
     factor: float = 0.8
@@ -108,6 +120,7 @@ class InertialScaling(Uncertainty):
             model.inertias[i] = pin.Inertia(
                 old.mass * self.factor, old.lever.copy(), old.inertia * self.factor
             )
+        model.armature = np.asarray(model.armature) * self.factor
 
 
 def _pseudo_inertia(mass: float, com: FloatArray, inertia_c: FloatArray) -> FloatArray:
@@ -170,7 +183,9 @@ class TipPayload(Uncertainty):
     """A payload rigidly attached at the arm's end-effector frame.
 
     Modelled as a solid sphere of ``mass`` [kg] and ``radius`` [m] whose
-    centre is ``offset`` [m] from the frame (in the frame's axes).
+    centre is ``offset`` [m] from the frame (in the frame's axes). ``frame``
+    defaults to the arm's :attr:`~mrms.robots.Arm.ee_frame` (in a
+    :class:`~mrms.Plant`; on a bare model, the last frame of the last joint).
     """
 
     mass: float = 1.0
@@ -183,10 +198,20 @@ class TipPayload(Uncertainty):
     def __post_init__(self) -> None:
         _check_finite("tip-payload.mass", self.mass, positive=True)
         _check_finite("tip-payload.radius", self.radius, nonneg=True)
-        off = tuple(float(x) for x in self.offset)
-        if len(off) != 3 or not all(math.isfinite(x) for x in off):
-            raise ConfigError(f"tip-payload.offset must be 3 finite numbers [m], got {self.offset!r}")
-        object.__setattr__(self, "offset", off)
+        off = self.offset
+        if not _is_vector(off) or len(off) != 3 or not all(
+            _is_number(x) and math.isfinite(x) for x in off
+        ):
+            raise ConfigError(f"tip-payload.offset must be 3 finite numbers [m], got {off!r}")
+        object.__setattr__(self, "offset", tuple(float(x) for x in off))
+        if not isinstance(self.frame, str):
+            raise ConfigError(f"tip-payload.frame must be a frame name, got {self.frame!r}")
+
+    def for_arm(self, arm: Any) -> TipPayload:
+        """Without a ``frame``, attach the payload at the arm's end-effector frame."""
+        if self.frame or not getattr(arm, "ee_frame", ""):
+            return self
+        return dataclasses.replace(self, frame=arm.ee_frame)
 
     def perturb_model(self, model: Any, rng: np.random.Generator) -> None:
         import pinocchio as pin
@@ -194,7 +219,9 @@ class TipPayload(Uncertainty):
         if self.frame:
             if not model.existFrame(self.frame):
                 names = [f.name for f in model.frames]
-                raise ConfigError(f"tip-payload.frame {self.frame!r} does not exist; frames: {names}")
+                raise ConfigError(
+                    f"tip-payload.frame {self.frame!r} does not exist; frames: {names}"
+                )
             frame = model.frames[model.getFrameId(self.frame)]
         else:
             last = model.njoints - 1
@@ -205,12 +232,24 @@ class TipPayload(Uncertainty):
         model.inertias[jid] = model.inertias[jid] + frame.placement.act(payload)
 
 
-def _per_joint(name: str, value: float | Sequence[float], nv: int) -> FloatArray:
+def _is_vector(value: Any) -> bool:
+    """A list, tuple or 1-D array (not a string)."""
+    if isinstance(value, np.ndarray):
+        return value.ndim == 1
+    return isinstance(value, Sequence) and not isinstance(value, (str, bytes))
+
+
+def _per_joint(name: str, value: float | Sequence[float], nv: int | None) -> FloatArray:
+    """``value`` as ``nv`` finite numbers >= 0 (``nv=None``: any length)."""
+    count = "a list of numbers" if nv is None else f"{nv} numbers"
+    items = list(value) if _is_vector(value) else [value]
+    if not all(_is_number(x) for x in items):
+        raise ConfigError(f"{name} must be a number or {count} (one per joint), got {value!r}")
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
-        arr = np.full(nv, float(arr))
-    if arr.shape != (nv,):
-        raise ConfigError(f"{name} must be a number or {nv} numbers (one per joint), got {value!r}")
+        arr = np.full(1 if nv is None else nv, float(arr))
+    if nv is not None and arr.shape != (nv,):
+        raise ConfigError(f"{name} must be a number or {count} (one per joint), got {value!r}")
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
         raise ConfigError(f"{name} must be finite and >= 0, got {value!r}")
     return arr
@@ -246,10 +285,10 @@ class JointFriction(Uncertainty):
             raise ConfigError(f"joint-friction.spread must be < 1, got {self.spread}")
         for name in ("viscous", "coulomb"):
             value = getattr(self, name)
-            if isinstance(value, list):
-                object.__setattr__(self, name, tuple(value))
-            _per_joint(f"joint-friction.{name}", getattr(self, name), 1
-                       if np.ndim(getattr(self, name)) == 0 else len(getattr(self, name)))
+            # Store a float or a tuple of floats: hashable and JSON/TOML-friendly.
+            arr = _per_joint(f"joint-friction.{name}", value, None)
+            object.__setattr__(self, name, tuple(arr.tolist()) if _is_vector(value)
+                               else float(arr[0]))
 
     def prepare(self, nv: int, rng: np.random.Generator) -> dict[str, FloatArray]:
         b = _per_joint("joint-friction.viscous", self.viscous, nv)
@@ -293,8 +332,10 @@ class Disturbance(Uncertainty):
             )
         _check_finite("disturbance.amplitude", self.amplitude, nonneg=True)
         _check_finite("disturbance.frequency", self.frequency, positive=True)
-        if not isinstance(self.n_terms, int) or isinstance(self.n_terms, bool) or self.n_terms < 1:
-            raise ConfigError(f"disturbance.n_terms must be an integer >= 1, got {self.n_terms!r}")
+        n = self.n_terms
+        if not isinstance(n, numbers.Integral) or isinstance(n, bool) or n < 1:
+            raise ConfigError(f"disturbance.n_terms must be an integer >= 1, got {n!r}")
+        object.__setattr__(self, "n_terms", int(n))
 
     def prepare(self, nv: int, rng: np.random.Generator) -> dict[str, FloatArray]:
         if self.signal == "sinusoid":
@@ -334,19 +375,23 @@ def uncertainty_from_dict(d: Mapping[str, Any], *, key: str = "uncertainty") -> 
     if not isinstance(d, Mapping) or "kind" not in d:
         raise ConfigError(f"{key} must be a table with a 'kind' key; kinds: {sorted(_KINDS)}")
     kind = d["kind"]
-    cls = _KINDS.get(kind)
+    cls = _KINDS.get(kind) if isinstance(kind, str) else None
     if cls is None:
         raise ConfigError(f"{key}.kind must be one of {sorted(_KINDS)}, got {kind!r}")
     allowed = {f.name for f in fields(cls) if not f.name.startswith("_")}
     params = {k: v for k, v in d.items() if k != "kind"}
-    unknown = sorted(set(params) - allowed)
+    unknown = sorted(set(params) - allowed, key=str)
     if unknown:
-        raise ConfigError(f"{key}: unknown keys {unknown} for kind {kind!r}; valid: {sorted(allowed)}")
+        raise ConfigError(
+            f"{key}: unknown keys {unknown} for kind {kind!r}; valid: {sorted(allowed)}"
+        )
     for k, v in params.items():
         if isinstance(v, list):
             params[k] = tuple(v)
     try:
         return cls(**params)
-    except TypeError as exc:
+    except ConfigError as exc:  # "<kind>.<param> must ..." -> "<key>: <kind>.<param> must ..."
         raise ConfigError(f"{key}: {exc}") from exc
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{key} ({kind}): {exc}") from exc
 
