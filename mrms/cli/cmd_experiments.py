@@ -1,0 +1,139 @@
+"""Experiment commands: ``config show|check``, ``plot``, ``sweep``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+ORDER = 10
+
+
+def _experiment(target: str, overrides: list[str] | None) -> Any:
+    """A built-in scenario or an experiment file, with ``--set`` overrides, validated."""
+    from mrms.cli.cmd_core import _load_experiment
+    from mrms.scenarios.toml_io import validate_experiment
+
+    exp = _load_experiment(target)  # files are fully validated as they load
+    if overrides:
+        exp = exp.with_overrides(overrides)
+        validate_experiment(exp)
+    return exp
+
+
+def _cmd_config_show(args: argparse.Namespace) -> int:
+    from mrms.scenarios.toml_io import dump_experiment, expand_defaults
+
+    exp = _experiment(args.target, args.set)
+    if args.defaults:
+        exp = expand_defaults(exp)
+    sys.stdout.write(dump_experiment(exp))
+    return 0
+
+
+def _cmd_config_check(args: argparse.Namespace) -> int:
+    from mrms.scenarios.toml_io import validate_experiment
+
+    exp = _experiment(args.target, args.set)
+    validate_experiment(exp)
+    print(f"{args.target}: ok ({exp.name}: {len(exp.arms)} arm kind(s), controller "
+          f"{exp.controller['name']})")
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from mrms.analysis.plots import plot_result
+    from mrms.results.result import Result
+
+    result = Result.load(args.dir)
+    out = Path(args.out) if args.out else Path(args.dir) / "plots"
+    paths = plot_result(result, out, formats=tuple(args.format or ("png",)))
+    for p in paths:
+        print(p)
+    return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from mrms.errors import ConfigError
+    from mrms.sweep import DaskExecutor, LocalExecutor, Sweep, parse_grid, run_sweep
+
+    exp = _experiment(args.experiment, args.set)
+    axes = tuple(parse_grid(g) for g in args.grid or ())
+    sweep = Sweep(exp, axes, seeds=args.seeds, base_seed=args.base_seed,
+                  independent_seeds=args.independent_seeds)
+    if args.executor == "dask":
+        if args.workers is not None:
+            raise ConfigError("--workers is for the local executor; a Dask cluster has its own")
+        executor: Any = DaskExecutor(args.scheduler)
+    else:
+        if args.scheduler:
+            raise ConfigError("--scheduler needs --executor dask")
+        executor = LocalExecutor(args.workers, max_retries=args.retries)
+    out = Path(args.out) if args.out else Path(f"{exp.name}-sweep.csv")
+    summary = run_sweep(sweep, out, executor=executor, resume=args.resume,
+                        overwrite=args.overwrite, progress=False if args.quiet else None,
+                        save_dir=args.save_results)
+    counts = ", ".join(f"{summary.counts.get(k, 0)} {k}" for k in ("ok", "diverged", "error"))
+    resumed = f" ({summary.n_resumed} from before)" if summary.n_resumed else ""
+    print(f"sweep {exp.name}: {summary.n_runs} runs{resumed}: {counts}; wrote {out}")
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add this module's subcommands to the ``mrms`` parser."""
+    cfg = sub.add_parser("config", help="print or check an experiment as TOML")
+    csub = cfg.add_subparsers(dest="config_command", required=True)
+    show = csub.add_parser("show", help="print a scenario or experiment file as TOML "
+                           "(runs back to the same result with `mrms run FILE.toml`)")
+    show.add_argument("target", help="built-in scenario name or .toml file")
+    show.add_argument("--set", action="append", metavar="KEY=VALUE",
+                      help="override a setting first, e.g. controller.kp=3")
+    show.add_argument("--defaults", action="store_true",
+                      help="also write every default value (sim, leader, initial, controller)")
+    show.set_defaults(func=_cmd_config_show)
+    check = csub.add_parser("check", help="validate a scenario or experiment file, run nothing")
+    check.add_argument("target", help="built-in scenario name or .toml file")
+    check.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a setting")
+    check.set_defaults(func=_cmd_config_check)
+
+    plot = sub.add_parser("plot", help="standard figures of a saved run")
+    plot.add_argument("dir", help="folder with result.npz (from `mrms run --out DIR`)")
+    plot.add_argument("--format", action="append", choices=("png", "pdf", "svg"),
+                      help="image format (repeatable; default png)")
+    plot.add_argument("--out", help="folder for the figures (default DIR/plots)")
+    plot.set_defaults(func=_cmd_plot)
+
+    sw = sub.add_parser(
+        "sweep", help="run a grid of settings x seeds into a CSV, locally or on Dask",
+        description="Runs the product of the --grid axes times --seeds replicas; one CSV row "
+        "per run, appended as each finishes. Ranges a:b:step include b when it lands on the "
+        "grid (decimal arithmetic: 0.1:0.3:0.1 is 0.1, 0.2, 0.3); lists are v1,v2,...")
+    sw.add_argument("experiment", help="built-in scenario name or .toml file")
+    sw.add_argument("--grid", action="append", metavar="KEY=a:b:step|v1,v2,...",
+                    help="swept setting (repeatable), e.g. controller.kp=0.5:6:0.5")
+    sw.add_argument("--seeds", type=int, metavar="K",
+                    help="seed replicas per grid point, derived with numpy SeedSequence "
+                    "(default: one run with the experiment's own seeds)")
+    sw.add_argument("--base-seed", type=int, help="root of the derived seeds "
+                    "(default: the experiment's seed)")
+    sw.add_argument("--independent-seeds", action="store_true",
+                    help="different seeds at every grid point (default: replica k gets the "
+                    "same seeds at every point, common random numbers)")
+    sw.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override a setting of the base experiment, e.g. sim.duration=2")
+    sw.add_argument("--out", help="CSV file (default NAME-sweep.csv)")
+    sw.add_argument("--resume", action="store_true",
+                    help="continue an interrupted sweep: run only the points missing from --out")
+    sw.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    sw.add_argument("--workers", type=int, help="local worker processes (default: all CPUs)")
+    sw.add_argument("--retries", type=int, default=2,
+                    help="times a run whose worker process died is retried (default 2)")
+    sw.add_argument("--executor", choices=("local", "dask"), default="local",
+                    help="local process pool (default) or a Dask distributed cluster")
+    sw.add_argument("--scheduler", metavar="ADDRESS",
+                    help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (with --executor dask)")
+    sw.add_argument("--save-results", metavar="DIR",
+                    help="also save every run's result.npz under DIR/point-NNNNNN")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.set_defaults(func=_cmd_sweep)

@@ -1,0 +1,224 @@
+"""Where sweep runs execute: a local process pool, or a Dask distributed cluster.
+
+Both take payloads for :func:`mrms.sweep.runner.run_point` and yield its
+outcomes in completion order; a run that cannot produce one (its worker
+died) yields an ``error`` outcome instead, so a sweep always completes.
+
+Local pool (:class:`LocalExecutor`): a
+:class:`concurrent.futures.ProcessPoolExecutor` on a fork server that has
+imported mrms once. A worker killed mid-run (SIGKILL, out of memory, a
+crash in native code) breaks the pool; the pool is recreated, every run
+that was in flight is retried *alone* (so the culprit is known), and a run
+that kills its worker ``1 + max_retries`` times is recorded as an error.
+
+Dask (:class:`DaskExecutor`): ``dask.distributed.Client(address)`` and
+``client.submit(run_point, payload)``; Dask itself reschedules the runs of
+a lost worker (``distributed.scheduler.allowed-failures``) and reports
+``KilledWorker`` when it gives up. Dask workers unpickle what they are sent:
+keep the scheduler on a private network or use TLS (see docs/guide.md).
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+from collections import deque
+from collections.abc import Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Protocol
+
+from mrms.errors import ConfigError
+from mrms.sweep.runner import _ignore_sigint, one_line, run_point
+
+__all__ = ["DaskExecutor", "Executor", "LocalExecutor", "default_workers"]
+
+log = logging.getLogger(__name__)
+
+
+def default_workers() -> int:
+    """CPUs this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _failed(payload: dict[str, Any], message: str) -> dict[str, Any]:
+    return {"point": int(payload["point"]), "status": "error", "metrics": {},
+            "error": message, "wall_time_s": float("nan")}
+
+
+class Executor(Protocol):
+    """Runs payloads, yields outcomes of :func:`run_point` as they finish."""
+
+    def run(self, payloads: Iterable[dict[str, Any]]) -> Iterator[dict[str, Any]]:
+        """Outcomes in completion order, one per payload."""
+        ...  # pragma: no cover
+
+
+class LocalExecutor:
+    """A local process pool that survives dying workers (see the module docstring).
+
+    Args:
+        workers: Worker processes (default: the usable CPUs).
+        max_retries: Times a run whose worker died is retried alone.
+    """
+
+    def __init__(self, workers: int | None = None, *, max_retries: int = 2) -> None:
+        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                    or workers < 1):
+            raise ConfigError(f"--workers must be an integer >= 1, got {workers!r}")
+        if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
+            raise ConfigError(f"--retries must be an integer >= 0, got {max_retries!r}")
+        self.workers = workers or default_workers()
+        self.max_retries = max_retries
+
+    def _pool(self) -> ProcessPoolExecutor:
+        ctx: Any
+        if "forkserver" in multiprocessing.get_all_start_methods():
+            ctx = multiprocessing.get_context("forkserver")
+            ctx.set_forkserver_preload(["mrms.sweep._preload"])
+        else:  # pragma: no cover - not POSIX
+            ctx = multiprocessing.get_context("spawn")
+        return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_ignore_sigint)
+
+    def run(self, payloads: Iterable[dict[str, Any]]) -> Iterator[dict[str, Any]]:
+        """Outcomes in completion order; see the class docstring for dying workers."""
+        pending = deque(payloads)
+        suspects: deque[dict[str, Any]] = deque()  # were in flight when the pool broke
+        attempts: dict[int, int] = {}
+        inflight: dict[Future[dict[str, Any]], tuple[dict[str, Any], bool]] = {}
+        pool = self._pool()
+
+        def submit(p: dict[str, Any], alone: bool) -> None:
+            attempts[p["point"]] = attempts.get(p["point"], 0) + 1
+            inflight[pool.submit(run_point, p)] = (p, alone)
+
+        def settle(fut: Future[dict[str, Any]]) -> Iterator[dict[str, Any]]:
+            p, alone = inflight.pop(fut)
+            try:
+                yield fut.result()
+            except BrokenProcessPool:
+                n = attempts[p["point"]]
+                if alone and n > self.max_retries:
+                    yield _failed(p, f"WorkerDied: the worker process died (killed or crashed) "
+                                     f"in each of {n} attempts")
+                elif alone:
+                    suspects.appendleft(p)
+                else:
+                    suspects.append(p)
+            except Exception as exc:  # e.g. a payload that cannot be pickled
+                yield _failed(p, one_line(exc))
+
+        finished = False
+        try:
+            while pending or suspects or inflight:
+                if suspects:
+                    if not inflight:
+                        submit(suspects.popleft(), True)
+                else:
+                    while pending and len(inflight) < 2 * self.workers:
+                        submit(pending.popleft(), False)
+                done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+                broken = any(isinstance(f.exception(), BrokenProcessPool) for f in done)
+                if broken:
+                    log.warning("a sweep worker died; restarting the pool and retrying the "
+                                "run(s) in flight (points %s) one at a time",
+                                sorted(p["point"] for p, _a in inflight.values()))
+                for fut in done:
+                    yield from settle(fut)
+                if broken:
+                    wait(list(inflight), timeout=60)
+                    for fut in list(inflight):
+                        if fut.done():
+                            yield from settle(fut)
+                        else:  # pragma: no cover - the pool should have failed it
+                            p, _alone = inflight.pop(fut)
+                            suspects.append(p)
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    pool = self._pool()
+            finished = True
+        finally:
+            if not finished:  # interrupted: do not wait for the runs in flight
+                _terminate(pool)
+            pool.shutdown(wait=finished, cancel_futures=True)
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    procs = getattr(pool, "_processes", None) or {}
+    for proc in list(procs.values()):
+        try:
+            proc.terminate()
+        except Exception:  # noqa: BLE001 - already gone
+            pass
+
+
+class DaskExecutor:
+    """Runs on a Dask distributed cluster.
+
+    Args:
+        address: Scheduler address, e.g. ``tcp://10.0.0.5:8786`` or
+            ``tls://scheduler:8786``.
+        client: An existing ``dask.distributed.Client`` to use instead
+            (not closed afterwards).
+        window: Runs submitted ahead of the finished ones (None: 4 per
+            worker thread, at least 16).
+    """
+
+    def __init__(self, address: str | None = None, *, client: Any = None,
+                 window: int | None = None) -> None:
+        if client is None and not address:
+            raise ConfigError("--executor dask needs --scheduler ADDRESS "
+                              "(e.g. tcp://scheduler-host:8786)")
+        self.address = address
+        self.client = client
+        self.window = window
+
+    def _connect(self) -> Any:
+        try:
+            from dask.distributed import Client
+        except ImportError as exc:
+            raise ConfigError("--executor dask needs dask[distributed]: "
+                              "pip install 'mrms[cluster]'") from exc
+        try:
+            return Client(self.address, timeout="20s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ConfigError(f"--scheduler {self.address}: cannot connect to the Dask "
+                              f"scheduler ({one_line(exc)})") from exc
+
+    def run(self, payloads: Iterable[dict[str, Any]]) -> Iterator[dict[str, Any]]:
+        """Outcomes in completion order; lost runs come back as ``error`` outcomes."""
+        from dask.distributed import as_completed
+
+        client = self.client or self._connect()
+        try:
+            window = self.window
+            if window is None:
+                threads = sum(client.nthreads().values()) or 1
+                window = max(16, 4 * threads)
+            todo = deque(payloads)
+            owner: dict[str, dict[str, Any]] = {}
+
+            def submit() -> Any:
+                p = todo.popleft()
+                fut = client.submit(run_point, p, pure=False)
+                owner[fut.key] = p
+                return fut
+
+            first = [submit() for _ in range(min(window, len(todo)))]
+            stream = as_completed(first)
+            for fut in stream:
+                p = owner.pop(fut.key)
+                try:
+                    out = fut.result()
+                except Exception as exc:  # KilledWorker, lost connection, ...
+                    out = _failed(p, one_line(exc))
+                fut.release()
+                if todo:
+                    stream.add(submit())
+                yield out
+        finally:
+            if self.client is None:
+                client.close()

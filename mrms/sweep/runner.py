@@ -1,0 +1,87 @@
+"""The function every sweep worker runs: one experiment in, one outcome out.
+
+:func:`run_point` takes and returns plain data (dicts of str, numbers,
+lists), so it travels to local worker processes and Dask workers alike;
+workers only need mrms importable.
+
+Fault injection for tests: ``MRMS_SWEEP_FAULT=kill:3,7`` makes the worker
+process running point 3 or 7 kill itself with SIGKILL (every attempt);
+``kill-once:3`` only on the first attempt, remembered by a marker file in
+``MRMS_SWEEP_FAULT_DIR``.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from pathlib import Path
+from typing import Any
+
+__all__ = ["one_line", "run_point"]
+
+
+def one_line(exc: BaseException) -> str:
+    """``Type: message`` on one line."""
+    text = " | ".join(s.strip() for s in str(exc).splitlines() if s.strip())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _maybe_fault(point: int) -> None:
+    spec = os.environ.get("MRMS_SWEEP_FAULT", "")
+    if not spec:
+        return
+    mode, _, rest = spec.partition(":")
+    if point not in {int(x) for x in rest.split(",") if x.strip()}:
+        return
+    if mode == "kill-once":
+        marker = Path(os.environ.get("MRMS_SWEEP_FAULT_DIR", ".")) / f"killed-{point}"
+        if marker.exists():
+            return
+        marker.touch()
+    elif mode != "kill":
+        return
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def run_point(payload: dict[str, Any]) -> dict[str, Any]:
+    """Run one sweep point.
+
+    Args:
+        payload: ``{"point": int, "experiment": Experiment.to_dict(),
+            "save_dir": str | None}``; with ``save_dir`` the run's result
+            (or partial result, if it diverged) is saved there.
+
+    Returns:
+        ``{"point", "status", "metrics", "error", "wall_time_s"}``: status
+        ``ok`` (metrics of :meth:`mrms.Result.metrics`), ``diverged`` or
+        ``error`` (``error`` says why; metrics empty). Never raises for a
+        failed run.
+    """
+    from mrms.errors import SimulationDiverged
+    from mrms.scenarios.build import run_experiment
+    from mrms.scenarios.experiment import Experiment
+
+    t0 = time.perf_counter()
+    point = int(payload["point"])
+    _maybe_fault(point)
+    save_dir = payload.get("save_dir")
+    status, metrics, error = "ok", {}, ""
+    try:
+        result = run_experiment(Experiment.from_dict(payload["experiment"]), progress=False)
+        metrics = result.metrics()
+        if save_dir:
+            result.save(save_dir)
+    except SimulationDiverged as exc:
+        status, error = "diverged", one_line(exc)
+        if save_dir and exc.result is not None:
+            exc.result.save(save_dir)
+    except Exception as exc:  # recorded in the table; the sweep goes on
+        status, error = "error", one_line(exc)
+    return {"point": point, "status": status, "metrics": metrics, "error": error,
+            "wall_time_s": time.perf_counter() - t0}
+
+
+def _ignore_sigint() -> None:
+    """Worker initializer: Ctrl-C is the parent's to handle."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
