@@ -220,6 +220,8 @@ class Arm:
         sq, sv, cq, cv = self._index()
         q0 = np.asarray(q0, dtype=float)
         q1 = np.asarray(q1, dtype=float)
+        if not cq.size:  # only 1-DoF joints with nq = nv = 1: q and v share one layout
+            return np.subtract(q1, q0, out=out)
         shape = np.broadcast_shapes(q0.shape, q1.shape)[:-1] + (self.nv,)
         if out is None:
             out = np.empty(shape)
@@ -240,6 +242,8 @@ class Arm:
         sq, sv, cq, cv = self._index()
         v = np.asarray(v, dtype=float)
         q_in = np.asarray(q, dtype=float)
+        if not cq.size:  # only 1-DoF joints with nq = nv = 1: q and v share one layout
+            return np.add(q_in, v, out=out)
         shape = np.broadcast_shapes(q_in.shape[:-1], v.shape[:-1]) + (self.nq,)
         if out is None:
             out = np.empty(shape)
