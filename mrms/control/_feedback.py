@@ -104,6 +104,7 @@ class ConsensusSolver:
         self._receivers = np.array([i - 1 for _, i, _ in follower_edges], dtype=np.intp)
         self._weights = np.array([w for _, _, w in follower_edges], dtype=float)[:, None]
         self._inv_diag = (1.0 / np.diag(topo.H))[:, None]
+        self._adjacency = np.ascontiguousarray(topo.adjacency, dtype=float)
         self._tau3 = np.zeros((n, m))
         self._acc = np.zeros((n, m))
 
@@ -116,13 +117,13 @@ class ConsensusSolver:
         if self._h_inv is not None:
             np.matmul(self._h_inv, rhs, out=out)
             return out
-        # Jacobi (46): τ3_i = (d_i + b_i)^-1 (Σ_j a_ij τ3_j + r_i), messages along edges.
-        t = self._tau3
+        # Jacobi (46): τ3_i = (d_i + b_i)^-1 (Σ_j a_ij τ3_j + r_i). Row i of Ā is
+        # nonzero only at i's in-neighbours, so Ā @ τ3 sums exactly the messages
+        # follower i receives (one small matmul per sweep instead of a scatter-add).
+        t, acc = self._tau3, self._acc
         for _ in range(self.sweeps):
-            acc = self._acc
-            acc[:] = rhs
-            if self._senders.size:
-                np.add.at(acc, self._receivers, self._weights * t[self._senders])
+            np.matmul(self._adjacency, t, out=acc)
+            acc += rhs
             np.multiply(acc, self._inv_diag, out=t)
         out[:] = t
         return out

@@ -4,7 +4,9 @@ For follower i (0-based row i of every array), with errors (11):
 
 * compensator (25): ``ĥ_i = θ̂_i φ_i(x_i)``, ``x_i`` = ``[e_i^p, e_i^v]``
   (the paper), ``[s_i, q̇_i]`` (the arm's own state) or both;
-* leader-acceleration estimator (32): ``â_l = θ̂_l φ_l(x_l)``, ``x_l = [s_l, q̇_l]``;
+* leader-acceleration estimator (32): ``â_l = θ̂_l φ_l(x_l)``, ``x_l = [s_l, q̇_l]``
+  (continuous joints: ``s`` is the angle unwrapped around the home pose,
+  ``s_home + (q ⊖ q_home)``, so the inputs do not jump by 2π at ±π);
 * synchronizing term (37)–(39): ``T = H⁻¹ (b ⊗ â_l − Kp E_p − Kv E_v)``;
 * torque (29): ``τ_i = C0 q̇_i + G0 + M0 (τ3_i − ĥ_i)``, computed as one RNEA
   at the commanded acceleration ``τ3_i − ĥ_i``;
@@ -157,6 +159,14 @@ class NeuroSyncController(Controller):
         self.solver = ConsensusSolver(team, c.mode, c.sweeps)
         self.nominal = NominalDynamics(team)
         self.b = team.topology.leader_gains.astype(float)
+        # Continuous joints: TeamState.s wraps to (-pi, pi], which makes the "state"
+        # inputs jump by 2 pi when a joint crosses pi (kinova's home is at pi). The
+        # networks see the angle unwrapped around the home pose instead,
+        # s_home + (q ⊖ q_home), continuous everywhere except opposite the home.
+        self._arm = team.leader
+        self._wrap = team.leader.has_continuous_joints
+        self._q_home = np.array(team.leader.q_home, dtype=float)
+        self._s_home = np.array(s_home, dtype=float)
         # workspaces
         self._x = np.zeros((n, in_dim))
         self._xl = np.zeros((1, 2 * m))
@@ -183,14 +193,19 @@ class NeuroSyncController(Controller):
     def _inputs(self, st: TeamState) -> None:
         m = st.v.shape[1]
         mode = self.config.nn_input
+        s, s_leader = st.s, st.s_leader
+        if self._wrap:
+            s_leader = self._s_home + self._arm.difference(self._q_home, st.q_leader)
+            if mode != "error":
+                s = self._s_home + self._arm.difference(self._q_home, st.q)
         x = self._x
         if mode in ("error", "both"):
             x[:, :m], x[:, m:2 * m] = st.e_p, st.e_v
         if mode == "state":
-            x[:, :m], x[:, m:] = st.s, st.v
+            x[:, :m], x[:, m:] = s, st.v
         elif mode == "both":
-            x[:, 2 * m:3 * m], x[:, 3 * m:] = st.s, st.v
-        self._xl[0, :m], self._xl[0, m:] = st.s_leader, st.v_leader
+            x[:, 2 * m:3 * m], x[:, 3 * m:] = s, st.v
+        self._xl[0, :m], self._xl[0, m:] = s_leader, st.v_leader
 
     def compute(
         self,
@@ -224,7 +239,8 @@ class NeuroSyncController(Controller):
         gl = (self.b @ S)[None, :]                                # B2ᵀP𝔼, (1, m)
         df = _ad.weight_derivative(g, phi, self.rate_f, self.net_f.mask, out=d_adaptive["theta_f"])
         _ad.projected_update(theta_f, df, self.config.m_theta_f, out=df)      # (42)-(43)
-        dl = _ad.weight_derivative(gl, phil, self.rate_l, self.net_l.mask, out=d_adaptive["theta_l"])
+        dl = _ad.weight_derivative(gl, phil, self.rate_l, self.net_l.mask,
+                                   out=d_adaptive["theta_l"])
         _ad.projected_update(theta_l, dl, self.config.m_theta_l, out=dl)      # (44)-(45)
 
     def project(self, adaptive: dict[str, FloatArray]) -> None:
@@ -232,7 +248,9 @@ class NeuroSyncController(Controller):
         _ad.clip_to_ball(adaptive["theta_f"], self.config.m_theta_f)
         _ad.clip_to_ball(adaptive["theta_l"], self.config.m_theta_l)
 
-    def leader_acceleration_estimate(self, state: TeamState, adaptive: dict[str, FloatArray]) -> FloatArray:
+    def leader_acceleration_estimate(
+        self, state: TeamState, adaptive: dict[str, FloatArray]
+    ) -> FloatArray:
         """``θ̂_l φ_l(x_l)``, shape ``(m,)``."""
         self._inputs(state)
         phil = self.net_l.features(self._xl)
