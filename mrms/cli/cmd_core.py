@@ -4,11 +4,30 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
 
 ORDER = 0
+
+
+def _json_safe(obj: Any) -> Any:
+    """``obj`` with non-finite floats as the strings ``"inf"``, ``"-inf"``, ``"nan"``.
+
+    Strict JSON has no Infinity/NaN; unbounded joint limits are common.
+    """
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+def _print_json(obj: Any) -> None:
+    print(json.dumps(_json_safe(obj), indent=2, allow_nan=False))
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
@@ -20,14 +39,15 @@ def _cmd_robots(args: argparse.Namespace) -> int:
         arm = load_arm(name)
         rows.append({"name": name, "nq": arm.nq, "nv": arm.nv, "source": spec.source,
                      "urdf": spec.urdf, "description": spec.description})
-    rows.append({"name": "chain-N", "nq": "N", "nv": "N", "source": "generated",
-                 "urdf": "", "description": "spatial N-link arm, N = 1..64 (chain-N-planar: planar)"})
+    rows.append({"name": "chain-N", "nq": "N", "nv": "N", "source": "generated", "urdf": "",
+                 "description": "spatial N-link arm, N = 1..64 (chain-N-planar: planar)"})
     if args.json:
-        print(json.dumps(rows, indent=2))
+        _print_json(rows)
         return 0
     print(f"{'name':<16} {'nq':>3} {'nv':>3}  {'source':<19} description")
     for r in rows:
-        print(f"{r['name']:<16} {r['nq']!s:>3} {r['nv']!s:>3}  {r['source']:<19} {r['description']}")
+        print(f"{r['name']:<16} {r['nq']!s:>3} {r['nv']!s:>3}  {r['source']:<19} "
+              f"{r['description']}")
     return 0
 
 
@@ -68,7 +88,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
                    lock_joints=args.lock or (), geometry=args.meshes)
     rep = _arm_report(arm)
     if args.json:
-        print(json.dumps(rep, indent=2, allow_nan=False, default=str).replace("Infinity", '"inf"'))
+        _print_json(rep)
         return 0
     print(f"{rep['name']}  ({rep['source']})")
     print(f"nq = {rep['nq']}, nv = {rep['nv']}, gravity = {rep['gravity_m_s2']:.4g} m/s², "
