@@ -32,7 +32,8 @@ arrays over :data:`MAX_ARRAY_ITEMS` items, out-of-range values, and teams
 that do not fit together (the simulator is built, not run).
 
 Relative URDF, package and SRDF paths in ``arms`` / ``leader_arm`` are
-resolved against the file's folder. :func:`dump_experiment` writes the
+resolved against the file's folder (an arm string counts as a path when it
+holds a ``/`` or ends in ``.urdf``/``.xml``; other strings are built-in names). :func:`dump_experiment` writes the
 inverse; ``load_experiment_text(dump_experiment(exp)) == exp``.
 """
 
@@ -199,18 +200,25 @@ def _resolve_paths(data: dict[str, Any], base: Path) -> dict[str, Any]:
     """Relative URDF/package/SRDF paths in ``arms``/``leader_arm`` -> absolute."""
 
     def resolve(p: Any) -> Any:
-        if not isinstance(p, str) or not p or _is_registry_name(p) or Path(p).is_absolute():
+        if not isinstance(p, str) or not p or Path(p).is_absolute():
             return p
         return str(base / p)
 
+    def resolve_arm(p: Any) -> Any:  # only what looks like a path: names stay names
+        if (not isinstance(p, str) or _is_registry_name(p)
+                or not ("/" in p or p.lower().endswith((".urdf", ".xml")))):
+            return p
+        return resolve(p)
+
     def arm(a: Any) -> Any:
         if isinstance(a, str):
-            return resolve(a)
+            return resolve_arm(a)
         if isinstance(a, Mapping):
             a = dict(a)
-            for k in ("urdf", "srdf"):
-                if k in a:
-                    a[k] = resolve(a[k])
+            if "urdf" in a:
+                a["urdf"] = resolve_arm(a["urdf"])
+            if "srdf" in a:
+                a["srdf"] = resolve(a["srdf"])
             if isinstance(a.get("package_dirs"), list):
                 a["package_dirs"] = [resolve(p) for p in a["package_dirs"]]
         return a
