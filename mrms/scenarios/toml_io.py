@@ -33,8 +33,9 @@ that do not fit together (the simulator is built, not run).
 
 Relative URDF, package and SRDF paths in ``arms`` / ``leader_arm`` are
 resolved against the file's folder (an arm string counts as a path when it
-holds a ``/`` or ends in ``.urdf``/``.xml``; other strings are built-in names). :func:`dump_experiment` writes the
-inverse; ``load_experiment_text(dump_experiment(exp)) == exp``.
+holds a ``/`` or ends in ``.urdf``/``.xml``; other strings are built-in
+names). :func:`dump_experiment` writes the inverse:
+``load_experiment_text(dump_experiment(exp)) == exp``.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Experiment files: TOML round trips, bit-identical reruns, and one message test per error class."""
+"""Experiment files: TOML round trips, bit-identical reruns, one message test per error class."""
 
 from __future__ import annotations
 
@@ -150,7 +150,8 @@ MUTATIONS = [
      r"sim\.dt must be a number, string, boolean, array or table, got the date/time"),
     ("type-arm", '"paper-2link"', "3", r"arms\[0\] must be an arm name, a URDF path or a table"),
     ("type-rbf", "kv = 10.0", "kv = 10.0\nrbf_f = 3", r"controller\.rbf_f must be a table"),
-    ("type-table", "kp = 2.0", "kp = { a = 1 }", r"controller\.kp must be a number.*got \{'a': 1\}"),
+    ("type-table", "kp = 2.0", "kp = { a = 1 }",
+     r"controller\.kp must be a number.*got \{'a': 1\}"),
     ("type-subtable", 'preset = "paper5"', 'preset = "paper5"\n[controller.x]',
      r"controller: unknown keys \['x'\]"),
     # unknown keys
