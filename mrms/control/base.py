@@ -94,10 +94,12 @@ class Controller(ABC):
             d_adaptive: Output time derivatives, same keys and shapes as ``adaptive``.
         """
 
-    def project(self, adaptive: dict[str, FloatArray]) -> None:
-        """Bring the adaptive state back into its admissible set after a step."""
+    def project(self, adaptive: dict[str, FloatArray]) -> None:  # noqa: B027 - optional hook
+        """Bring the adaptive state back into its admissible set after a step (default: none)."""
 
-    def leader_acceleration_estimate(self, state: TeamState, adaptive: dict[str, FloatArray]) -> FloatArray:
+    def leader_acceleration_estimate(
+        self, state: TeamState, adaptive: dict[str, FloatArray]
+    ) -> FloatArray:
         """The law's estimate of the leader's acceleration, ``(m,)`` (NaN if none)."""
         return np.full(state.v_leader.shape, np.nan)
 

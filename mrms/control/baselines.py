@@ -11,7 +11,8 @@ All three share the consensus feedback ``T2 = H⁻¹(−Kp E_p − Kv E_v)`` (39
   ``τ_i = C0 q̇ + G0 + M0 τ1_i`` (eqs. (16)–(18)); since the true plant is
   affine in τ1, ``h_i = c_i + K_i τ1_i`` with ``K_i = M_t⁻¹ M0 − I`` and
   ``c_i = M_t⁻¹(n0 − n_t + τ_extra)``, and ``τ1 = τ3 − κ_h h`` is solved
-  exactly: ``(I + κ_h K_i) τ1_i = τ3_i − κ_h c_i``.
+  exactly: ``(I + κ_h K_i) τ1_i = τ3_i − κ_h c_i``, i.e. (times ``M_t``)
+  ``((1 − κ_h) M_t + κ_h M0) τ1_i = M_t τ3_i − κ_h (n0 − n_t + τ_extra)``.
 * ``oracle``: computed torque with the *true* plant and the leader's true
   acceleration: ``τ3 = H⁻¹(b ⊗ q̈_l − Kp E_p − Kv E_v)``,
   ``τ_i = RNEA_true(q_i, q̇_i, τ3_i) − τ_extra``. Then ``q̈_i = τ3_i`` and the
@@ -109,7 +110,6 @@ class ConventionalController(_Consensus):
         assert self.team is not None
         tau3 = self._tau3_from(state, self.leader_acc_factor * state.a_leader)
         kh = self.h_factor
-        m = tau.shape[1]
         for i, plant in enumerate(self.team.plants):
             q, v = state.q[i], state.v[i]
             model0, data0 = self.nominal.models[i], self.nominal.datas[i]
@@ -119,9 +119,10 @@ class ConventionalController(_Consensus):
             Mt = plant.mass_matrix(q)
             nt = pin.nonLinearEffects(plant.model, plant.data, q, v)
             extra = plant.extra_torque(state.t, q, v)
-            K = np.linalg.solve(Mt, M0) - np.eye(m)
-            c = np.linalg.solve(Mt, n0 - nt + extra)
-            tau1 = np.linalg.solve(np.eye(m) + kh * K, tau3[i] - kh * c)
+            # (I + κ_h K) τ1 = τ3 − κ_h c multiplied by M_t (one solve, no M_t⁻¹):
+            # ((1 − κ_h) M_t + κ_h M0) τ1 = M_t τ3 − κ_h (n0 − n_t + τ_extra)
+            tau1 = np.linalg.solve((1.0 - kh) * Mt + kh * M0,
+                                   Mt @ tau3[i] - kh * (n0 - nt + extra))
             tau[i] = n0 + M0 @ tau1
 
     def describe(self) -> dict[str, Any]:
@@ -129,7 +130,9 @@ class ConventionalController(_Consensus):
         d.update(h_factor=self.h_factor, leader_acc_factor=self.leader_acc_factor)
         return d
 
-    def leader_acceleration_estimate(self, state: TeamState, adaptive: dict[str, FloatArray]) -> FloatArray:
+    def leader_acceleration_estimate(
+        self, state: TeamState, adaptive: dict[str, FloatArray]
+    ) -> FloatArray:
         return self.leader_acc_factor * state.a_leader
 
 
@@ -145,7 +148,9 @@ class OracleController(_Consensus):
         for i, plant in enumerate(self.team.plants):
             tau[i] = plant.inverse_dynamics(state.t, state.q[i], state.v[i], tau3[i])
 
-    def leader_acceleration_estimate(self, state: TeamState, adaptive: dict[str, FloatArray]) -> FloatArray:
+    def leader_acceleration_estimate(
+        self, state: TeamState, adaptive: dict[str, FloatArray]
+    ) -> FloatArray:
         return state.a_leader.copy()
 
 
