@@ -63,11 +63,12 @@ def load_arm(
     Args:
         name_or_path: A built-in name (see ``mrms robots``), ``chain-N`` /
             ``chain-N-planar`` for N in 1..64, or a path to a URDF file.
-        package_dirs: Folders in which ``package://`` mesh URIs are resolved
+        package_dirs: Folder(s) in which ``package://`` mesh URIs are resolved
             (custom URDFs; built-ins know theirs). The URDF's own folder is
             always allowed.
-        lock_joints: Names of joints to fix (e.g. gripper fingers), added to
-            the registry's own list for built-ins.
+        lock_joints: Name(s) of joints to fix (e.g. gripper fingers), added to
+            the registry's own list for built-ins. Locked joints keep their
+            SRDF / registry home value, else their neutral value.
         srdf: SRDF file whose first valid ``group_state`` gives the home pose.
         home: Home pose in joint coordinates (``nv`` values after locking, or
             a mapping joint name -> value). Overrides SRDF and registry.
@@ -87,7 +88,12 @@ def load_arm(
     """
     key = str(name_or_path)
     spec: ArmSpec | None = ARM_SPECS.get(key)
-    extra_pkg = [Path(p) for p in (package_dirs or ())]
+    # A single folder or joint name is accepted as well as a list of them.
+    if isinstance(package_dirs, (str, Path)):
+        package_dirs = [package_dirs]
+    if isinstance(lock_joints, str):
+        lock_joints = (lock_joints,)
+    extra_pkg = [Path(p).expanduser() for p in (package_dirs or ())]
     if spec is not None:
         base = repo_robots_dir() if spec.source == "mrms" else erd_robots_dir()
         urdf_path = base / spec.urdf

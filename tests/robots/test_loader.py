@@ -139,6 +139,12 @@ def test_lock_joints_restricts_the_dynamics(chain3: Path) -> None:
     assert arm.total_mass == pytest.approx(full.total_mass, abs=1e-12)
 
 
+def test_single_names_are_accepted_as_lists(chain3: Path, tmp_path: Path) -> None:
+    arm = load_arm(chain3, lock_joints="joint2", package_dirs=tmp_path)
+    assert arm.joint_names == ("joint1", "joint3")
+    assert arm.package_dirs == (tmp_path,)
+
+
 def test_lock_unknown_joint_lists_the_joints(chain3: Path) -> None:
     with pytest.raises(
         ConfigError,
