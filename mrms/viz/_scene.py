@@ -1,0 +1,237 @@
+"""One meshcat scene holding a whole team: arms, colours, trails, camera, animation.
+
+Each arm gets its own ``pinocchio.visualize.MeshcatVisualizer`` under the
+node ``mrms/NN_<role>_<arm>`` of a shared ``meshcat.Visualizer``; the node's
+transform places the arm's base (see :mod:`mrms.viz.layout`).
+
+Colours. meshcat 0.3.2 ignores the material of DAE meshes that Pinocchio
+sends as files, so every mesh is re-sent as plain triangles: the geometry
+objects are copied with ``meshPath`` cleared, which makes Pinocchio send the
+vertices it already loaded (already scaled, hence ``meshScale`` is reset to
+one). Primitives (cylinders, boxes) are unaffected.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mrms.errors import ConfigError
+from mrms.viz.colors import rgb_to_int
+from mrms.viz.layout import base_placements, camera_pose, default_spacing, reach
+
+__all__ = ["GEOMETRY_KINDS", "TeamScene"]
+
+FloatArray = NDArray[np.float64]
+
+#: Accepted values of ``geometry``.
+GEOMETRY_KINDS: tuple[str, ...] = ("visual", "collision")
+_ROOT = "mrms"
+_MAX_TRAIL_POINTS = 2000
+
+
+def colored_geometry(geom_model: Any, rgb: Sequence[float]) -> Any:
+    """A copy of ``geom_model`` whose objects meshcat will draw in colour ``rgb``."""
+    import pinocchio as pin
+
+    out = pin.GeometryModel()
+    for obj in geom_model.geometryObjects:
+        c = obj.copy()
+        if c.meshPath and not isinstance(c.geometry, _shape_base()):
+            c.meshPath = ""  # send vertices, not the file: meshcat colours those
+            c.meshScale = np.ones(3)  # the loaded vertices are already scaled
+        c.meshColor = np.array([*map(float, rgb[:3]), 1.0])
+        c.overrideMaterial = False
+        out.addGeometryObject(c)
+    return out
+
+
+def _shape_base() -> type:
+    try:
+        import coal
+
+        return coal.ShapeBase  # type: ignore[no-any-return]
+    except ImportError:  # pragma: no cover - Pinocchio always ships coal here
+        return type(None)
+
+
+class TeamScene:
+    """The arms of a team side by side in one meshcat scene.
+
+    Args:
+        vis: A ``meshcat.Visualizer`` (live or recording).
+        arms: Leader first, then followers.
+        colors: One RGB colour per arm, shape ``(n_arms, 3)``.
+        layout: ``"row"`` or ``"circle"``.
+        spacing: Distance between bases [m]; default from the arms' reach.
+        geometry: ``"visual"`` or ``"collision"`` meshes.
+    """
+
+    def __init__(self, vis: Any, arms: Sequence[Any], colors: FloatArray, *,
+                 layout: str = "row", spacing: float | None = None,
+                 geometry: str = "visual") -> None:
+        if geometry not in GEOMETRY_KINDS:
+            raise ConfigError(f"geometry must be one of {list(GEOMETRY_KINDS)}, got {geometry!r}")
+        from pinocchio.visualize import MeshcatVisualizer
+
+        self.vis = vis
+        self.arms = list(arms)
+        self.reach = max(reach(a, geometry) for a in self.arms)
+        self.spacing = default_spacing(self.arms, geometry) if spacing is None else spacing
+        self.bases = base_placements(len(self.arms), layout, self.spacing)
+        self.roots: list[str] = []
+        self.vizs: list[Any] = []
+        self._moving: list[list[tuple[int, str]]] = []
+        vis[_ROOT].delete()
+        for k, (arm, rgb) in enumerate(zip(self.arms, colors, strict=True)):
+            role = "leader" if k == 0 else f"follower{k}"
+            root = f"{_ROOT}/{k:02d}_{role}_{_node_safe(arm.name)}"
+            gm = colored_geometry(arm.geometry(geometry), rgb)
+            viz = MeshcatVisualizer(arm.model, None, gm)
+            viz.initViewer(viewer=vis, loadModel=False)
+            viz.loadViewerModel(rootNodeName=root, visual_color=[*map(float, rgb), 1.0])
+            vis[root].set_transform(self.bases[k])
+            self.roots.append(root)
+            self.vizs.append(viz)
+            self._moving.append([
+                (gid, viz.getViewerNodeName(obj, _visual()))
+                for gid, obj in enumerate(gm.geometryObjects) if obj.parentJoint > 0
+            ])
+        self._style()
+
+    # ----------------------------------------------------------- scene setup
+    def _style(self) -> None:
+        """Plain white background (arms stand out), no axes, camera on every arm's reach."""
+        # meshcat 0.3.2 garbles re-set gradient colours (a 3-byte-row texture): hide it,
+        # the transparent canvas then shows the page's white.
+        self.vis["/Background"].set_property("visible", False)
+        self.vis["/Axes"].set_property("visible", False)
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (0, 1)])
+        pts = (self.bases[:, None, :3, 3] + self.reach * corners[None]).reshape(-1, 3)
+        self.frame(pts)
+
+    def frame(self, points: FloatArray, margin: float = 0.0) -> None:
+        """Point meshcat's camera so that every world point in ``points`` (N, 3) is in view."""
+        target, position = camera_pose(points, margin)
+        offset = position - target
+        cam = np.eye(4)
+        cam[:3, 3] = target
+        self.vis["/Cameras/default"].set_transform(cam)
+        # The camera lives in a y-up frame rotated +90° about x: (x, y, z) -> (x, z, -y).
+        self.vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
+        self.vis["/Cameras/default/rotated/<object>"].set_property(
+            "far", float(max(100.0, 4.0 * np.linalg.norm(offset))))
+
+    def tip_paths(self, q_all: FloatArray) -> list[FloatArray]:
+        """Each arm's tip positions in its base frame [m], at most 2000 samples.
+
+        Args:
+            q_all: Configurations, shape ``(T, n_arms, nq)``.
+
+        Returns:
+            One array of shape ``(T', 3)`` per arm.
+        """
+        T = q_all.shape[0]
+        idx = np.unique(np.linspace(0, T - 1, min(T, _MAX_TRAIL_POINTS)).round().astype(int))
+        return [tip_positions(arm, q_all[idx, k]) for k, arm in enumerate(self.arms)]
+
+    def frame_motion(self, paths: Sequence[FloatArray]) -> None:
+        """Frame the bases and the recorded tip paths (from :meth:`tip_paths`)."""
+        world = [self.bases[k, :3, :3] @ p.T + self.bases[k, :3, 3:4] for k, p in enumerate(paths)]
+        pts = np.vstack([self.bases[:, :3, 3], *[w.T for w in world]])
+        self.frame(pts, margin=0.15 * self.reach)
+
+    def draw_trails(self, paths: Sequence[FloatArray], colors: FloatArray) -> None:
+        """End-effector paths as lines, one per arm.
+
+        Args:
+            paths: Tip positions per arm in its base frame (:meth:`tip_paths`).
+            colors: RGB per arm, shape ``(n_arms, 3)``.
+        """
+        import meshcat.geometry as mg
+
+        for k, pts in enumerate(paths):
+            if pts.shape[0] < 2:
+                continue
+            line = mg.Line(mg.PointsGeometry(pts.T.astype(np.float32)),
+                           mg.LineBasicMaterial(color=rgb_to_int(colors[k])))
+            self.vis[f"{self.roots[k]}/trail"].set_object(line)
+
+    # -------------------------------------------------------------- drawing
+    def display(self, q_all: FloatArray) -> None:
+        """Place every arm at its configuration; ``q_all`` has shape ``(n_arms, nq)``."""
+        for viz, q in zip(self.vizs, q_all, strict=True):
+            viz.display(np.asarray(q, dtype=float))
+
+    def animation(self, q_frames: FloatArray, fps: float,
+                  frame_colors: FloatArray | None = None) -> Any:
+        """A ``meshcat.animation.Animation`` of the frames.
+
+        Args:
+            q_frames: Configurations per frame, shape ``(F, n_arms, nq)``.
+            fps: Frames per second of playback.
+            frame_colors: Optional RGB per frame and arm, shape
+                ``(F, n_arms, 3)``; animates the mesh colours.
+        """
+        import meshcat.animation as ma
+        import pinocchio as pin
+
+        anim = ma.Animation(default_framerate=fps)
+        frames = list(range(q_frames.shape[0]))
+        for k, viz in enumerate(self.vizs):
+            n = len(self._moving[k])
+            pos = np.empty((len(frames), n, 3))
+            quat = np.empty((len(frames), n, 4))
+            for j in frames:
+                pin.forwardKinematics(viz.model, viz.data, q_frames[j, k])
+                pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
+                for i, (gid, _) in enumerate(self._moving[k]):
+                    M = viz.visual_data.oMg[gid]
+                    pos[j, i] = M.translation
+                    quat[j, i] = pin.Quaternion(M.rotation).coeffs()  # x, y, z, w (three.js order)
+            for i, (_, node) in enumerate(self._moving[k]):
+                clip = ma.AnimationClip(fps=fps)
+                clip.tracks["position"] = ma.AnimationTrack(
+                    "position", "vector3", frames, pos[:, i].tolist())
+                clip.tracks["quaternion"] = ma.AnimationTrack(
+                    "quaternion", "quaternion", frames, quat[:, i].tolist())
+                anim.clips[self.vis.path.append(node)] = clip
+            if frame_colors is not None:
+                values = frame_colors[:, k].tolist()
+                for obj in viz.visual_model.geometryObjects:
+                    node = viz.getViewerNodeName(obj, _visual()) + "/<object>"
+                    clip = ma.AnimationClip(fps=fps)
+                    clip.tracks["material.color"] = ma.AnimationTrack(
+                        "material.color", "color", frames, values)
+                    anim.clips[self.vis.path.append(node)] = clip
+        return anim
+
+
+def tip_positions(arm: Any, q: FloatArray) -> FloatArray:
+    """Positions of the arm's tip frame [m], shape ``(T, 3)``, for ``q`` of shape ``(T, nq)``."""
+    import pinocchio as pin
+
+    model = arm.model
+    data = model.createData()
+    fid = model.getFrameId(arm.ee_frame) if arm.ee_frame and model.existFrame(arm.ee_frame) \
+        else model.nframes - 1
+    out = np.empty((q.shape[0], 3))
+    for i, qi in enumerate(q):
+        pin.framesForwardKinematics(model, data, np.asarray(qi, dtype=float))
+        out[i] = data.oMf[fid].translation
+    return out
+
+
+def _visual() -> Any:
+    import pinocchio as pin
+
+    return pin.GeometryType.VISUAL
+
+
+def _node_safe(name: str) -> str:
+    """A meshcat path element: no slashes, no spaces."""
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name) or "arm"

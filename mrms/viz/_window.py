@@ -1,0 +1,137 @@
+"""A meshcat "window" that records the scene (for offline HTML) and can forward it live.
+
+meshcat's ``Visualizer`` sends every command through its window. This one
+keeps the latest command per (type, path, property), like meshcat's server
+tree, and writes them as one self-contained HTML page with the animation
+*last*: meshcat's own ``static_html()`` walks its tree root first, so the
+animation (stored at the root) is bound before the meshes exist and colour
+tracks on meshes are lost. Sending to a live server, the animation is
+stored at ``/meshcat/_animation`` instead of the root for the same reason
+(browsers that connect later receive it after the meshes).
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+from collections import OrderedDict
+from pathlib import Path
+from typing import Any
+
+__all__ = ["SceneRecorder", "pack"]
+
+#: Server-side path of the animation (see the module docstring).
+ANIMATION_PATH = "/meshcat/_animation"
+
+_HTML = """<!DOCTYPE html>
+<html>
+  <head><meta charset="utf-8"><title>{title}</title></head>
+  <body>
+    <div id="meshcat-pane"></div>
+    <script>
+{mainjs}
+    </script>
+    <script>
+      var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+      // base64 msgpack meshcat commands, applied synchronously and in order: the
+      // animation comes after the meshes it animates.
+      var mrms_commands = [
+{commands}
+      ];
+      function mrms_decode(s) {{
+        var bin = atob(s), n = bin.length, out = new Uint8Array(n);
+        for (var i = 0; i < n; i++) out[i] = bin.charCodeAt(i);
+        return out;
+      }}
+      for (var i = 0; i < mrms_commands.length; i++) {{
+        viewer.handle_command_bytearray(mrms_decode(mrms_commands[i]));
+        mrms_commands[i] = null;
+      }}
+      document.title = {title_done};
+    </script>
+    <style>
+      body {{ margin: 0; }}
+      #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+    </style>
+  </body>
+</html>
+"""
+
+
+def pack(data: dict[str, Any]) -> bytes:
+    """msgpack bytes of a lowered meshcat command (floats in single precision)."""
+    import umsgpack
+
+    return bytes(umsgpack.packb(data, force_float_precision="single"))
+
+
+class SceneRecorder:
+    """Stand-in for ``meshcat.visualizer.ViewerWindow``.
+
+    Args:
+        live: Optional connected window (see :mod:`mrms.viz.server`) that
+            receives every command too.
+    """
+
+    def __init__(self, live: Any = None) -> None:
+        self.live = live
+        self.web_url = getattr(live, "web_url", None)
+        self._state: OrderedDict[tuple[str, str, str], bytes] = OrderedDict()
+        self._animation: bytes | None = None
+
+    # ----------------------------------------------------- window protocol
+    def send(self, command: Any) -> None:
+        """Record (and forward) one meshcat command."""
+        data = command.lower()
+        kind, path = data["type"], data["path"]
+        packed = pack(data)
+        if kind == "set_animation":
+            self._animation = packed
+            path = ANIMATION_PATH
+        elif kind == "delete":
+            prefix = path.rstrip("/") + "/"
+            for key in [k for k in self._state if k[1] == path or k[1].startswith(prefix)]:
+                del self._state[key]
+        else:
+            self._state[(kind, path, str(data.get("property", "")))] = packed
+        if self.live is not None:
+            self.live.send_packed(kind, path, packed)
+
+    def close(self) -> None:
+        """Close the live window, if any."""
+        if self.live is not None:
+            self.live.close()
+
+    # ------------------------------------------------------------- export
+    def commands(self) -> list[bytes]:
+        """The scene as packed commands, animation last."""
+        out = list(self._state.values())
+        if self._animation is not None:
+            out.append(self._animation)
+        return out
+
+    def static_html(self, title: str = "mrms replay") -> str:
+        """One self-contained HTML page (viewer code and scene inline; no network)."""
+        from meshcat.servers.zmqserver import VIEWER_ROOT
+
+        mainjs = Path(VIEWER_ROOT, "main.min.js").read_text(encoding="utf-8")
+        commands = ",\n".join(
+            '"' + base64.b64encode(c).decode("ascii") + '"'
+            for c in self.commands())
+        safe = title.replace("<", "").replace(">", "").replace("&", "")
+        return _HTML.format(title=safe, mainjs=mainjs, commands=commands,
+                            title_done=repr(safe + " (loaded)"))
+
+    def save_html(self, path: str | os.PathLike[str], title: str = "mrms replay") -> Path:
+        """Write :meth:`static_html` to ``path`` atomically (temp file + ``os.replace``)."""
+        from mrms.results._atomic import atomic_write
+
+        path = Path(path)
+        data = self.static_html(title).encode("utf-8")
+        umask = os.umask(0)
+        os.umask(umask)
+        with atomic_write(path, "wb") as fh:
+            if hasattr(os, "fchmod"):  # mkstemp makes 0600; a page is meant to be shared
+                os.fchmod(fh.fileno(), 0o666 & ~umask)
+            fh.write(data)
+        return path

@@ -1,0 +1,126 @@
+"""Where the arms of a team stand in the shared scene, and where the camera looks.
+
+``"row"`` puts the bases on the x axis, leader first, ``spacing`` apart;
+``"circle"`` puts them on a circle, every arm turned to face the centre.
+The default spacing is 2.1 times the largest horizontal reach, so neighbours
+never overlap.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mrms.errors import ConfigError
+
+__all__ = ["LAYOUTS", "base_placements", "camera_pose", "default_spacing", "reach"]
+
+FloatArray = NDArray[np.float64]
+
+#: Accepted values of ``layout``.
+LAYOUTS: tuple[str, ...] = ("row", "circle")
+_SPACING_FACTOR = 2.1
+_MIN_REACH = 0.05  # [m]
+
+
+def reach(arm: Any, geometry: str | None = None) -> float:
+    """Upper bound of the arm's horizontal reach around its base [m].
+
+    The first joint sits at a fixed offset from the base, of which only the
+    horizontal part counts; every later joint offset can point anywhere, so
+    lengths add up along the chain. The bound covers the end-effector frame
+    and, if ``geometry`` (``"visual"`` or ``"collision"``) is given, every
+    geometry object's bounding sphere: no point of the arm gets farther from
+    the base's vertical axis, whatever the configuration.
+    """
+    model = arm.model
+    to_joint = [0.0] * model.njoints  # bound on the horizontal distance of each joint
+    for j in range(1, model.njoints):
+        t = model.jointPlacements[j].translation
+        parent = model.parents[j]
+        to_joint[j] = to_joint[parent] + float(np.linalg.norm(t[:2] if parent == 0 else t))
+    total = max(to_joint)
+    if arm.ee_frame and model.existFrame(arm.ee_frame):
+        f = model.frames[model.getFrameId(arm.ee_frame)]
+        total = max(total, to_joint[f.parentJoint] + float(np.linalg.norm(f.placement.translation)))
+    if geometry is not None:
+        for obj in arm.geometry(geometry).geometryObjects:
+            geo = obj.geometry
+            geo.computeLocalAABB()
+            extent = (float(np.linalg.norm(obj.placement.translation))
+                      + float(np.linalg.norm(geo.aabb_center)) + float(geo.aabb_radius))
+            total = max(total, to_joint[obj.parentJoint] + extent)
+    return max(total, _MIN_REACH)
+
+
+def default_spacing(arms: Sequence[Any], geometry: str | None = None) -> float:
+    """Distance between neighbouring bases [m] so that no two arms overlap."""
+    return _SPACING_FACTOR * max(reach(a, geometry) for a in arms)
+
+
+def base_placements(n_arms: int, layout: str = "row", spacing: float = 1.0) -> FloatArray:
+    """Homogeneous base transforms of ``n_arms`` arms, shape ``(n_arms, 4, 4)``.
+
+    Args:
+        n_arms: Leader plus followers.
+        layout: ``"row"`` (along x, centred on the origin) or ``"circle"``
+            (facing the centre, leader on +x).
+        spacing: Distance between neighbouring bases [m].
+
+    Raises:
+        ConfigError: For an unknown layout or a non-positive spacing.
+    """
+    if layout not in LAYOUTS:
+        raise ConfigError(f"layout must be one of {list(LAYOUTS)}, got {layout!r}")
+    if not (isinstance(spacing, (int, float)) and math.isfinite(spacing) and spacing > 0):
+        raise ConfigError(f"spacing must be a positive number of metres, got {spacing!r}")
+    out = np.tile(np.eye(4), (n_arms, 1, 1))
+    if layout == "row":
+        out[:, 0, 3] = (np.arange(n_arms) - 0.5 * (n_arms - 1)) * spacing
+        return out
+    if n_arms == 1:
+        return out
+    radius = max(spacing / (2.0 * math.sin(math.pi / n_arms)), 0.5 * spacing)
+    for k in range(n_arms):
+        theta = 2.0 * math.pi * k / n_arms
+        yaw = theta + math.pi  # the arm's +x axis points to the centre
+        c, s = math.cos(yaw), math.sin(yaw)
+        out[k, :2, :2] = [[c, -s], [s, c]]
+        out[k, 0, 3] = radius * math.cos(theta)
+        out[k, 1, 3] = radius * math.sin(theta)
+    return out
+
+
+def camera_pose(points: FloatArray, margin: float = 0.0,
+                fov_deg: float = 75.0, aspect: float = 4.0 / 3.0) -> tuple[FloatArray, FloatArray]:
+    """A camera target and position [m] that frame ``points``.
+
+    The camera looks at the centre of the points' bounding box from the -y
+    side, about 25° above the horizon, from just far enough to see the whole
+    box (plus ``margin`` on every side) in a window of the given aspect.
+
+    Args:
+        points: World points to keep in view, shape ``(N, 3)``.
+        margin: Extra room around the bounding box [m].
+        fov_deg: Vertical field of view of meshcat's default camera.
+        aspect: Expected width / height of the browser window.
+
+    Returns:
+        ``(target, position)`` in world coordinates, each of shape ``(3,)``.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
+    target = 0.5 * (lo + hi)
+    half = 0.5 * (hi - lo)
+    tan_v = math.tan(math.radians(fov_deg) / 2.0)
+    direction = np.array([0.15, -1.0, 0.45])
+    direction /= np.linalg.norm(direction)
+    # Seen from `direction`, the box spans about half_x across and half_z (foreshortened
+    # half_y) up; step back until both fit, plus the box's own half depth.
+    half_up = float(half[2]) * math.cos(math.radians(24.0)) + float(half[1]) * 0.45
+    dist = 1.05 * max(float(half[0]) / (tan_v * aspect), half_up / tan_v, 0.5) + float(half[1])
+    return target, target + dist * direction
