@@ -165,16 +165,18 @@ class DaskExecutor:
             (not closed afterwards).
         window: Runs submitted ahead of the finished ones (None: 4 per
             worker thread, at least 16).
+        timeout: Seconds to wait for the scheduler when connecting.
     """
 
     def __init__(self, address: str | None = None, *, client: Any = None,
-                 window: int | None = None) -> None:
+                 window: int | None = None, timeout: float = 20.0) -> None:
         if client is None and not address:
             raise ConfigError("--executor dask needs --scheduler ADDRESS "
                               "(e.g. tcp://scheduler-host:8786)")
         self.address = address
         self.client = client
         self.window = window
+        self.timeout = timeout
 
     def _connect(self) -> Any:
         try:
@@ -183,7 +185,7 @@ class DaskExecutor:
             raise ConfigError("--executor dask needs dask[distributed]: "
                               "pip install 'mrms[cluster]'") from exc
         try:
-            return Client(self.address, timeout="20s")
+            return Client(self.address, timeout=f"{self.timeout}s")
         except (OSError, TimeoutError, ValueError) as exc:
             raise ConfigError(f"--scheduler {self.address}: cannot connect to the Dask "
                               f"scheduler ({one_line(exc)})") from exc

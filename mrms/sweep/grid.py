@@ -5,7 +5,8 @@ with ``b`` included when it lands on the grid ((b−a)/step a whole number).
 The arithmetic is decimal, so ``0.1:0.3:0.1`` is exactly ``0.1, 0.2, 0.3``;
 when ``a``, ``b`` and ``step`` are all integers the values are integers.
 A comma list ``v1,v2,...`` takes each item as JSON (numbers, ``true``,
-``"text"``) or, failing that, as a plain string (``rk4,euler``).
+``"text"``, per-joint lists ``[1,2]``) or, failing that, as a plain string
+(``rk4,euler``); commas inside quotes or brackets do not split.
 
 Runs are the product of the axes (first axis slowest) times the seed
 replicas (fastest); a run's index in that product is its ``point``.
@@ -85,12 +86,31 @@ def parse_grid(text: str) -> GridAxis:
     key, spec = (s.strip() for s in text.split("=", 1))
     if not spec:
         raise ConfigError(f"--grid {key}: no values after '='")
-    if ":" in spec and "," not in spec and not spec.startswith(('"', "[")):
+    if ":" in spec and "," not in spec and not spec.startswith(('"', "[", "{")):
         return GridAxis(key, _range(key, spec))
-    items = [s.strip() for s in spec.split(",")]
+    items = [s.strip() for s in _split_list(spec)]
     if any(not s for s in items):
         raise ConfigError(f"--grid {key}: empty item in the list {spec!r}")
     return GridAxis(key, tuple(parse_value(s) for s in items))
+
+
+def _split_list(spec: str) -> list[str]:
+    """Split on commas outside JSON strings and brackets (``[1,2],[3,4]`` is two items)."""
+    items, depth, quoted, start = [], 0, False, 0
+    for i, ch in enumerate(spec):
+        if quoted:
+            quoted = not (ch == '"' and spec[i - 1] != "\\")
+        elif ch == '"':
+            quoted = True
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            items.append(spec[start:i])
+            start = i + 1
+    items.append(spec[start:])
+    return items
 
 
 def _range(key: str, spec: str) -> tuple[Any, ...]:
@@ -227,23 +247,31 @@ class Sweep:
         """Validate every grid point's experiment (no arm loaded, nothing run).
 
         Raises:
-            ConfigError: A bad key (``--grid controller.kpp: ...``) or a bad
-                value (``--grid controller.kp=-1: controller.kp must be > 0``).
+            ConfigError: A bad key (``--grid controller.kpp=1: controller: unknown
+                keys ['kpp']``) or value (``--grid controller.kp=-1: controller.kp
+                must be > 0``), or a bad combination of values.
         """
         from mrms.scenarios.toml_io import check_experiment
 
-        for axis in self.axes:  # key errors first, with the key in front
-            try:
-                check_experiment(_with_values(self.base, {axis.key: axis.values[0]}, None, None))
-            except ConfigError as exc:
-                raise ConfigError(f"--grid {axis.key}: {exc}") from exc
+        for axis in self.axes:  # one axis at a time first: names the key and value
+            for value in axis.values:
+                try:
+                    check_experiment(_with_values(self.base, {axis.key: value}, None, None))
+                except ConfigError as exc:
+                    raise ConfigError(f"--grid {axis.key}={_show(value)}: {exc}") from exc
+        if len(self.axes) < 2:
+            return
         for combo in itertools.product(*(a.values for a in self.axes)):
             params = dict(zip(self.keys, combo, strict=True))
             try:
                 check_experiment(_with_values(self.base, params, None, None))
             except ConfigError as exc:
-                where = ", ".join(f"{k}={v!r}" for k, v in params.items())
+                where = ", ".join(f"{k}={_show(v)}" for k, v in params.items())
                 raise ConfigError(f"--grid {where}: {exc}") from exc
+
+
+def _show(value: Any) -> str:
+    return value if isinstance(value, str) else json.dumps(value)
 
 
 def _with_values(base: Experiment, params: dict[str, Any], seed: int | None,

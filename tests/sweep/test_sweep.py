@@ -1,0 +1,215 @@
+"""Sweeps end to end: statuses, worker-count independence, dying workers, kill -9 + resume, Dask.
+
+Every sweep here is ``paper-case1`` cut to 0.2 s at dt = 5 ms (40 RK4 steps),
+so a run takes a fraction of a second.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from mrms.cli.main import main
+from mrms.errors import ConfigError
+from mrms.scenarios import get_scenario
+from mrms.sweep import GridAxis, LocalExecutor, Sweep, parse_grid, read_table, run_sweep
+
+SETS = ["--set", "sim.duration=0.2", "--set", "sim.dt=0.005"]
+GRID = ["--grid", "controller.kp=1:2:1", "--grid", "controller.kv=5,10", "--seeds", "2"]
+N_RUNS = 8
+#: Upper bound for one test's subprocess; generous for a loaded 2-core machine.
+PROCESS_TIMEOUT_S = 120
+
+
+def _cli(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "mrms.cli.main", *args], capture_output=True,
+                          text=True, timeout=PROCESS_TIMEOUT_S, env={**os.environ, **(env or {})})
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    """The table without the wall-time column, in point order."""
+    _cols, rows = read_table(path)
+    out = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
+    return sorted(out, key=lambda r: int(r["point"]))
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> list[dict[str, str]]:
+    """The standard small sweep, uninterrupted, 2 local workers."""
+    out = tmp_path_factory.mktemp("ref") / "ref.csv"
+    assert main(["sweep", "paper-case1", *SETS, *GRID, "--workers", "2", "--quiet",
+                 "--out", str(out)]) == 0
+    rows = _rows(out)
+    assert [r["point"] for r in rows] == [str(i) for i in range(N_RUNS)]
+    assert {r["status"] for r in rows} == {"ok"}
+    return rows
+
+
+def test_reference_table_has_parameters_seeds_and_metrics(reference) -> None:
+    r = reference[5]
+    assert (r["replica"], r["controller.kp"], r["controller.kv"]) == ("1", "2", "5")
+    assert r["seed"] == reference[1]["seed"] != reference[0]["seed"]  # common random numbers
+    assert float(r["sync_error_rms_window"]) > 0 and r["error"] == ""
+
+
+def test_result_does_not_depend_on_worker_count(tmp_path: Path, reference, capsys) -> None:
+    out = tmp_path / "one.csv"
+    assert main(["sweep", "paper-case1", *SETS, *GRID, "--workers", "1", "--quiet",
+                 "--out", str(out)]) == 0
+    assert f"{N_RUNS} runs: {N_RUNS} ok, 0 diverged, 0 error" in capsys.readouterr().out
+    assert _rows(out) == reference
+
+
+def test_failed_and_diverged_runs_are_recorded_and_do_not_stop_the_sweep(tmp_path: Path,
+                                                                         caplog) -> None:
+    base = get_scenario("paper-case1").with_overrides(["sim.duration=0.2", "sim.dt=0.005"])
+    sweep = Sweep(base, (GridAxis("controller.kp", (2.0, [1.0, 2.0, 3.0])),
+                         parse_grid("sim.divergence_bound=1e-3,1e3")))
+    out = tmp_path / "mixed.csv"
+    summary = run_sweep(sweep, out, executor=LocalExecutor(2), progress=False,
+                        save_dir=tmp_path / "runs")
+    rows = _rows(out)
+    assert [r["status"] for r in rows] == ["diverged", "ok", "error", "error"]
+    assert summary.counts == {"ok": 1, "diverged": 1, "error": 2}
+    assert rows[0]["error"].startswith("SimulationDiverged: simulation diverged at t =")
+    assert rows[0]["sync_error_rms_window"] == ""
+    assert "controller.kp must be a number, 2 values" in rows[2]["error"]
+    assert rows[2]["controller.kp"] == "[1.0, 2.0, 3.0]"
+    assert (tmp_path / "runs" / "point-000001" / "result.npz").is_file()
+    assert (tmp_path / "runs" / "point-000000" / "result.npz").is_file()  # partial, flagged
+
+
+def test_bad_grid_fails_before_any_run(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "never.csv"
+    assert main(["sweep", "paper-case1", *SETS, "--grid", "controller.kpp=1,2",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--grid controller.kpp=1: controller: unknown keys ['kpp']" in err
+    assert not out.exists()
+    assert main(["sweep", "paper-case1", *SETS, "--grid", "controller.kp=-1,2",
+                 "--out", str(out)]) == 2
+    assert "--grid controller.kp=-1: controller.kp must be > 0" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("args", "pattern"), [
+    (["--executor", "dask"], r"--executor dask needs --scheduler ADDRESS"),
+    (["--scheduler", "tcp://127.0.0.1:1"], r"--scheduler needs --executor dask"),
+    (["--workers", "0"], r"--workers must be an integer >= 1, got 0"),
+    (["--retries", "-1"], r"--retries must be an integer >= 0, got -1"),
+    (["--executor", "dask", "--scheduler", "tcp://127.0.0.1:9", "--workers", "2"],
+     r"--workers is for the local executor"),
+])
+def test_executor_option_errors(tmp_path: Path, capsys, args: list[str], pattern: str) -> None:
+    assert main(["sweep", "paper-case1", *SETS, "--out", str(tmp_path / "x.csv"), *args]) == 2
+    assert pytest.importorskip("re").search(pattern, capsys.readouterr().err)
+
+
+def test_existing_table_is_not_clobbered(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "t.csv"
+    out.write_text("precious\n")
+    assert main(["sweep", "paper-case1", *SETS, "--out", str(out)]) == 2
+    assert "pass --resume to continue that sweep or --overwrite" in capsys.readouterr().err
+    assert out.read_text() == "precious\n"
+
+
+def test_killed_worker_is_retried_then_recorded(tmp_path: Path, reference) -> None:
+    out = tmp_path / "crash.csv"
+    proc = _cli("sweep", "paper-case1", *SETS, *GRID, "--workers", "2", "--quiet",
+                "--out", str(out), env={"MRMS_SWEEP_FAULT": "kill:3"})
+    assert proc.returncode == 0, proc.stderr
+    assert f"{N_RUNS} runs: {N_RUNS - 1} ok, 0 diverged, 1 error" in proc.stdout
+    rows = _rows(out)
+    assert rows[3]["status"] == "error"
+    assert rows[3]["error"] == ("WorkerDied: the worker process died (killed or crashed) in "
+                                "each of 3 attempts")
+    assert [r for i, r in enumerate(rows) if i != 3] == [
+        r for i, r in enumerate(reference) if i != 3]
+
+
+def test_worker_killed_once_is_retried_to_the_same_table(tmp_path: Path, reference) -> None:
+    out = tmp_path / "once.csv"
+    proc = _cli("sweep", "paper-case1", *SETS, *GRID, "--workers", "2", "--quiet",
+                "--out", str(out), env={"MRMS_SWEEP_FAULT": "kill-once:2,5",
+                                        "MRMS_SWEEP_FAULT_DIR": str(tmp_path)})
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "killed-2").exists() and (tmp_path / "killed-5").exists()
+    assert _rows(out) == reference
+
+
+def test_sigkill_mid_sweep_then_resume_equals_uninterrupted(tmp_path: Path) -> None:
+    """kill -9 the sweep with rows on disk, tear its last line, resume: same table."""
+    grid = ["--grid", "controller.kp=1:4:1", "--grid", "controller.kv=5,10", "--seeds", "2"]
+    n_runs = 16
+    args = ["sweep", "paper-case1", *SETS, *grid, "--workers", "2", "--quiet"]
+    out = tmp_path / "killed.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "mrms.cli.main", *args, "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + PROCESS_TIMEOUT_S
+        while time.monotonic() < deadline and proc.poll() is None:
+            if out.exists() and out.read_bytes().count(b"\n") >= 1 + 3:
+                break
+            time.sleep(0.01)
+        assert proc.poll() is None, "the sweep ended before it could be killed"
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:  # pragma: no cover
+            proc.kill()
+        time.sleep(0.2)
+        try:  # the fork server and workers it left behind
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    done_before = out.read_bytes().count(b"\n") - 1
+    assert 3 <= done_before < n_runs
+    with open(out, "ab") as fh:  # a row torn mid-write, as a kill during write() leaves it
+        fh.write(b"15,1,4,10,123")
+    resumed = _cli(*args, "--out", str(out), "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{n_runs} runs ({done_before} from before)" in resumed.stdout
+    fresh = tmp_path / "fresh.csv"
+    assert main([*args, "--out", str(fresh)]) == 0
+    assert _rows(out) == _rows(fresh)
+    assert len(_rows(out)) == n_runs
+
+
+def test_resume_after_completion_runs_nothing(tmp_path: Path, reference, capsys) -> None:
+    out = tmp_path / "r.csv"
+    argv = ["sweep", "paper-case1", *SETS, *GRID, "--workers", "2", "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    before = out.read_text()
+    assert main([*argv, "--resume"]) == 0
+    assert f"({N_RUNS} from before)" in capsys.readouterr().out
+    assert out.read_text() == before
+    assert main([*argv[:-2], "--grid", "controller.gamma_f=5,10", "--out", str(out),
+                 "--resume"]) == 2
+    assert "was written by a different sweep" in capsys.readouterr().err
+
+
+def test_dask_executor_matches_the_local_pool(tmp_path: Path, reference) -> None:
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        out = tmp_path / "dask.csv"
+        assert main(["sweep", "paper-case1", *SETS, *GRID, "--quiet", "--out", str(out),
+                     "--executor", "dask", "--scheduler", cluster.scheduler_address]) == 0
+    assert _rows(out) == reference
+
+
+def test_dask_scheduler_unreachable_is_a_config_error(tmp_path: Path) -> None:
+    pytest.importorskip("dask.distributed")
+    from mrms.sweep import DaskExecutor
+
+    executor = DaskExecutor("tcp://127.0.0.1:9", timeout=1.0)
+    with pytest.raises(ConfigError, match=r"--scheduler tcp://127\.0\.0\.1:9: cannot connect "
+                                          r"to the Dask scheduler"):
+        list(executor.run([{"point": 0}]))
