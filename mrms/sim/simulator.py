@@ -170,6 +170,9 @@ class Simulator:
         dt, n_steps, every = cfg.dt, cfg.n_steps, cfg.record_every
         n, m, nq = self._n, self._m, self._nq
         arm = self.team.leader
+        # re-bind: a run starts from fresh controller workspaces (the distributed mode's
+        # warm-started Jacobi values would otherwise leak from a previous run)
+        self.controller.bind(self.team)
         ql, vl, Q, V = self.initial_state()
         ad = self.controller.initial_state()
         d_ads = [{k: np.zeros_like(v) for k, v in ad.items()} for _ in range(4)]

@@ -115,21 +115,22 @@ def test_oracle_continuous_joints_kinova_1s():
 
 
 def test_oracle_check_detects_a_wrong_law():
-    """The reference is sharp: the oracle with a 2 % wrong plant fails it."""
-    arm = load_arm("paper-2link")
-    team = Team.build(arm, Topology.preset("paper5"), uncertainty=[InertialScaling(0.8)])
-    controller = OracleController()
-    sim = SimConfig(duration=0.5, dt=ORACLE_DT, progress=False)
-    from mrms.sim import Simulator
-
-    simulator = Simulator(team, controller, Sinusoid.paper(), sim=sim,
-                          initial=InitialConditions(offset=0.2, velocity=0.3))
-    # swap in a plant 2 % off for the controller only (a stand-in for a wrong h)
+    """The reference is sharp: an oracle computing with a 2 % wrong plant fails it."""
     from mrms.plant.plant import Plant
 
+    arm = load_arm("paper-2link")
+    team = Team.build(arm, Topology.preset("paper5"), uncertainty=[InertialScaling(0.8)])
     wrong = tuple(Plant(a, [InertialScaling(0.8 * 1.02)]) for a in team.followers)
-    controller.team = Team(team.leader, team.leader_plant, team.followers, wrong, team.topology)
-    result = simulator.run()
+
+    class WrongOracle(OracleController):
+        def bind(self, team_):
+            super().bind(team_)
+            self.team = Team(team_.leader, team_.leader_plant, team_.followers, wrong,
+                             team_.topology)
+
+    result = simulate(team, WrongOracle(), Sinusoid.paper(),
+                      sim=SimConfig(duration=0.5, dt=ORACLE_DT, progress=False),
+                      initial=InitialConditions(offset=0.2, velocity=0.3))
     n, m = team.n_followers, team.nv
     rel, _ = oracle_relative_error(result, np.full((n, m), 2.0), np.full((n, m), 10.0))
     assert rel > 100 * ORACLE_REL_TOL

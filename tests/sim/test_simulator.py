@@ -139,6 +139,18 @@ def test_same_inputs_give_bit_identical_runs(team):
         assert np.array_equal(getattr(a, key), getattr(b, key)), key
 
 
+def test_rerunning_a_simulator_is_bit_identical(team):
+    """A second run() starts from fresh controller state (the distributed mode's
+    warm-started Jacobi values used to leak into it)."""
+    from mrms.control.neuro import NeuroSyncController
+
+    sim = Simulator(team, NeuroSyncController(mode="distributed", sweeps=1), Sinusoid.paper(),
+                    sim=SimConfig(duration=0.05, dt=1e-3, progress=False))
+    a, b = sim.run(), sim.run()
+    for key in ("q", "dq", "tau", "e_p", "theta_f_norm"):
+        assert np.array_equal(getattr(a, key), getattr(b, key)), key
+
+
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"duration": 0.0}, r"sim\.duration must be > 0, got 0"),
     ({"dt": -1e-3}, r"sim\.dt must be > 0"),
