@@ -8,7 +8,7 @@ from __future__ import annotations
 
 # --- rigid-body dynamics (issue 2 acceptance) -------------------------------
 # ABA = M⁻¹(τ − h) and RNEA(ABA(τ)) = τ, relative. Measured worst case over the
-# built-in arms is ~1e-13 (conditioning of M up to ~2e4); 1e-9 is the issue's bar.
+# built-in arms is 1.1e-14 (conditioning of M up to ~2e4); 1e-9 is the issue's bar.
 DYN_REL_TOL = 1e-9
 # Norm floor [N·m or rad/s²] below which the dynamics comparison is absolute.
 DYN_ABS_FLOOR = 1e-6
@@ -16,9 +16,19 @@ N_RANDOM_STATES = 20
 
 # --- Lie-group helpers against pinocchio.difference / integrate -------------
 # atan2 of a product form vs Pinocchio's own formula: a few ulps of pi.
+# Also used for angles, placements and positions of order 1 that are equal up
+# to rounding (home poses, wrapped angles, forward kinematics).
 LIE_ATOL = 1e-12
+# (cos, sin) of a continuous joint lies on the unit circle to one ulp or so.
+UNIT_CIRCLE_ATOL = 1e-15
 
 # --- plant ---------------------------------------------------------------------
+# The paper's closed form (M0, C0, G0) vs Pinocchio, relative: measured 1e-14;
+# tests/robots/test_paper_arm.py holds the issue's 1e-10 bar, used here too.
+CLOSED_FORM_REL_TOL = 1e-10
+# Torques [N·m] of order 1-100 that must agree up to rounding (gravity of the
+# payload vs its Jacobian, dynamics with and without torque models).
+TORQUE_ATOL = 1e-10
 # InertialScaling(c): RNEA on the scaled model vs c · RNEA on the nominal one.
 # Both are the same floating-point operations up to one extra multiply.
 SCALING_REL_TOL = 1e-12
@@ -26,10 +36,15 @@ SCALING_REL_TOL = 1e-12
 PSEUDO_INERTIA_MIN_REL_EIG = 1e-12
 # Triangle inequality on principal moments, relative to their sum.
 TRIANGLE_RTOL = 1e-12
-# Mass bookkeeping [kg] (sums of a dozen doubles).
+# Mass bookkeeping [kg] (sums of a dozen doubles); the CLI's JSON rounds
+# nothing, but its link list and total are summed in a different order.
 MASS_ATOL = 1e-12
+MASS_SUM_ATOL = 1e-9
 # Friction / disturbance formulas evaluated twice in the same order.
 FORMULA_ATOL = 1e-12
+# Noise disturbance: fraction of the spectral power above 1.05 x the cutoff
+# (Hann window; measured 3e-15).
+NOISE_OUT_OF_BAND_FRACTION = 1e-9
 # Noise disturbance: RMS over a long window vs the requested amplitude, relative.
 # A random-phase multisine of 16 distinct tones has RMS → amplitude as T → ∞;
 # over 2,000 s the cross terms leave a few percent at most.

@@ -16,6 +16,7 @@ import pytest
 
 from mrms.cli.main import main
 from mrms.robots import builtin_arm_names, chain_urdf, load_arm
+from tests._tolerances import MASS_ATOL, MASS_SUM_ATOL
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "urdf"
 BAD_URDFS = sorted(p for p in DATA.glob("*.urdf") if not p.name.startswith("valid")) \
@@ -113,10 +114,10 @@ def test_inspect_json(capsys: pytest.CaptureFixture[str], name: str) -> None:
                 assert j[key] == "-inf"
             else:
                 assert j[key] == value
-    assert rep["total_mass_kg"] == pytest.approx(arm.total_mass, abs=1e-12)
+    assert rep["total_mass_kg"] == pytest.approx(arm.total_mass, abs=MASS_ATOL)
     link_total = sum(link["mass_kg"] for link in rep["link_masses"])
     base = float(arm.model.inertias[0].mass)  # bodies fixed to the world
-    assert link_total + base == pytest.approx(rep["total_mass_kg"], abs=1e-9)
+    assert link_total + base == pytest.approx(rep["total_mass_kg"], abs=MASS_SUM_ATOL)
     assert [f["code"] for f in rep["findings"]] == [f.code for f in arm.findings]
     assert all(set(f) == {"severity", "code", "element", "message"} for f in rep["findings"])
 

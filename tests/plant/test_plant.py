@@ -25,13 +25,19 @@ from mrms.plant import (
     TipPayload,
 )
 from mrms.robots import load_arm
-from tests._tolerances import DYN_REL_TOL, FORMULA_ATOL, MASS_ATOL, SCALING_REL_TOL, SEED
+from tests._tolerances import (
+    CLOSED_FORM_REL_TOL,
+    DYN_ABS_FLOOR,
+    DYN_REL_TOL,
+    FORMULA_ATOL,
+    MASS_ATOL,
+    SCALING_REL_TOL,
+    SEED,
+    TORQUE_ATOL,
+)
 
 # The paper's constants (Section 5) for its closed form.
 J_, M1, M2, M3, M4, G = 13.33, 8.98, 8.75, 15.0, 8.75, 9.8
-# Closed form vs Pinocchio agrees to ~1e-13 (tests/robots/test_paper_arm.py
-# holds the 1e-10 bar); the paper's f is a difference of the two sides.
-CLOSED_FORM_REL_TOL = 1e-10
 N_STATES = 200
 
 
@@ -46,7 +52,7 @@ def _paper_lhs(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
 
 
 def _rel(actual: np.ndarray, expected: np.ndarray) -> float:
-    return float(np.linalg.norm(actual - expected) / max(np.linalg.norm(expected), 1e-12))
+    return float(np.linalg.norm(actual - expected) / max(np.linalg.norm(expected), DYN_ABS_FLOOR))
 
 
 def _states(arm, rng: np.random.Generator, n: int):
@@ -177,7 +183,7 @@ def test_tip_payload_adds_its_mass_at_the_end_effector(name: str) -> None:
         expected = -j_point.T @ (payload.mass * g)
         g_plant = pin.computeGeneralizedGravity(plant.model, plant.model.createData(), q)
         g_nominal = pin.computeGeneralizedGravity(arm.model, data, q)
-        np.testing.assert_allclose(g_plant - g_nominal, expected, atol=1e-10)
+        np.testing.assert_allclose(g_plant - g_nominal, expected, atol=TORQUE_ATOL)
 
 
 def test_tip_payload_on_a_named_frame(paper) -> None:
@@ -209,7 +215,7 @@ def test_friction_and_disturbance_enter_forward_and_inverse_dynamics(paper) -> N
         np.testing.assert_allclose(plant.extra_torque(t, q, dq), tau_f + tau_d, atol=FORMULA_ATOL)
         ddq = plant.forward_dynamics(t, q, dq, tau)
         np.testing.assert_allclose(ddq, scaled.forward_dynamics(t, q, dq, tau + tau_f + tau_d),
-                                   rtol=DYN_REL_TOL, atol=1e-12)
+                                   rtol=DYN_REL_TOL, atol=TORQUE_ATOL)
         # inverse_dynamics undoes forward_dynamics.
         assert _rel(plant.inverse_dynamics(t, q, dq, ddq), tau) <= DYN_REL_TOL
     out = np.full(2, 99.0)

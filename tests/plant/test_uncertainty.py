@@ -23,8 +23,11 @@ from mrms.plant import (
 from mrms.robots import load_arm
 from tests._tolerances import (
     FORMULA_ATOL,
+    MASS_ATOL,
+    NOISE_OUT_OF_BAND_FRACTION,
     NOISE_RMS_RTOL,
     PSEUDO_INERTIA_MIN_REL_EIG,
+    SCALING_REL_TOL,
     SEED,
     TRIANGLE_RTOL,
 )
@@ -102,7 +105,7 @@ def test_random_inertial_size_of_the_change() -> None:
     assert abs(np.median(ratios) - 1) < 0.1
     unchanged = Plant(arm, [RandomInertial(0.0)], seed=1).model
     np.testing.assert_allclose(_body_params(unchanged), _body_params(arm.model),
-                               rtol=1e-12, atol=1e-15)
+                               rtol=SCALING_REL_TOL, atol=MASS_ATOL)
 
 
 # --------------------------------------------------------------------------- friction
@@ -199,7 +202,7 @@ def test_noise_is_band_limited() -> None:
     x = _signal(model, 1, SEED, t)[:, 0]
     power = np.abs(np.fft.rfft(x * np.hanning(t.size))) ** 2
     f = np.fft.rfftfreq(t.size, 1 / fs)
-    assert power[f > 1.05 * cutoff].sum() < 1e-9 * power.sum()
+    assert power[f > 1.05 * cutoff].sum() < NOISE_OUT_OF_BAND_FRACTION * power.sum()
 
 
 # --------------------------------------------------------------------------- round trips

@@ -15,7 +15,7 @@ import pinocchio as pin
 import pytest
 
 from mrms.robots import load_arm
-from tests._tolerances import LIE_ATOL, SEED
+from tests._tolerances import LIE_ATOL, MASS_ATOL, SEED
 
 N_BATCH = 64
 COORD_BOX = 3.0 * math.pi  # [rad] coordinates beyond one turn exercise wrapping
@@ -149,7 +149,7 @@ def test_limits_and_properties(arm) -> None:
         else:
             assert j.lower == arm.model.lowerPositionLimit[j.idx_q]
             assert j.upper == arm.model.upperPositionLimit[j.idx_q]
-    assert arm.total_mass == pytest.approx(sum(i.mass for i in arm.model.inertias), abs=1e-12)
+    assert arm.total_mass == pytest.approx(sum(i.mass for i in arm.model.inertias), abs=MASS_ATOL)
     assert repr(arm) == f"Arm(name={arm.name!r}, nq={arm.nq}, nv={arm.nv}, source={arm.source!r})"
 
 

@@ -20,7 +20,7 @@ from mrms.errors import ArmNotFoundError, ConfigError, MeshNotFoundError
 from mrms.robots import builtin_arm_names, chain_urdf, load_arm
 from mrms.robots._erd import erd_robots_dir
 from mrms.robots.registry import ARM_SPECS
-from tests._tolerances import DYN_REL_TOL, LIE_ATOL, SEED
+from tests._tolerances import DYN_REL_TOL, LIE_ATOL, MASS_ATOL, SEED
 
 PACKAGE = "mrms_fixture"
 MESH_URI = f"package://{PACKAGE}/meshes/tetra.stl"
@@ -135,8 +135,8 @@ def test_lock_joints_restricts_the_dynamics(chain3: Path) -> None:
         assert np.linalg.norm(m - expected_m) <= DYN_REL_TOL * np.linalg.norm(expected_m)
         g_full = pin.computeGeneralizedGravity(full.model, full.model.createData(), q_full)
         g = pin.computeGeneralizedGravity(arm.model, arm.model.createData(), s)
-        np.testing.assert_allclose(g, g_full[keep], rtol=DYN_REL_TOL, atol=1e-12)
-    assert arm.total_mass == pytest.approx(full.total_mass, abs=1e-12)
+        np.testing.assert_allclose(g, g_full[keep], rtol=DYN_REL_TOL, atol=LIE_ATOL)
+    assert arm.total_mass == pytest.approx(full.total_mass, abs=MASS_ATOL)
 
 
 def test_single_names_are_accepted_as_lists(chain3: Path, tmp_path: Path) -> None:
@@ -178,7 +178,7 @@ def test_locking_extra_joint_of_registry_home_arm_keeps_its_home() -> None:
     pin.framesForwardKinematics(full.model, d_full, full.q_home)
     pin.framesForwardKinematics(arm.model, d, arm.q_home)
     np.testing.assert_allclose(d.oMf[fid].homogeneous, d_full.oMf[fid_full].homogeneous,
-                               atol=1e-12)
+                               atol=LIE_ATOL)
 
 
 # --------------------------------------------------------------------------- home poses
@@ -356,7 +356,7 @@ def test_kinova_out_of_range_srdf_joint_is_wrapped() -> None:
     raw = values[joint]
     info = arm.joints[k]
     assert not info.lower <= raw <= info.upper  # the SRDF value really is out of range
-    assert arm.s_home[k] == pytest.approx(raw + 2 * math.pi, abs=1e-12)
+    assert arm.s_home[k] == pytest.approx(raw + 2 * math.pi, abs=LIE_ATOL)
     wrapped = [f for f in arm.findings if f.code == "home-wrapped"]
     assert [f.element for f in wrapped] == [f"joint {joint!r}"]
     assert wrapped[0].severity == "info"
@@ -364,4 +364,4 @@ def test_kinova_out_of_range_srdf_joint_is_wrapped() -> None:
     # Every other joint takes its SRDF value (continuous ones as the same angle).
     for j, s in zip(arm.joints, arm.s_home, strict=True):
         if j.name != joint:
-            assert math.remainder(s - values[j.name], 2 * math.pi) == pytest.approx(0, abs=1e-12)
+            assert math.remainder(s - values[j.name], 2 * math.pi) == pytest.approx(0, abs=LIE_ATOL)

@@ -19,7 +19,14 @@ import pytest
 from mrms.errors import ArmNotFoundError, ConfigError
 from mrms.robots import ARM_SPECS, ArmSpec, builtin_arm_names, load_arm
 from mrms.robots.loader import HOME_MARGIN
-from tests._tolerances import DYN_ABS_FLOOR, DYN_REL_TOL, N_RANDOM_STATES, SEED
+from tests._tolerances import (
+    DYN_ABS_FLOOR,
+    DYN_REL_TOL,
+    LIE_ATOL,
+    N_RANDOM_STATES,
+    SEED,
+    UNIT_CIRCLE_ATOL,
+)
 
 # (nq, nv) each built-in must have; the issue fixes these.
 EXPECTED_SIZES = {
@@ -94,12 +101,13 @@ def test_home_is_inside_the_limits(name: str) -> None:
     # Built-in homes keep the loader's margin from every finite limit.
     finite = np.isfinite(lo) & np.isfinite(hi)
     pad = HOME_MARGIN * (hi[finite] - lo[finite])
-    assert np.all(s[finite] >= lo[finite] + pad - 1e-12)
-    assert np.all(s[finite] <= hi[finite] - pad + 1e-12)
+    assert np.all(s[finite] >= lo[finite] + pad - LIE_ATOL)
+    assert np.all(s[finite] <= hi[finite] - pad + LIE_ATOL)
     # Continuous joints sit on the unit circle.
     for j in arm.joints:
         if j.kind == "continuous":
-            assert math.hypot(q[j.idx_q], q[j.idx_q + 1]) == pytest.approx(1.0, abs=1e-15)
+            radius = math.hypot(q[j.idx_q], q[j.idx_q + 1])
+            assert radius == pytest.approx(1.0, abs=UNIT_CIRCLE_ATOL)
     # Pinocchio agrees that q is a valid configuration of the model.
     assert pin.isNormalized(arm.model, q)
 
