@@ -110,7 +110,12 @@ def load_arm(
         )
     from mrms.robots.chain import chain_urdf, parse_chain_name
 
-    chain = parse_chain_name(key)
+    try:
+        chain = parse_chain_name(key)
+    except ConfigError:
+        if not Path(key).expanduser().is_file():
+            raise
+        chain = None  # a file that merely starts with "chain-", e.g. chain-arm.urdf
     if chain is not None:
         n_links, planar = chain
         text = chain_urdf(n_links, planar=planar, name=key)

@@ -108,6 +108,17 @@ def test_custom_urdf_matches_the_generated_chain(chain3: Path) -> None:
         assert np.linalg.norm(m_file - m_gen) <= DYN_REL_TOL * np.linalg.norm(m_gen)
 
 
+def test_file_named_like_a_chain_in_the_working_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (tmp_path / "chain-arm.urdf").write_text(chain_urdf(2))
+    monkeypatch.chdir(tmp_path)
+    assert load_arm("chain-arm.urdf").nv == 2
+    assert load_arm("chain-4").nv == 4  # registry names still win
+    with pytest.raises(ConfigError, match=r"invalid chain name 'chain-arm'"):
+        load_arm("chain-arm")  # neither a chain size nor a file
+
+
 def test_name_and_gravity_overrides(chain3: Path) -> None:
     arm = load_arm(chain3, name="custom", gravity=0.0)
     assert arm.name == "custom"
