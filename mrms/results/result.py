@@ -81,7 +81,8 @@ class Result:
         nv = self.dq.shape[2] if self.dq.ndim == 3 else -1
         expected = {
             "dq": (T, n + 1, nv), "tau": (T, n + 1, nv), "e_p": (T, n, nv), "e_v": (T, n, nv),
-            "t": (T,), "H": (n, n), "b": (n,), "q_desired": (T, self.q.shape[2]), "leader_acc": (T, nv),
+            "t": (T,), "H": (n, n), "b": (n,), "q_desired": (T, self.q.shape[2]),
+            "leader_acc": (T, nv),
             "leader_acc_est": (T, nv), "theta_f_norm": (T, n), "theta_l_norm": (T,),
         }
         for key, shape in expected.items():
@@ -189,17 +190,27 @@ class Result:
 
         Returns:
             The path of ``result.npz``.
+
+        Raises:
+            ResultFileError: The folder cannot be created or written (the previous
+                files, if any, are left intact).
         """
         directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
         arrays = {k: np.ascontiguousarray(getattr(self, k), dtype=np.float64) for k in ARRAY_KEYS}
         arrays["metadata_json"] = np.array(json.dumps(_jsonable(self.metadata)))
         buf = io.BytesIO()
         np.savez(buf, **arrays)
+        summary = json.dumps(self.summary(), indent=2, allow_nan=True) + "\n"
         npz = directory / "result.npz"
-        atomic_write_bytes(npz, buf.getvalue())
-        atomic_write_text(directory / "summary.json",
-                          json.dumps(self.summary(), indent=2, allow_nan=True) + "\n")
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(npz, buf.getvalue())
+            atomic_write_text(directory / "summary.json", summary)
+        except OSError as exc:
+            raise ResultFileError(
+                f"cannot write the result into {directory}: {exc.strerror or exc} "
+                "(choose a writable folder)"
+            ) from exc
         return npz
 
     @classmethod

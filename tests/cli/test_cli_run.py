@@ -151,6 +151,16 @@ def test_bad_flags(capsys, flag, value, match):
     assert re.search(match, err), err
 
 
+def test_out_is_not_a_folder(capsys, tmp_path: Path):
+    target = tmp_path / "taken"
+    target.write_text("x")
+    code, _, err = _run(capsys, "paper-case1", "--duration", "0.02", "--quiet", "--out",
+                        str(target))
+    assert code == EXIT_ERROR
+    assert re.search(r"^mrms: error: cannot write the result into .*taken: File exists "
+                     r"\(choose a writable folder\)\n$", err), err
+
+
 def test_divergence_exit_2_and_partial_result(capsys, tmp_path: Path):
     code, out, err = _run(capsys, "paper-case1", "--duration", "0.5", "--dt", "0.01", "--quiet",
                           "--out", str(tmp_path), "--set", "controller=pd",

@@ -213,13 +213,22 @@ def test_save_is_atomic(tmp_path: Path, result: Result, monkeypatch):
     monkeypatch.setattr(_atomic.os, "fdopen", lambda fd, mode: _HalfWriter(real_fdopen(fd, mode)))
     changed = Result(**{k: getattr(result, k) * 2 for k in ARRAY_KEYS},
                      metadata=dict(result.metadata))
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(ResultFileError, match=r"cannot write the result into .*run: disk full"):
         changed.save(out)
     monkeypatch.undo()
     assert (out / "result.npz").read_bytes() == before_npz
     assert (out / "summary.json").read_bytes() == before_summary
     assert sorted(p.name for p in out.iterdir()) == ["result.npz", "summary.json"]  # no .tmp
     assert np.array_equal(Result.load(out).q, result.q)
+
+
+def test_save_into_a_file_path_is_a_result_file_error(tmp_path: Path, result: Result):
+    target = tmp_path / "taken"
+    target.write_text("not a folder")
+    with pytest.raises(ResultFileError, match=r"cannot write the result into .*taken: File "
+                       r"exists"):
+        result.save(target)
+    assert target.read_text() == "not a folder"
 
 
 def test_save_replaces_completely(tmp_path: Path, result: Result):
