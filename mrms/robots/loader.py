@@ -187,7 +187,9 @@ def _load(
     q_ref = pin.neutral(full)
     srdf_used = ""
     for state in home_states or tuple(srdf_states):
-        if state in srdf_states:
+        # A state is usable when it sets at least one joint of this model (an SRDF
+        # may also hold states of a gripper or of another arm).
+        if state in srdf_states and any(full.existJointName(j) for j in srdf_states[state]):
             _apply_state(full, q_ref, srdf_states[state])
             srdf_used = state
             break

@@ -262,6 +262,14 @@ def test_home_from_custom_srdf(chain3: Path, tmp_path: Path) -> None:
     arm = load_arm(chain3, srdf=srdf)
     np.testing.assert_array_equal(arm.s_home, [0.25, 0.0, -0.75])
     assert arm.home_source == "SRDF state 'ready'"
+    # A first state about other joints (a gripper's) is skipped, not used as all-neutral.
+    srdf.write_text(srdf.read_text().replace(
+        "  <group_state", '  <group_state name="open" group="hand">\n'
+        '    <joint name="finger" value="0.04"/>\n  </group_state>\n  <group_state', 1))
+    assert srdf.read_text().index('"open"') < srdf.read_text().index('"ready"')
+    arm = load_arm(chain3, srdf=srdf)
+    np.testing.assert_array_equal(arm.s_home, [0.25, 0.0, -0.75])
+    assert arm.home_source == "SRDF state 'ready'"
     # An explicit home beats the SRDF.
     assert load_arm(chain3, srdf=srdf, home=[0.0, 0.0, 0.0]).home_source == "user"
 
