@@ -21,8 +21,10 @@ joints (``nq > nv``) show their configuration coordinates instead.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import math
+import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -31,7 +33,6 @@ import numpy as np
 
 from mrms.errors import ConfigError
 from mrms.results._atomic import atomic_write_bytes
-from mrms.sweep.table import honor_umask
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -291,9 +292,17 @@ def plot_result(result: Result, out_dir: str | Path, formats: Sequence[str] = ("
             fig.savefig(buf, format=fmt, dpi=dpi, metadata=_metadata(fmt))
             path = out / f"{stem}.{fmt}"
             atomic_write_bytes(path, buf.getvalue())
-            honor_umask(path)
+            _honor_umask(path)
             written.append(path)
     return written
+
+
+def _honor_umask(path: Path) -> None:
+    """Atomic writes create mode 0600 files; figures get the usual 0666 & ~umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    with contextlib.suppress(OSError):
+        os.chmod(path, 0o666 & ~mask)
 
 
 def _metadata(fmt: str) -> dict[str, Any] | None:
