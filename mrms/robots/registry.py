@@ -16,8 +16,17 @@ __all__ = ["ARM_SPECS", "ArmSpec", "builtin_arm_names", "repo_robots_dir"]
 
 
 def repo_robots_dir() -> Path:
-    """The ``robots/`` folder of URDFs that mrms itself ships."""
-    return Path(__file__).resolve().parents[2] / "robots"
+    """The ``robots/`` folder of URDFs that mrms itself ships.
+
+    A source checkout (or editable install) uses ``<repo>/robots``; a wheel
+    install has them in ``<prefix>/share/mrms/robots``.
+    """
+    import sys
+
+    repo = Path(__file__).resolve().parents[2] / "robots"
+    if (repo / "paper_2link.urdf").is_file():
+        return repo
+    return Path(sys.prefix) / "share" / "mrms" / "robots"
 
 
 @dataclass(frozen=True)
