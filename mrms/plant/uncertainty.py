@@ -140,6 +140,10 @@ def _from_pseudo_inertia(J: FloatArray) -> tuple[float, FloatArray, FloatArray]:
     return mass, com, 0.5 * (inertia_c + inertia_c.T)
 
 
+#: Smallest link size [m] used by ``RandomInertial(link_relative=True)`` (point masses).
+_MIN_LINK_SIZE = 1e-3
+
+
 @dataclass(frozen=True)
 class RandomInertial(Uncertainty):
     """Random per-link perturbation of mass, COM and inertia that stays physical.
@@ -149,13 +153,25 @@ class RandomInertial(Uncertainty):
     ``A J Aᵀ`` with ``A = I + G``, ``G`` Gaussian with standard deviation
     ``scale``: a congruence keeps ``J`` positive definite, so the perturbed
     link always satisfies the triangle inequality. Mass changes by about
-    ``±2·scale`` relative, the COM by about ``scale`` times the link's size.
+    ``±2·scale`` relative.
+
+    ``J``'s last row and column carry lengths in metres, so with the default
+    ``link_relative=False`` the COM moves by about ``scale`` *metres* on every
+    link (0.1 m on a 5 cm wrist link). ``link_relative=True`` applies the
+    congruence in each link's own length unit ``ℓ`` (its radius of gyration
+    about the COM, ``sqrt(tr I_c / 2m)``): ``J ← S⁻¹ A (S J S) Aᵀ S⁻¹`` with
+    ``S = diag(1/ℓ, 1/ℓ, 1/ℓ, 1)``, so the COM moves by about
+    ``scale · sqrt(ℓ² + |c|²)`` (the link's extent seen from its joint) and
+    every inertial parameter changes by about the same *relative* amount on
+    small and large links (``docs/high-dof.md``).
 
     Attributes:
         scale: Standard deviation of the entries of ``G`` (e.g. 0.1).
+        link_relative: Perturb in each link's own length unit (see above).
     """
 
     scale: float = 0.1
+    link_relative: bool = False
     kind: ClassVar[str] = "random-inertial"
     is_inertial: ClassVar[bool] = True
 
@@ -163,6 +179,10 @@ class RandomInertial(Uncertainty):
         _check_finite("random-inertial.scale", self.scale, nonneg=True)
         if self.scale >= 0.5:
             raise ConfigError(f"random-inertial.scale must be < 0.5, got {self.scale}")
+        if not isinstance(self.link_relative, bool):
+            raise ConfigError(
+                f"random-inertial.link_relative must be true or false, got {self.link_relative!r}"
+            )
 
     def perturb_model(self, model: Any, rng: np.random.Generator) -> None:
         import pinocchio as pin
@@ -174,7 +194,14 @@ class RandomInertial(Uncertainty):
                 continue
             J = _pseudo_inertia(old.mass, np.array(old.lever), np.array(old.inertia))
             A = np.eye(4) + G
-            mass, com, inertia_c = _from_pseudo_inertia(A @ J @ A.T)
+            if self.link_relative:
+                size = math.sqrt(max(float(np.trace(old.inertia)), 0.0) / (2.0 * old.mass))
+                S = np.diag([1.0 / max(size, _MIN_LINK_SIZE)] * 3 + [1.0])
+                Sinv = np.diag(1.0 / np.diag(S))
+                J = Sinv @ (A @ (S @ J @ S) @ A.T) @ Sinv
+            else:
+                J = A @ J @ A.T
+            mass, com, inertia_c = _from_pseudo_inertia(J)
             model.inertias[i] = pin.Inertia(mass, com, inertia_c)
 
 
@@ -264,31 +291,70 @@ class JointFriction(Uncertainty):
     one number for all; ``spread`` draws each plant's coefficients from
     ``value · (1 + spread · U(−1, 1))`` so followers differ.
 
+    ``relative_to`` says what the coefficients are relative to (resolved per
+    arm in a :class:`~mrms.Plant`, which calls :meth:`for_arm`):
+
+    * ``"absolute"`` (default): SI values, ``viscous`` [N·m·s/rad],
+      ``coulomb`` [N·m];
+    * ``"inertia"``: acceleration-level values, ``viscous`` [1/s] and
+      ``coulomb`` [rad/s²], multiplied per joint by the nominal joint inertia
+      ``M0_kk`` at the arm's home pose. ``coulomb = 1`` then decelerates every
+      joint of any arm by about 1 rad/s², which is what an M0-normalized law
+      sees (URDFs have no motor armature, so wrist inertias are tiny and the
+      same N·m would be a huge acceleration there);
+    * ``"effort"``: fractions of each joint's effort limit (``coulomb = 0.02``
+      is 2 % of the rated torque; ``viscous`` is per rad/s).
+
     Attributes:
-        viscous: [N·m·s/rad].
-        coulomb: [N·m].
+        viscous: Viscous coefficient (units above).
+        coulomb: Coulomb level (units above).
         smoothing: Velocity scale of the tanh [rad/s].
         spread: Relative per-plant variation in [0, 1).
+        relative_to: ``"absolute"``, ``"inertia"`` or ``"effort"``.
     """
 
     viscous: float | tuple[float, ...] = 0.5
     coulomb: float | tuple[float, ...] = 0.2
     smoothing: float = 0.05
     spread: float = 0.0
+    relative_to: str = "absolute"
     kind: ClassVar[str] = "joint-friction"
     has_torque: ClassVar[bool] = True
+    RELATIVE_TO: ClassVar[tuple[str, ...]] = ("absolute", "inertia", "effort")
 
     def __post_init__(self) -> None:
         _check_finite("joint-friction.smoothing", self.smoothing, positive=True)
         _check_finite("joint-friction.spread", self.spread, nonneg=True)
         if self.spread >= 1:
             raise ConfigError(f"joint-friction.spread must be < 1, got {self.spread}")
+        if self.relative_to not in self.RELATIVE_TO:
+            raise ConfigError(f"joint-friction.relative_to must be one of "
+                              f"{list(self.RELATIVE_TO)}, got {self.relative_to!r}")
         for name in ("viscous", "coulomb"):
             value = getattr(self, name)
             # Store a float or a tuple of floats: hashable and JSON/TOML-friendly.
             arr = _per_joint(f"joint-friction.{name}", value, None)
             object.__setattr__(self, name, tuple(arr.tolist()) if _is_vector(value)
                                else float(arr[0]))
+
+    def for_arm(self, arm: Any) -> JointFriction:
+        """The same friction in SI units for ``arm`` (``relative_to="absolute"``)."""
+        if self.relative_to == "absolute":
+            return self
+        if self.relative_to == "inertia":
+            import pinocchio as pin
+
+            data = arm.model.createData()
+            unit = np.diag(pin.crba(arm.model, data, arm.from_coordinates(arm.s_home))).copy()
+        else:
+            unit = np.asarray(arm.effort_limits, dtype=float)
+            if not np.all(np.isfinite(unit)) or np.any(unit <= 0):
+                raise ConfigError(f"joint-friction.relative_to='effort' needs finite effort "
+                                  f"limits > 0; {arm.name} has {unit.tolist()}")
+        b = _per_joint("joint-friction.viscous", self.viscous, arm.nv) * unit
+        c = _per_joint("joint-friction.coulomb", self.coulomb, arm.nv) * unit
+        return dataclasses.replace(self, viscous=tuple(b.tolist()), coulomb=tuple(c.tolist()),
+                                   relative_to="absolute")
 
     def prepare(self, nv: int, rng: np.random.Generator) -> dict[str, FloatArray]:
         b = _per_joint("joint-friction.viscous", self.viscous, nv)
