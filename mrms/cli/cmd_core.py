@@ -135,6 +135,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if overrides:
         exp = exp.with_overrides(overrides)
     sim = build_simulator(exp, progress=None if not args.quiet else False)
+    view = None
+    if args.view:  # live Meshcat view: sets sim.observer (see mrms/cli/cmd_replay.py)
+        from mrms.cli.cmd_replay import start_live_view
+
+        view = start_live_view(sim, args)
     out = Path(args.out) if args.out else None
     try:
         result = sim.run()
@@ -147,6 +152,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if out is not None:
         result.save(out)
     _print_summary(summary, out)
+    if view is not None:
+        from mrms.cli.cmd_replay import finish_live_view
+
+        finish_live_view(view, result)
     return 0
 
 
@@ -192,6 +201,10 @@ def register(sub: Any) -> None:
     run.add_argument("--set", action="append", metavar="KEY=VALUE",
                      help="override a setting, e.g. controller.kp=3 or controller=oracle")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--view", action="store_true",
+                     help="watch the run live in the browser (Meshcat on 127.0.0.1)")
+    run.add_argument("--view-host", default="127.0.0.1", help="interface for --view")
+    run.add_argument("--view-port", type=int, help="web port for --view (default: free from 7000)")
     run.set_defaults(func=_cmd_run)
 
     s = sub.add_parser("scenarios", help="list the built-in scenarios")

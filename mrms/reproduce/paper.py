@@ -262,6 +262,7 @@ def _report(out: Path, quick: bool, table: list[dict[str, Any]], cases: list[dic
         "",
     ]
     lines += _claims(table, summaries)
+    lines += _discussion(table, summaries)
     lines += [
         "## Figures",
         "",
@@ -310,6 +311,38 @@ def _report(out: Path, quick: bool, table: list[dict[str, Any]], cases: list[dic
         "",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _discussion(table: list[dict[str, Any]], summaries: dict[str, dict[str, Any]]) -> list[str]:
+    c1 = _rms(summaries, "paper-case1-direct")
+    c1i = _rms(summaries, "paper-case1-inverse")
+    lo = summaries.get("table1-kp0.5-direct", {})
+    return [
+        "## Discussion",
+        "",
+        f"* **Magnitude.** With the rate read as Γ, Case 1's windowed RMS ({_fmt(c1)}) is of the "
+        "order of the paper's Table 1 value at Kp = 2 (0.0314). Read literally (rate 1/Γ = 0.05) "
+        f"the networks adapt about 400 times more slowly and the residual error ({_fmt(c1i)}) "
+        "stays close to that of the plain consensus law: the paper's figures are only consistent "
+        "with the Γ reading (or with an unstated larger Q).",
+        "* **Small Kp.** The paper reports 97.08 and 4.66 at Kp = 0.5 and 1, i.e. a run that "
+        "nearly fails. In our runs small Kp is not destabilizing "
+        f"(Kp = 0.5: RMS {_fmt(lo.get('sync_error_rms_window'))}, status {lo.get('status', '—')}): "
+        "with Kv = 10 the closed-loop error dynamics stay stable for every Kp > 0 once the "
+        "uncertainty is compensated, and the paper does not give the initial states, the RBF "
+        "layout or Q that could make its small-Kp runs blow up. The rise of the error for large "
+        "Kp is reproduced; the catastrophic small-Kp end is not.",
+        "* **Case 4 at 1.5 Hz.** The leader's acceleration amplitude grows with ω² "
+        "(0.2·(3π)² ≈ 18 rad/s² at 1.5 Hz against 0.5 rad/s² at 0.25 Hz); the estimator and the "
+        "compensator, with 7 nodes and these gains, cannot follow it fast enough and the "
+        "residual error is large, while the 0.05 Hz run is the best synchronized of all. The "
+        "paper's claim that both stay synchronized holds for the low frequency only.",
+        "* **Initial conditions matter for the window.** With Kp = 2, Kv = 10 the slow "
+        "closed-loop pole is at −0.2 1/s, so an initial error decays by only e⁻² by t = 10 s; "
+        "part of every windowed number is the tail of the initial transient (the oracle law, "
+        "which cancels all uncertainty exactly, still shows it).",
+        "",
+    ]
 
 
 def _claims(table: list[dict[str, Any]], summaries: dict[str, dict[str, Any]]) -> list[str]:

@@ -163,9 +163,26 @@ class TeamScene:
 
     # -------------------------------------------------------------- drawing
     def display(self, q_all: FloatArray) -> None:
-        """Place every arm at its configuration; ``q_all`` has shape ``(n_arms, nq)``."""
-        for viz, q in zip(self.vizs, q_all, strict=True):
-            viz.display(np.asarray(q, dtype=float))
+        """Place every arm at its configuration; ``q_all`` has shape ``(n_arms, nq)``.
+
+        Sends one transform per moving mesh (fixed base meshes were placed at
+        load time), as a single batch when the window supports it.
+        """
+        import pinocchio as pin
+
+        items = []
+        prefix = self.vis.path.lower()
+        for k, (viz, q) in enumerate(zip(self.vizs, q_all, strict=True)):
+            pin.forwardKinematics(viz.model, viz.data, np.asarray(q, dtype=float))
+            pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
+            for gid, node in self._moving[k]:
+                items.append((f"{prefix}/{node}", viz.visual_data.oMg[gid].homogeneous))
+        window = self.vis.window
+        if hasattr(window, "send_transforms"):
+            window.send_transforms(items)
+        else:  # a plain meshcat window
+            for path, matrix in items:
+                self.vis[path].set_transform(matrix)
 
     def animation(self, q_frames: FloatArray, fps: float,
                   frame_colors: FloatArray | None = None) -> Any:

@@ -1,17 +1,21 @@
 """Draw a simulation while it runs: a throttled observer for :class:`mrms.sim.Simulator`.
 
 The simulator calls its ``observer(t, q)`` at every recorded sample.
-:class:`LiveView` draws at most ``fps`` times per second of *wall-clock*
-time and returns at once for calls that come sooner, so a run is slowed only
-by the drawing itself (one ZeroMQ round trip per moving mesh per drawn
-frame). After the run, :meth:`LiveView.show_result` turns the scene into a
-replay of the whole run.
+:class:`LiveView` accepts at most ``fps`` samples per second of *wall-clock*
+time and returns at once for calls that come sooner; an accepted sample is
+copied into a one-slot mailbox and drawn by a background thread (newest
+sample wins if drawing falls behind), so the simulation never waits for the
+browser. The cost left to the run is the copy and the drawing thread's share
+of the interpreter (forward kinematics and one pipelined ZeroMQ batch of
+transforms per frame). After the run, :meth:`LiveView.show_result` turns the
+scene into a replay of the whole run.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import threading
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -89,9 +93,18 @@ class LiveView:
         self.calls = 0
         self.frames_drawn = 0
         self.draw_time = 0.0
-        self._last_draw = -math.inf
+        self.error: BaseException | None = None
+        self._last_accept = -math.inf
         self._last_trail = -math.inf
         self._trail: list[list[FloatArray]] = [[] for _ in self.arms]
+        self._cv = threading.Condition()
+        self._slot: tuple[float, FloatArray] | None = None
+        self._busy = False
+        self._stop = False
+        self._lock = threading.Lock()  # one user of the scene at a time
+        self._thread = threading.Thread(target=self._draw_loop, daemon=True,
+                                        name=f"mrms-live-view-{self.server.pid}")
+        self._thread.start()
         if open_browser:
             import webbrowser
 
@@ -106,17 +119,52 @@ class LiveView:
 
     # ------------------------------------------------------------ observer
     def __call__(self, t: float, q_all: FloatArray) -> None:
-        """Draw ``q_all`` (shape ``(n_arms, nq)``) unless the last frame is too recent."""
+        """Queue ``q_all`` (shape ``(n_arms, nq)``) for drawing, unless the last is too recent."""
         self.calls += 1
         now = time.perf_counter()
-        if now - self._last_draw < self.min_interval:
+        if now - self._last_accept < self.min_interval or self._stop:
             return
-        self._last_draw = now
-        self.scene.display(q_all)
-        if self.trails:
-            self._update_trails(q_all, now)
-        self.frames_drawn += 1
-        self.draw_time += time.perf_counter() - now
+        self._last_accept = now
+        with self._cv:
+            self._slot = (float(t), np.array(q_all, dtype=float))
+            self._cv.notify()
+
+    def _draw_loop(self) -> None:
+        while True:
+            with self._cv:
+                while self._slot is None and not self._stop:
+                    self._cv.wait()
+                if self._stop:
+                    return
+                _, q_all = self._slot  # type: ignore[misc]
+                self._slot = None
+                self._busy = True
+            start = time.perf_counter()
+            try:
+                with self._lock:
+                    self.scene.display(q_all)
+                    if self.trails:
+                        self._update_trails(q_all, start)
+                self.frames_drawn += 1
+            except Exception as exc:  # e.g. the server was stopped: stop drawing, keep running
+                log.warning("live view stopped drawing: %s", exc)
+                self.error = exc
+                self._stop = True
+            finally:
+                self.draw_time += time.perf_counter() - start
+                with self._cv:
+                    self._busy = False
+                    self._cv.notify_all()
+
+    def flush(self, timeout: float = 10.0) -> None:
+        """Wait until the queued sample, if any, has been drawn."""
+        deadline = time.monotonic() + timeout
+        with self._cv:
+            while (self._slot is not None or self._busy) and not self._stop:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    break
+                self._cv.wait(remaining)
 
     def _update_trails(self, q_all: FloatArray, now: float) -> None:
         from mrms.viz._scene import tip_positions
@@ -149,13 +197,16 @@ class LiveView:
 
         from mrms.viz.replay import frame_samples
 
+        self.flush()
+        self._stop_thread()
         idx = frame_samples(result.t, speed=speed, fps=fps)
-        if self.trails:
-            self.scene.draw_trails(self.scene.tip_paths(result.q), self.colors)
-        self.scene.display(result.q[idx[0]])
-        if idx.size > 1:
-            anim = self.scene.animation(result.q[idx], fps)
-            self.scene.vis.set_animation(anim, play=True, repetitions=_math.inf)
+        with self._lock:
+            if self.trails:
+                self.scene.draw_trails(self.scene.tip_paths(result.q), self.colors)
+            self.scene.display(result.q[idx[0]])
+            if idx.size > 1:
+                anim = self.scene.animation(result.q[idx], fps)
+                self.scene.vis.set_animation(anim, play=True, repetitions=_math.inf)
 
     def html(self) -> str:
         """The current scene as one self-contained HTML page."""
@@ -166,8 +217,16 @@ class LiveView:
         return {"calls": self.calls, "frames_drawn": self.frames_drawn,
                 "draw_time_s": self.draw_time}
 
+    def _stop_thread(self) -> None:
+        with self._cv:
+            self._stop = True
+            self._cv.notify_all()
+        if self._thread.is_alive() and self._thread is not threading.current_thread():
+            self._thread.join(10.0)
+
     def close(self) -> None:
-        """Stop the server (idempotent)."""
+        """Stop drawing and stop the server (idempotent)."""
+        self._stop_thread()
         self.server.close()
 
     def __enter__(self) -> LiveView:

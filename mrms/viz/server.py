@@ -274,6 +274,7 @@ def _window_class() -> Any:
             self.zmq_url = zmq_url
             self.web_url = web_url
             self.zmq_socket = None
+            self._dealer = None
             self.connect_zmq()
 
         def connect_zmq(self) -> None:
@@ -296,6 +297,26 @@ def _window_class() -> Any:
         def send_packed(self, kind: str, path: str, packed: bytes) -> None:
             self._call([kind.encode("utf-8"), path.encode("utf-8"), packed])
 
+        def send_packed_batch(self, commands: list[tuple[str, str, bytes]]) -> None:
+            """Send many commands, then collect the replies (one pipelined batch)."""
+            if self.zmq_socket is None:
+                raise ViewerError(f"the viewer at {self.web_url} was closed")
+            if self._dealer is None:
+                self._dealer = self.context.socket(zmq.DEALER)
+                self._dealer.setsockopt(zmq.LINGER, 0)
+                self._dealer.setsockopt(zmq.RCVTIMEO, _REPLY_TIMEOUT_MS)
+                self._dealer.connect(self.zmq_url)
+            try:
+                for kind, path, packed in commands:
+                    self._dealer.send_multipart([b"", kind.encode("utf-8"),
+                                                 path.encode("utf-8"), packed])
+                for _ in commands:
+                    self._dealer.recv_multipart()
+            except zmq.error.Again as exc:
+                self.close()
+                raise ViewerError(f"the meshcat server at {self.web_url} did not answer within "
+                                  f"{_REPLY_TIMEOUT_MS / 1000:g} s (was it stopped?)") from exc
+
         def send(self, command: Any) -> None:
             from mrms.viz._window import pack
 
@@ -309,6 +330,9 @@ def _window_class() -> Any:
             if self.zmq_socket is not None:
                 self.zmq_socket.close()
                 self.zmq_socket = None
+            if self._dealer is not None:
+                self._dealer.close()
+                self._dealer = None
 
     _WINDOW_CLASS = QuietWindow
     return QuietWindow
