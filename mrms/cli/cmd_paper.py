@@ -13,7 +13,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     from mrms.reproduce import reproduce_paper
 
     report = reproduce_paper(Path(args.out), quick=args.quick, workers=args.workers,
-                             doc=Path(args.doc) if args.doc else None)
+                             doc=Path(args.doc) if args.doc else None, resume=args.resume)
     print(f"wrote {report} and the figures and tables beside it")
     return 0
 
@@ -25,4 +25,6 @@ def register(sub: Any) -> None:
     p.add_argument("--quick", action="store_true", help="shorter runs, same files (for CI)")
     p.add_argument("--workers", type=int, help="processes for the runs (default: all cores)")
     p.add_argument("--doc", help="also write the report as this Markdown file (figures beside it)")
+    p.add_argument("--resume", action="store_true",
+                   help="reuse runs already in OUT/runs and run only the missing ones")
     p.set_defaults(func=_cmd_paper)
