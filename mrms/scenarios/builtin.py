@@ -44,6 +44,7 @@ SCENARIOS: dict[str, Experiment] = {
         _paper("paper-case4-high", "Paper Case 4: leader at 1.5 Hz", omega=3.0 * math.pi),
     )
 }
+SCENARIOS.update(__import__("mrms.scenarios.high_dof", fromlist=["SCENARIOS"]).SCENARIOS)  # issue 5: high-DOF teams
 
 
 def scenario_names() -> tuple[str, ...]:
