@@ -30,12 +30,22 @@ import numpy as np
 from mrms.errors import ConfigError
 from mrms.scenarios.experiment import Experiment, apply_override, parse_value
 
-__all__ = ["MAX_AXIS_VALUES", "MAX_RUNS", "GridAxis", "Sweep", "SweepPoint", "parse_grid"]
+__all__ = [
+    "MAX_AXIS_VALUES",
+    "MAX_CHECKED_POINTS",
+    "MAX_RUNS",
+    "GridAxis",
+    "Sweep",
+    "SweepPoint",
+    "parse_grid",
+]
 
 #: Most values one ``--grid`` axis may have.
 MAX_AXIS_VALUES = 10_000
 #: Most runs one sweep may have.
 MAX_RUNS = 1_000_000
+#: Grids with more points have only each axis value checked up front, not every combination.
+MAX_CHECKED_POINTS = 20_000
 _RESERVED = {"seed": "--seeds / --base-seed", "initial.seed": "--seeds / --base-seed",
              "name": "the experiment file"}
 _INT = re.compile(r"^[+-]?\d+$")
@@ -244,7 +254,12 @@ class Sweep:
         return _with_values(self.base, run.params, run.seed, run.initial_seed)
 
     def check(self) -> None:
-        """Validate every grid point's experiment (no arm loaded, nothing run).
+        """Validate the sweep before anything runs.
+
+        Every value of every axis, then every combination (up to
+        :data:`MAX_CHECKED_POINTS` grid points), with the arm-free checks of
+        :func:`~mrms.scenarios.toml_io.check_experiment`; then the first run
+        is built (arms loaded, nothing run) to catch joint-count mismatches.
 
         Raises:
             ConfigError: A bad key (``--grid controller.kpp=1: controller: unknown
@@ -259,8 +274,20 @@ class Sweep:
                     check_experiment(_with_values(self.base, {axis.key: value}, None, None))
                 except ConfigError as exc:
                     raise ConfigError(f"--grid {axis.key}={_show(value)}: {exc}") from exc
-        if len(self.axes) < 2:
-            return
+        if len(self.axes) >= 2 and self.n_points <= MAX_CHECKED_POINTS:
+            self._check_combinations()
+        from mrms.scenarios.toml_io import validate_experiment
+
+        first = SweepPoint(0, {a.key: a.values[0] for a in self.axes}, 0, *self.seeds_for(0, 0))
+        try:  # load the arms and build the first run's simulator (nothing runs)
+            validate_experiment(self.experiment(first), build=True)
+        except ConfigError as exc:
+            where = ", ".join(f"{k}={_show(v)}" for k, v in first.params.items())
+            raise ConfigError(f"--grid {where}: {exc}" if where else str(exc)) from exc
+
+    def _check_combinations(self) -> None:
+        from mrms.scenarios.toml_io import check_experiment
+
         for combo in itertools.product(*(a.values for a in self.axes)):
             params = dict(zip(self.keys, combo, strict=True))
             try:

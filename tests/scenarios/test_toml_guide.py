@@ -128,7 +128,7 @@ def _run_sections(keep, scheduler: str = "") -> dict[str, str]:
         if not keep(section):
             continue
         if lang == "python":
-            exec(compile(body, str(GUIDE), "exec"), {"__name__": "guide"})  # noqa: S102
+            exec(compile(body, str(GUIDE), "exec"), {"__name__": "__main__"})  # noqa: S102
         elif lang == "bash":
             for line in (x.strip() for x in body.splitlines()):
                 if not line or line.startswith("#"):

@@ -67,13 +67,15 @@ def test_result_does_not_depend_on_worker_count(tmp_path: Path, reference, capsy
 
 
 def test_failed_and_diverged_runs_are_recorded_and_do_not_stop_the_sweep(tmp_path: Path,
-                                                                         caplog) -> None:
+                                                                         capsys) -> None:
     base = get_scenario("paper-case1").with_overrides(["sim.duration=0.2", "sim.dt=0.005"])
     sweep = Sweep(base, (GridAxis("controller.kp", (2.0, [1.0, 2.0, 3.0])),
                          parse_grid("sim.divergence_bound=1e-3,1e3")))
     out = tmp_path / "mixed.csv"
-    summary = run_sweep(sweep, out, executor=LocalExecutor(2), progress=False,
+    summary = run_sweep(sweep, out, executor=LocalExecutor(2), progress=True,
                         save_dir=tmp_path / "runs")
+    bar = capsys.readouterr().err
+    assert "sweep: 100%" in bar and "4/4" in bar and "diverged=1" in bar  # tqdm on stderr
     rows = _rows(out)
     assert [r["status"] for r in rows] == ["diverged", "ok", "error", "error"]
     assert summary.counts == {"ok": 1, "diverged": 1, "error": 2}
