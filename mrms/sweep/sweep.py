@@ -122,6 +122,10 @@ def run_sweep(
             bar.set_postfix({k: counts[k] for k in ("ok", "diverged", "error") if counts[k]},
                             refresh=False)
         table.finish()
+    except KeyboardInterrupt:
+        log.warning("interrupted: %d of %d runs are in %s; rerun the same command with "
+                    "--resume to finish", len(table.done), sweep.n_runs, out)
+        raise
     finally:
         bar.close()
         table.close()
