@@ -16,7 +16,8 @@ __all__ = ["build_controller", "build_simulator", "build_team", "build_topology"
            "build_trajectory", "load_arm_spec", "run_experiment"]
 
 
-def _kwargs(cls: type, data: Mapping[str, Any], key: str, skip: tuple[str, ...] = ()) -> dict[str, Any]:
+def _kwargs(cls: type, data: Mapping[str, Any], key: str,
+            skip: tuple[str, ...] = ()) -> dict[str, Any]:
     allowed = [f.name for f in dataclasses.fields(cls) if not f.name.startswith("_")]
     unknown = sorted(set(data) - set(allowed) - set(skip))
     if unknown:

@@ -166,7 +166,8 @@ def apply_override(data: dict[str, Any], item: str) -> None:
         raise ConfigError(f"--set {key}: unknown key {top!r}; valid top-level keys: {allowed}")
     if parts == ["controller"]:
         if value not in CONTROLLERS:
-            raise ConfigError(f"--set controller: must be one of {list(CONTROLLERS)}, got {value!r}")
+            raise ConfigError(
+                f"--set controller: must be one of {list(CONTROLLERS)}, got {value!r}")
         old = data.get("controller", {})
         data["controller"] = {"name": value, **{k: old[k] for k in ("kp", "kv") if k in old}}
         return

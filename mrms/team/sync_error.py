@@ -39,8 +39,7 @@ class SyncErrors:
         self._recv = np.array([i - 1 for _, i, _ in edges], dtype=np.intp)
         self._send = np.array([j - 1 for j, _, _ in edges], dtype=np.intp)  # -1 = leader
         self._w = np.array([w for _, _, w in edges], dtype=float)[:, None]
-        n, m = topology.n_followers, arm.nv
-        self._diff = np.zeros((len(edges), m))
+        self._diff = np.zeros((len(edges), arm.nv))
 
     def position(self, q: FloatArray, q_leader: FloatArray, out: FloatArray) -> FloatArray:
         """E_p, shape ``(n, m)``, from follower configurations ``(n, nq)``."""

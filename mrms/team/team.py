@@ -66,7 +66,7 @@ class Team:
                     f"the leader has {[j.kind for j in self.leader.joints]}; synchronization "
                     "compares joint by joint, so the joint kinds must match"
                 )
-        for i, (arm, plant) in enumerate(zip(self.followers, self.plants), start=1):
+        for i, (arm, plant) in enumerate(zip(self.followers, self.plants, strict=True), start=1):
             if plant.arm is not arm:
                 raise DimensionError(f"plant {i} was not built from follower arm {i}")
 
@@ -101,7 +101,8 @@ class Team:
         followers = tuple(arms[k % len(arms)] for k in range(n))
         leader = leader if leader is not None else followers[0]
         seeds = np.random.SeedSequence(seed).spawn(n + 1)
-        plants = tuple(Plant(a, uncertainty, seed=s) for a, s in zip(followers, seeds[1:]))
+        plants = tuple(Plant(a, uncertainty, seed=s)
+                       for a, s in zip(followers, seeds[1:], strict=True))
         return cls(
             leader=leader,
             leader_plant=Plant(leader, leader_uncertainty, seed=seeds[0]),

@@ -132,9 +132,11 @@ def test_config_errors_are_one_line_exit_2(capsys, sets, match):
 def test_unknown_scenario(capsys):
     code, _, err = _run(capsys, "paper-case7")
     assert code == EXIT_ERROR
-    assert err == ("mrms: error: unknown scenario 'paper-case7'; built-in scenarios: "
-                   "paper-case1, paper-case2, paper-case3, paper-case4-low, paper-case4-high "
-                   "(or pass an experiment file)\n")
+    from mrms.scenarios import scenario_names
+
+    assert err == (f"mrms: error: unknown scenario 'paper-case7'; built-in scenarios: "
+                   f"{', '.join(scenario_names())} (or pass an experiment file)\n")
+    assert "paper-case1, paper-case2, paper-case3, paper-case4-low, paper-case4-high" in err
 
 
 @pytest.mark.parametrize(("flag", "value", "match"), [
