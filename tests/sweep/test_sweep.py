@@ -184,6 +184,28 @@ def test_sigkill_mid_sweep_then_resume_equals_uninterrupted(tmp_path: Path) -> N
     assert len(_rows(out)) == n_runs
 
 
+def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path: Path) -> None:
+    grid = ["--grid", "controller.kp=1:4:1", "--grid", "controller.kv=5,10", "--seeds", "2"]
+    args = ["sweep", "paper-case1", *SETS, *grid, "--workers", "2", "--quiet"]
+    out = tmp_path / "int.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "mrms.cli.main", *args, "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + PROCESS_TIMEOUT_S
+    while time.monotonic() < deadline and proc.poll() is None:
+        if out.exists() and out.read_bytes().count(b"\n") >= 1 + 2:
+            break
+        time.sleep(0.01)
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
+    _out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "rerun the same command with --resume to finish" in err
+    assert "mrms: interrupted" in err
+    rows = read_table(out)[1]
+    assert 2 <= len(rows) < 16 and {r["status"] for r in rows} == {"ok"}
+
+
 def test_resume_after_completion_runs_nothing(tmp_path: Path, reference, capsys) -> None:
     out = tmp_path / "r.csv"
     argv = ["sweep", "paper-case1", *SETS, *GRID, "--workers", "2", "--quiet", "--out", str(out)]
