@@ -192,7 +192,8 @@ class TeamScene:
             q_frames: Configurations per frame, shape ``(F, n_arms, nq)``.
             fps: Frames per second of playback.
             frame_colors: Optional RGB per frame and arm, shape
-                ``(F, n_arms, 3)``; animates the mesh colours.
+                ``(F, n_arms, 3)``; animates the mesh colours of the arms
+                whose colour changes.
         """
         import meshcat.animation as ma
         import pinocchio as pin
@@ -217,7 +218,7 @@ class TeamScene:
                 clip.tracks["quaternion"] = ma.AnimationTrack(
                     "quaternion", "quaternion", frames, quat[:, i].tolist())
                 anim.clips[self.vis.path.append(node)] = clip
-            if frame_colors is not None:
+            if frame_colors is not None and np.ptp(frame_colors[:, k], axis=0).max() > 0:
                 values = frame_colors[:, k].tolist()
                 for obj in viz.visual_model.geometryObjects:
                     node = viz.getViewerNodeName(obj, _visual()) + "/<object>"

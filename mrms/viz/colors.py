@@ -64,6 +64,10 @@ def error_colors(error: FloatArray, vmax: float | None = None) -> FloatArray:
 
 
 def rgb_to_int(rgb: FloatArray | tuple[float, float, float]) -> int:
-    """``0xRRGGBB`` of an RGB triple in [0, 1] (what meshcat materials take)."""
-    r, g, b = (int(round(255 * min(max(float(c), 0.0), 1.0))) for c in list(rgb)[:3])
+    """``0xRRGGBB`` of an RGB triple in [0, 1] (what meshcat materials take).
+
+    Channels are truncated, ``int(255 c)``, as Pinocchio's MeshcatVisualizer
+    does, so lines and meshes of one colour get the same integer.
+    """
+    r, g, b = (int(255 * min(max(float(c), 0.0), 1.0)) for c in list(rgb)[:3])
     return (r << 16) | (g << 8) | b

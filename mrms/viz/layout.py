@@ -100,7 +100,7 @@ def camera_pose(points: FloatArray, margin: float = 0.0,
     """A camera target and position [m] that frame ``points``.
 
     The camera looks at the centre of the points' bounding box from the -y
-    side, about 25° above the horizon, from just far enough to see the whole
+    side, 25° above the horizon (45° for a deep scene such as a circle), from just far enough to see the whole
     box (plus ``margin`` on every side) in a window of the given aspect.
 
     Args:
@@ -117,10 +117,13 @@ def camera_pose(points: FloatArray, margin: float = 0.0,
     target = 0.5 * (lo + hi)
     half = 0.5 * (hi - lo)
     tan_v = math.tan(math.radians(fov_deg) / 2.0)
-    direction = np.array([0.15, -1.0, 0.45])
-    direction /= np.linalg.norm(direction)
-    # Seen from `direction`, the box spans about half_x across and half_z (foreshortened
-    # half_y) up; step back until both fit, plus the box's own half depth.
-    half_up = float(half[2]) * math.cos(math.radians(24.0)) + float(half[1]) * 0.45
-    dist = 1.05 * max(float(half[0]) / (tan_v * aspect), half_up / tan_v, 0.5) + float(half[1])
+    # A row is seen from the front; a deep scene (a circle) from higher up.
+    elevation = math.radians(25.0 if half[1] < 0.5 * half[0] else 45.0)
+    direction = np.array([0.0, -math.cos(elevation), math.sin(elevation)])
+    # Seen from `direction`, the box spans half_x across and about
+    # half_z cos(elev) + half_y sin(elev) up; step back until both fit, then
+    # add the box's half depth (its near side is closer than its centre).
+    half_up = float(half[2]) * math.cos(elevation) + float(half[1]) * math.sin(elevation)
+    dist = 1.15 * max(float(half[0]) / (tan_v * aspect), half_up / tan_v, 0.5)
+    dist += float(half[1]) * math.cos(elevation) + float(half[2]) * math.sin(elevation)
     return target, target + dist * direction

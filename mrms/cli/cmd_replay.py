@@ -1,0 +1,107 @@
+"""``mrms replay DIR``: watch a recorded run in the browser, or export it as HTML."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+ORDER = 20
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from mrms.results.result import Result
+    from mrms.viz.replay import replay
+
+    result = Result.load(args.run)
+    options: dict[str, Any] = {
+        "layout": args.layout, "spacing": args.spacing, "color_by": args.color_by,
+        "trails": not args.no_trails, "speed": args.speed, "fps": args.fps,
+        "geometry": args.geometry, "loop": not args.once,
+    }
+    if args.html:
+        from pathlib import Path
+
+        rep = replay(result, serve=False, **options)
+        path = rep.save_html(args.html)
+        size = Path(path).stat().st_size
+        print(f"wrote {path} ({size / 1e6:.2f} MB, {rep.n_frames} frames at {rep.fps:g} fps, "
+              f"speed {rep.speed:g}); open it in a browser, no server needed")
+        return 0
+    with replay(result, host=args.host, port=args.port, open_browser=args.open,
+                **options) as rep:
+        if args.host not in ("127.0.0.1", "localhost", "::1"):
+            print(f"warning: the viewer listens on {args.host}, not only on this machine",
+                  file=sys.stderr)
+        print(f"replay of {result.metadata.get('scenario') or args.run}: {rep.url}", flush=True)
+        print("press Ctrl-C to stop the viewer", file=sys.stderr, flush=True)
+        try:
+            rep.serve_forever()
+        except KeyboardInterrupt:
+            print("stopped", file=sys.stderr)
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``mrms replay`` to the ``mrms`` parser."""
+    p = sub.add_parser(
+        "replay", help="replay a run in the browser (Meshcat) or export it as one HTML file",
+        description="Replay a run written by `mrms run --out DIR`: every arm side by side, the "
+                    "leader in gold. Without --html, serve it on 127.0.0.1 until Ctrl-C.")
+    p.add_argument("run", metavar="DIR", help="folder holding result.npz (or the file itself)")
+    p.add_argument("--html", metavar="OUT.html",
+                   help="write one self-contained HTML file instead of serving")
+    p.add_argument("--fps", type=float, default=30, help="animation frames per second (30)")
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed, 1 = real time")
+    p.add_argument("--geometry", choices=("visual", "collision"), default="visual",
+                   help="meshes to draw; collision ones are lighter (smaller HTML)")
+    p.add_argument("--color-by", choices=("index", "error"), default="index",
+                   help="follower colours: by index, or by current sync error (blue to red)")
+    p.add_argument("--layout", choices=("row", "circle"), default="row", help="arm placement")
+    p.add_argument("--spacing", type=float, help="distance between bases [m] (from the reach)")
+    p.add_argument("--no-trails", action="store_true", help="do not draw end-effector paths")
+    p.add_argument("--once", action="store_true", help="play once instead of looping")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="interface to serve on (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, help="web port (default: first free from 7000)")
+    p.add_argument("--open", action="store_true", help="open the viewer in the default browser")
+    p.set_defaults(func=_cmd_replay)
+
+
+# ------------------------------------------------------------ mrms run --view
+_WAIT_FOR_BROWSER_S = 60.0
+
+
+def start_live_view(sim: Any, args: argparse.Namespace) -> Any:
+    """Attach a :class:`mrms.viz.LiveView` to ``sim`` for ``mrms run --view``.
+
+    In a terminal, the run waits (up to a minute) for a browser to connect,
+    so that it is seen from the start.
+    """
+    from mrms.viz.live import LiveView
+
+    view = LiveView.attach(sim, host=args.view_host, port=args.view_port)
+    print(f"live view: {view.url}", file=sys.stderr, flush=True)
+    if sys.stdin.isatty():
+        print(f"waiting up to {_WAIT_FOR_BROWSER_S:g} s for a browser to open it...",
+              file=sys.stderr, flush=True)
+        view.server.wait_for_client(_WAIT_FOR_BROWSER_S)
+    return view
+
+
+def finish_live_view(view: Any, result: Any) -> None:
+    """After ``mrms run --view``: loop a replay of the run; in a terminal, serve until Ctrl-C."""
+    try:
+        view.show_result(result)
+        s = view.stats()
+        print(f"live view: drew {s['frames_drawn']} of {s['calls']} samples in "
+              f"{s['draw_time_s']:.2f} s", file=sys.stderr)
+        if sys.stdin.isatty():
+            print(f"replaying the run at {view.url}; press Ctrl-C to exit", file=sys.stderr,
+                  flush=True)
+            try:
+                view.server.serve_forever()
+            except KeyboardInterrupt:
+                pass
+    finally:
+        view.close()
