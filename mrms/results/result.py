@@ -257,7 +257,10 @@ class Result:
                                   f"{exc})") from exc
         if not isinstance(metadata, dict):
             raise ResultFileError(f"{path}: metadata must be a JSON object")
-        return cls(**arrays, metadata=metadata)
+        try:
+            return cls(**arrays, metadata=metadata)
+        except ResultFileError as exc:
+            raise ResultFileError(f"{path}: {exc}") from None
 
 
 def _jsonable(obj: Any) -> Any:

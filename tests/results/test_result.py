@@ -145,7 +145,8 @@ def test_load_refuses_a_wrong_shape(tmp_path: Path, saved: Path):
     arrays["e_p"] = arrays["e_p"][:, :2]
     bad = tmp_path / "result.npz"
     _write_npz(bad, arrays)
-    with pytest.raises(ResultFileError, match=r"result array 'e_p' must have shape"):
+    with pytest.raises(ResultFileError, match=r"result\.npz: result array 'e_p' must have "
+                       r"shape \(\d+, 4, 2\), got \(\d+, 2, 2\)"):
         Result.load(bad)
 
 
