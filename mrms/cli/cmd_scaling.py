@@ -1,0 +1,80 @@
+"""``mrms scaling dof|team``: the scaling studies of docs/high-dof.md."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from typing import Any
+
+ORDER = 30
+
+
+def _ints(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated integers, got {text!r}") from None
+
+
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(x.strip() for x in text.split(",") if x.strip())
+
+
+def _cmd_scaling(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from mrms.studies import FULL, QUICK, dof_cases, run_cases, team_cases, write_outputs
+
+    logging.getLogger("mrms.studies").setLevel(logging.INFO)  # per-run progress on stderr
+    settings = QUICK if args.quick else FULL
+    if args.duration is not None:
+        settings = replace(settings, duration=args.duration)
+    if args.dt is not None:
+        settings = replace(settings, dt=args.dt)
+    if args.controllers:
+        settings = replace(settings, controllers=args.controllers)
+    quick = ["--quick"] if args.quick else []
+    command = " ".join(["mrms scaling", args.study, "--out DIR", *quick]
+                       + [f"--{k} {v}" for k, v in (("duration", args.duration), ("dt", args.dt))
+                          if v is not None]
+                       + [f"--{k} {','.join(map(str, v))}" for k, v in (
+                           ("controllers", args.controllers), ("dofs", args.dofs),
+                           ("sizes", args.sizes), ("topologies", args.topologies)) if v])
+    if args.study == "dof":
+        cases = dof_cases(settings, **({"dofs": args.dofs} if args.dofs else {}))
+        x, title = "dof", "Residual error and wall time vs DOF (chain-N, 4 followers, paper5)"
+    else:
+        kw: dict[str, Any] = {}
+        if args.sizes:
+            kw["sizes"] = args.sizes
+        if args.topologies:
+            kw["topologies"] = args.topologies
+        cases = team_cases(settings, **kw)
+        x, title = "n_followers", "Residual error and wall time vs team size (UR5 followers)"
+    print(f"{len(cases)} runs of {settings.duration:g} s at dt = {settings.dt:g} s, one at a "
+          f"time", file=sys.stderr)
+    rows = run_cases(cases)
+    paths = write_outputs(rows, args.out, f"scaling-{args.study}", x=x, title=title,
+                          command=command)
+    for p in paths.values():
+        print(f"wrote {p}")
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``mrms scaling``."""
+    p = sub.add_parser("scaling", help="scaling studies: error and wall time vs DOF / team size")
+    p.add_argument("study", choices=("dof", "team"),
+                   help="dof: chain-N, N = 2..32; team: n = 4..64 UR5 followers")
+    p.add_argument("--out", default="scaling-out", help="output folder (default: scaling-out)")
+    p.add_argument("--quick", action="store_true",
+                   help="1 s runs instead of 10 s (same tables, for CI and smoke tests)")
+    p.add_argument("--duration", type=float, help="simulated time per run [s]")
+    p.add_argument("--dt", type=float, help="integration step [s]")
+    p.add_argument("--controllers", type=_names, help="comma-separated: neuro,pd,oracle")
+    p.add_argument("--dofs", type=_ints, help="dof study: comma-separated N (default 2,4,8,16,32)")
+    p.add_argument("--sizes", type=_ints, help="team study: follower counts (default 4,...,64)")
+    p.add_argument("--topologies", type=_names, help="team study: random-tree,chain")
+    p.set_defaults(func=_cmd_scaling)

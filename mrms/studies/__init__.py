@@ -1,0 +1,44 @@
+"""Studies that run many experiments and write tables and plots.
+
+:mod:`mrms.studies.scaling`: residual synchronization error and wall time versus
+DOF (``chain-N``) and versus team size (random spanning trees and chains), as in
+``mrms scaling dof`` / ``mrms scaling team`` (``docs/high-dof.md``).
+"""
+
+from mrms.studies.report import markdown_table, plot_rows, read_csv, write_csv, write_outputs
+from mrms.studies.scaling import (
+    COLUMNS,
+    DOFS,
+    FULL,
+    QUICK,
+    TEAM_SIZES,
+    TEAM_TOPOLOGIES,
+    Case,
+    StudySettings,
+    controller_spec,
+    dof_cases,
+    run_case,
+    run_cases,
+    team_cases,
+)
+
+__all__ = [
+    "COLUMNS",
+    "DOFS",
+    "FULL",
+    "QUICK",
+    "TEAM_SIZES",
+    "TEAM_TOPOLOGIES",
+    "Case",
+    "StudySettings",
+    "controller_spec",
+    "dof_cases",
+    "markdown_table",
+    "plot_rows",
+    "read_csv",
+    "run_case",
+    "run_cases",
+    "team_cases",
+    "write_csv",
+    "write_outputs",
+]

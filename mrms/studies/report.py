@@ -1,0 +1,146 @@
+"""Tables (CSV, Markdown) and plots of the scaling studies."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from mrms.studies.scaling import COLUMNS
+
+__all__ = ["markdown_table", "plot_rows", "read_csv", "write_csv", "write_outputs"]
+
+_MD_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("arm", "arm"), ("dof", "DOF"), ("n_followers", "n"), ("topology", "topology"),
+    ("controller", "law"), ("sync_rms", "RMS ‖𝔼‖"), ("sync_rms_per_entry", "RMS per entry"),
+    ("sync_max", "max ‖𝔼‖"), ("tracking_rms_rad", "RMS q_i − q_l [rad]"),
+    ("tracking_max_rad", "max abs(q_i − q_l) [rad]"), ("wall_s", "wall [s]"),
+    ("diverged", "diverged"),
+)
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
+    """Write ``rows`` with the columns :data:`~mrms.studies.scaling.COLUMNS`."""
+    import io
+
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(COLUMNS), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: row.get(k, "") for k in COLUMNS})
+    path = Path(path)
+    _atomic_write(path, buf.getvalue())
+    return path
+
+
+def read_csv(path: str | Path) -> list[dict[str, Any]]:
+    """Rows of a table written by :func:`write_csv`, numbers parsed back."""
+    ints = {"dof", "n_followers"}
+    text = {"study", "arm", "topology", "controller"}
+    rows = []
+    with open(path, encoding="utf-8", newline="") as f:
+        for raw in csv.DictReader(f):
+            row: dict[str, Any] = {}
+            for k, v in raw.items():
+                if k in text:
+                    row[k] = v
+                elif k in ints:
+                    row[k] = int(v)
+                elif k == "diverged":
+                    row[k] = v == "True"
+                else:
+                    row[k] = float(v)
+            rows.append(row)
+    return rows
+
+
+def _fmt(key: str, value: Any) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "—"
+        return f"{value:.1f}" if key == "wall_s" else f"{value:.3g}"
+    return str(value)
+
+
+def markdown_table(rows: Sequence[dict[str, Any]], *, title: str = "",
+                   command: str = "") -> str:
+    """A Markdown table of ``rows`` (one line per case), with the regenerating command."""
+    lines = []
+    if title:
+        lines += [f"### {title}", ""]
+    if rows:
+        r0 = rows[0]
+        lines += [f"{r0['duration_s']:g} s at dt = {r0['dt_s']:g} s (RK4), metrics over the "
+                  "second half.", ""]
+    if command:
+        lines += [f"Regenerate: `{command}`", ""]
+    lines.append("| " + " | ".join(h for _, h in _MD_COLUMNS) + " |")
+    lines.append("|" + "|".join("---" for _ in _MD_COLUMNS) + "|")
+    for row in rows:
+        lines.append("| " + " | ".join(_fmt(k, row.get(k, "")) for k, _ in _MD_COLUMNS) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_rows(rows: Sequence[dict[str, Any]], path: str | Path, *, x: str) -> Path:
+    """Residual error and wall time against ``x`` (``"dof"`` or ``"n_followers"``), log-log.
+
+    One line per (topology, law). Uses matplotlib's Agg backend (headless).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault((row["topology"], row["controller"]), []).append(row)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    panels = (("sync_rms", "windowed RMS ‖𝔼‖"), ("tracking_rms_rad", "RMS q_i − q_l [rad]"),
+              ("wall_s", "wall time [s]"))
+    for ax, (key, label) in zip(axes, panels, strict=True):
+        for (topo, ctrl), rs in sorted(groups.items()):
+            rs = sorted(rs, key=lambda r: r[x])
+            ys = [max(r[key], 1e-16) for r in rs]
+            ax.plot([r[x] for r in rs], ys, marker="o", label=f"{ctrl}, {topo}")
+        ax.set_xscale("log", base=2)
+        ax.set_yscale("log")
+        ax.set_xlabel("DOF (chain-N)" if x == "dof" else "followers n")
+        ax.set_title(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_outputs(rows: Sequence[dict[str, Any]], out: str | Path, name: str, *, x: str,
+                  title: str, command: str) -> dict[str, Path]:
+    """``OUT/NAME.csv``, ``OUT/NAME.md`` and ``OUT/NAME.png``; returns their paths."""
+    out = Path(out)
+    paths = {"csv": write_csv(rows, out / f"{name}.csv")}
+    md = out / f"{name}.md"
+    _atomic_write(md, markdown_table(rows, title=title, command=command))
+    paths["md"] = md
+    paths["png"] = plot_rows(rows, out / f"{name}.png", x=x)
+    return paths
