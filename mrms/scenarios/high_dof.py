@@ -44,7 +44,8 @@ about ``Γ P21 ≈ 3e3 1/s³`` next to the PD; the paper's default RBF layout
 Leader path: ``around-home`` (every joint ``0.2 sin(π/2 t + phase)`` rad
 around home, clipped to 80 % of the position and velocity limits). Initial
 offsets: each follower starts 0.05–0.1 rad per joint (seeded signs and
-sizes) away from the leader, with the leader's initial velocity. 20 s at dt = 1 ms (RK4), like the paper cases.
+sizes) away from the leader, with the leader's initial velocity. 20 s at
+dt = 1 ms (RK4), like the paper cases.
 """
 
 from __future__ import annotations
