@@ -297,11 +297,16 @@ class JointFriction(Uncertainty):
     * ``"absolute"`` (default): SI values, ``viscous`` [N·m·s/rad],
       ``coulomb`` [N·m];
     * ``"inertia"``: acceleration-level values, ``viscous`` [1/s] and
-      ``coulomb`` [rad/s²], multiplied per joint by the nominal joint inertia
-      ``M0_kk`` at the arm's home pose. ``coulomb = 1`` then decelerates every
-      joint of any arm by about 1 rad/s², which is what an M0-normalized law
-      sees (URDFs have no motor armature, so wrist inertias are tiny and the
-      same N·m would be a huge acceleration there);
+      ``coulomb`` [rad/s²], multiplied per joint by the nominal *effective*
+      joint inertia ``1 / (M0⁻¹)_kk`` at the arm's home pose (the inertia
+      joint k's motor feels while the other joints move freely).
+      ``coulomb = 1`` then decelerates joint k of any arm by 1 rad/s² on its
+      own, which is what an M0-normalized law sees (URDFs have no motor
+      armature, so wrist inertias are tiny and the same N·m would be a huge
+      acceleration there). The diagonal ``M0_kk`` would not do: on long,
+      ill-conditioned chains ``M0⁻¹ diag(M0)`` has eigenvalues in the
+      thousands (stiff friction); with ``1/(M0⁻¹)_kk`` they are at most
+      ``nv`` (the scaled matrix has a unit diagonal);
     * ``"effort"``: fractions of each joint's effort limit (``coulomb = 0.02``
       is 2 % of the rated torque; ``viscous`` is per rad/s).
 
@@ -345,7 +350,8 @@ class JointFriction(Uncertainty):
             import pinocchio as pin
 
             data = arm.model.createData()
-            unit = np.diag(pin.crba(arm.model, data, arm.from_coordinates(arm.s_home))).copy()
+            pin.computeMinverse(arm.model, data, arm.from_coordinates(arm.s_home))
+            unit = 1.0 / np.diag(data.Minv).copy()   # upper triangle filled; diagonal exact
         else:
             unit = np.asarray(arm.effort_limits, dtype=float)
             if not np.all(np.isfinite(unit)) or np.any(unit <= 0):

@@ -68,9 +68,15 @@ def test_link_relative_round_trip_and_errors() -> None:
         RandomInertial(0.05, link_relative="yes")  # type: ignore[arg-type]
 
 
-def _home_inertia(arm) -> np.ndarray:  # type: ignore[no-untyped-def]
+def _home_mass_matrix(arm) -> np.ndarray:  # type: ignore[no-untyped-def]
     data = arm.model.createData()
-    return np.diag(pin.crba(arm.model, data, arm.from_coordinates(arm.s_home))).copy()
+    M = pin.crba(arm.model, data, arm.from_coordinates(arm.s_home))
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def _home_inertia(arm) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """Effective joint inertias 1 / (M0⁻¹)_kk at home (computed by inversion here)."""
+    return 1.0 / np.diag(np.linalg.inv(_home_mass_matrix(arm)))
 
 
 @pytest.mark.parametrize("arm_name", ["panda", "kinova"])
@@ -91,14 +97,24 @@ def test_relative_friction_equals_scaled_absolute(arm_name: str, relative_to: st
                                    atol=TORQUE_ATOL, rtol=1e-12)
 
 
-def test_inertia_relative_friction_is_acceleration_level() -> None:
-    """coulomb = 1 [rad/s²] decelerates every joint by ~1 rad/s² at home (M0 diagonal)."""
-    arm = load_arm("panda")
-    plant = Plant(arm, [JointFriction(viscous=0.0, coulomb=1.0, smoothing=1e-3,
-                                      relative_to="inertia")], seed=SEED)
+@pytest.mark.parametrize("arm_name", ["panda", "chain-32"])
+def test_inertia_relative_friction_is_acceleration_level(arm_name: str) -> None:
+    """coulomb = 1 [rad/s²]: joint k's own friction torque alone accelerates it by -1 rad/s²
+    at home, and the friction matrix is never stiffer than nv times that."""
+    arm = load_arm(arm_name)
+    plant = Plant(arm, [JointFriction(viscous=1.0, coulomb=0.0, relative_to="inertia")],
+                  seed=SEED)
     q = arm.from_coordinates(arm.s_home)
-    tau_f = plant.extra_torque(0.0, q, np.full(arm.nv, 0.5))
-    np.testing.assert_allclose(-tau_f / _home_inertia(arm), 1.0, rtol=1e-9)
+    Minv = np.linalg.inv(_home_mass_matrix(arm))
+    for k in (0, arm.nv // 2, arm.nv - 1):
+        v = np.zeros(arm.nv)
+        v[k] = 1.0
+        tau_f = plant.extra_torque(0.0, q, v)
+        assert abs((Minv @ tau_f)[k] + 1.0) < 1e-9
+    # viscous matrix D = diag(1/(M⁻¹)_kk): eigenvalues of M⁻¹ D lie in (0, nv]
+    D = np.diag(1.0 / np.diag(Minv))
+    lam = np.linalg.eigvals(Minv @ D).real
+    assert lam.min() > 0 and lam.max() <= arm.nv * (1 + 1e-9)
 
 
 def test_relative_friction_round_trip_and_errors() -> None:
