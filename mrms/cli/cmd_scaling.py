@@ -25,6 +25,14 @@ def _names(text: str) -> tuple[str, ...]:
 def _cmd_scaling(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    if args.study == "mismatch":
+        from mrms.studies.mismatch import mismatch_table
+
+        arms = args.arms or ("paper-2link", "panda", "ur5", "kinova", "xarm7", "chain-8",
+                             "chain-32")
+        print(mismatch_table(arms), end="")
+        return 0
+
     from mrms.studies import FULL, QUICK, dof_cases, run_cases, team_cases, write_outputs
 
     logging.getLogger("mrms.studies").setLevel(logging.INFO)  # per-run progress on stderr
@@ -66,8 +74,10 @@ def _cmd_scaling(args: argparse.Namespace) -> int:
 def register(sub: Any) -> None:
     """Add ``mrms scaling``."""
     p = sub.add_parser("scaling", help="scaling studies: error and wall time vs DOF / team size")
-    p.add_argument("study", choices=("dof", "team"),
-                   help="dof: chain-N, N = 2..32; team: n = 4..64 UR5 followers")
+    p.add_argument("study", choices=("dof", "team", "mismatch"),
+                   help="dof: chain-N, N = 2..32; team: n = 4..64 UR5 followers; mismatch: "
+                        "the uncertainty as accelerations h = M0^-1(...) per arm and recipe "
+                        "(prints a Markdown table)")
     p.add_argument("--out", default="scaling-out", help="output folder (default: scaling-out)")
     p.add_argument("--quick", action="store_true",
                    help="1 s runs instead of 10 s (same tables, for CI and smoke tests)")
@@ -77,4 +87,5 @@ def register(sub: Any) -> None:
     p.add_argument("--dofs", type=_ints, help="dof study: comma-separated N (default 2,4,8,16,32)")
     p.add_argument("--sizes", type=_ints, help="team study: follower counts (default 4,...,64)")
     p.add_argument("--topologies", type=_names, help="team study: random-tree,chain")
+    p.add_argument("--arms", type=_names, help="mismatch: comma-separated arm names")
     p.set_defaults(func=_cmd_scaling)

@@ -3,8 +3,11 @@
 :mod:`mrms.studies.scaling`: residual synchronization error and wall time versus
 DOF (``chain-N``) and versus team size (random spanning trees and chains), as in
 ``mrms scaling dof`` / ``mrms scaling team`` (``docs/high-dof.md``).
+:mod:`mrms.studies.mismatch`: the uncertainty as the M0-normalized law sees it,
+accelerations ``h`` per joint (``mrms scaling mismatch``).
 """
 
+from mrms.studies.mismatch import RECIPES, acceleration_mismatch, mismatch_table, recipe
 from mrms.studies.report import markdown_table, plot_rows, read_csv, write_csv, write_outputs
 from mrms.studies.scaling import (
     COLUMNS,
@@ -27,15 +30,19 @@ __all__ = [
     "DOFS",
     "FULL",
     "QUICK",
+    "RECIPES",
     "TEAM_SIZES",
     "TEAM_TOPOLOGIES",
     "Case",
     "StudySettings",
+    "acceleration_mismatch",
     "controller_spec",
     "dof_cases",
     "markdown_table",
+    "mismatch_table",
     "plot_rows",
     "read_csv",
+    "recipe",
     "run_case",
     "run_cases",
     "team_cases",

@@ -120,3 +120,33 @@ def test_cli_writes_tables_and_plot(tmp_path, capsys) -> None:  # type: ignore[n
     assert [(r["n_followers"], r["topology"], r["controller"]) for r in rows] == [
         (4, "chain", "pd")]
     assert "--sizes 4" in (out / "scaling-team.md").read_text(encoding="utf-8")
+
+
+def test_mismatch_is_zero_without_uncertainty_and_matches_inertial_scaling() -> None:
+    """h = 0 for the nominal plant; InertialScaling(c) at rest: c (M0 h + G0) = G0, so
+    h = (1/c − 1) M0⁻¹ G0."""
+    import pinocchio as pin
+
+    from mrms.robots import load_arm
+    from mrms.studies import acceleration_mismatch, recipe
+
+    arm = load_arm("ur5")
+    assert np.abs(acceleration_mismatch(arm, [], seeds=(0,))).max() < 1e-9
+    h = acceleration_mismatch(arm, recipe("paper", arm), seeds=(0,), speed=0.0)[0]
+    q = arm.from_coordinates(arm.s_home)
+    data = arm.model.createData()
+    g0 = pin.computeGeneralizedGravity(arm.model, data, q)
+    M0 = pin.crba(arm.model, data, q)
+    M0 = np.triu(M0) + np.triu(M0, 1).T
+    np.testing.assert_allclose(h, (1 / 0.8 - 1) * np.linalg.solve(M0, g0), atol=1e-9)
+
+
+def test_mismatch_table_and_cli(capsys) -> None:  # type: ignore[no-untyped-def]
+    code = main(["scaling", "mismatch", "--arms", "paper-2link"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert out.count("| paper-2link |") == 3 and "| high-dof |" in out
+    with pytest.raises(ConfigError, match=r"recipe must be one of \['paper', 'first-probe', "):
+        from mrms.studies import recipe
+
+        recipe("none", None)
