@@ -128,7 +128,8 @@ def register(sub: Any) -> None:
     sw.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     sw.add_argument("--workers", type=int, help="local worker processes (default: all CPUs)")
     sw.add_argument("--retries", type=int, default=2,
-                    help="times a run whose worker process died is retried (default 2)")
+                    help="attempts after the first for a run whose worker process died "
+                    "(default 2; it is retried alone at least once)")
     sw.add_argument("--executor", choices=("local", "dask"), default="local",
                     help="local process pool (default) or a Dask distributed cluster")
     sw.add_argument("--scheduler", metavar="ADDRESS",

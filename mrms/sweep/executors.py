@@ -9,7 +9,9 @@ Local pool (:class:`LocalExecutor`): a
 imported mrms once. A worker killed mid-run (SIGKILL, out of memory, a
 crash in native code) breaks the pool; the pool is recreated, every run
 that was in flight is retried *alone* (so the culprit is known), and a run
-that kills its worker ``1 + max_retries`` times is recorded as an error.
+whose worker died in each of its ``1 + max_retries`` attempts (the last
+ones alone; at least one alone, so a run is never blamed for a neighbour)
+is recorded as an error.
 
 Dask (:class:`DaskExecutor`): ``dask.distributed.Client(address)`` and
 ``client.submit(run_point, payload)``; Dask itself reschedules the runs of
@@ -63,7 +65,8 @@ class LocalExecutor:
 
     Args:
         workers: Worker processes (default: the usable CPUs).
-        max_retries: Times a run whose worker died is retried alone.
+        max_retries: Attempts after the first for a run whose worker died (a
+            run is always retried alone at least once before it is blamed).
     """
 
     def __init__(self, workers: int | None = None, *, max_retries: int = 2) -> None:
@@ -92,9 +95,12 @@ class LocalExecutor:
         inflight: dict[Future[dict[str, Any]], tuple[dict[str, Any], bool]] = {}
         pool = self._pool()
 
-        def submit(p: dict[str, Any], alone: bool) -> None:
+        def submit(queue: deque[dict[str, Any]], alone: bool) -> None:
+            p = queue[0]  # stays queued if the pool turns out to be broken
+            fut = pool.submit(run_point, p)
+            queue.popleft()
             attempts[p["point"]] = attempts.get(p["point"], 0) + 1
-            inflight[pool.submit(run_point, p)] = (p, alone)
+            inflight[fut] = (p, alone)
 
         def settle(fut: Future[dict[str, Any]]) -> Iterator[dict[str, Any]]:
             p, alone = inflight.pop(fut)
@@ -115,21 +121,24 @@ class LocalExecutor:
         finished = False
         try:
             while pending or suspects or inflight:
-                if suspects:
-                    if not inflight:
-                        submit(suspects.popleft(), True)
-                else:
-                    while pending and len(inflight) < 2 * self.workers:
-                        submit(pending.popleft(), False)
-                done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
-                broken = any(isinstance(f.exception(), BrokenProcessPool) for f in done)
+                broken = False
+                try:
+                    if suspects:
+                        if not inflight:
+                            submit(suspects, True)
+                    else:
+                        while pending and len(inflight) < 2 * self.workers:
+                            submit(pending, False)
+                except BrokenProcessPool:  # it broke since the last wait
+                    broken = True
+                if not broken:
+                    done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+                    broken = any(isinstance(f.exception(), BrokenProcessPool) for f in done)
+                    for fut in done:
+                        yield from settle(fut)
                 if broken:
                     log.warning("a sweep worker died; restarting the pool and retrying the "
-                                "run(s) in flight (points %s) one at a time",
-                                sorted(p["point"] for p, _a in inflight.values()))
-                for fut in done:
-                    yield from settle(fut)
-                if broken:
+                                "run(s) that were in flight one at a time")
                     wait(list(inflight), timeout=60)
                     for fut in list(inflight):
                         if fut.done():
