@@ -98,7 +98,10 @@ def _new_figure(rows: int, cols: int, *, width: float = 10.0, row_height: float 
 
 
 def _axes(fig: Figure) -> np.ndarray:
-    n_rows, n_cols = fig.axes[0].get_subplotspec().get_gridspec().get_geometry()
+    """The axes of a :func:`_new_figure` as a (rows, cols) array."""
+    spec = fig.axes[0].get_subplotspec()
+    assert spec is not None
+    n_rows, n_cols = spec.get_gridspec().get_geometry()
     return np.array(fig.axes, dtype=object).reshape(n_rows, n_cols)
 
 

@@ -52,12 +52,12 @@ class Experiment:
     """
 
     name: str
-    arms: tuple[str, ...]
+    arms: tuple[str | dict[str, Any], ...]
     topology: dict[str, Any]
     controller: dict[str, Any]
     trajectory: dict[str, Any]
     uncertainty: tuple[dict[str, Any], ...] = ()
-    leader_arm: str = ""
+    leader_arm: str | dict[str, Any] = ""
     sim: dict[str, Any] = field(default_factory=dict)
     leader: dict[str, Any] = field(default_factory=dict)
     initial: dict[str, Any] = field(default_factory=dict)
@@ -69,7 +69,7 @@ class Experiment:
             raise ConfigError(f"name must be a string, got {self.name!r}")
         if not isinstance(self.description, str):
             raise ConfigError(f"description must be a string, got {self.description!r}")
-        arms = self.arms
+        arms: Any = self.arms
         if isinstance(arms, (str, Mapping)):
             arms = (arms,)
         if not isinstance(arms, Sequence) or not arms:
