@@ -100,8 +100,9 @@ def camera_pose(points: FloatArray, margin: float = 0.0,
     """A camera target and position [m] that frame ``points``.
 
     The camera looks at the centre of the points' bounding box from the -y
-    side, 25° above the horizon (45° for a deep scene such as a circle), from just far enough to see the whole
-    box (plus ``margin`` on every side) in a window of the given aspect.
+    side, 25° above the horizon (45° for a deep scene such as a circle), from
+    just far enough to see the whole box (plus ``margin`` on every side) in a
+    window of the given aspect.
 
     Args:
         points: World points to keep in view, shape ``(N, 3)``.
