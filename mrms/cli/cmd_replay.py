@@ -28,17 +28,18 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         print(f"wrote {path} ({size / 1e6:.2f} MB, {rep.n_frames} frames at {rep.fps:g} fps, "
               f"speed {rep.speed:g}); open it in a browser, no server needed")
         return 0
-    with replay(result, host=args.host, port=args.port, open_browser=args.open,
-                **options) as rep:
+    rep = replay(result, host=args.host, port=args.port, open_browser=args.open, **options)
+    try:  # from here on, Ctrl-C is the normal way out
         if args.host not in ("127.0.0.1", "localhost", "::1"):
             print(f"warning: the viewer listens on {args.host}, not only on this machine",
                   file=sys.stderr)
         print(f"replay of {result.metadata.get('scenario') or args.run}: {rep.url}", flush=True)
         print("press Ctrl-C to stop the viewer", file=sys.stderr, flush=True)
-        try:
-            rep.serve_forever()
-        except KeyboardInterrupt:
-            print("stopped", file=sys.stderr)
+        rep.serve_forever()
+    except KeyboardInterrupt:
+        print("stopped", file=sys.stderr)
+    finally:
+        rep.close()
     return 0
 
 

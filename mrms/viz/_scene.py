@@ -2,7 +2,9 @@
 
 Each arm gets its own ``pinocchio.visualize.MeshcatVisualizer`` under the
 node ``mrms/NN_<role>_<arm>`` of a shared ``meshcat.Visualizer``; the node's
-transform places the arm's base (see :mod:`mrms.viz.layout`).
+transform places the arm's base (see :mod:`mrms.viz.layout`). The ``mrms``
+node itself is shifted so that the framed team is centred on meshcat's
+origin, which its camera always looks at.
 
 Colours. meshcat 0.3.2 ignores the material of DAE meshes that Pinocchio
 sends as files, so every mesh is re-sent as plain triangles: the geometry
@@ -84,6 +86,7 @@ class TeamScene:
         self.bases = base_placements(len(self.arms), layout, self.spacing)
         self.roots: list[str] = []
         self.vizs: list[Any] = []
+        self.camera: tuple[FloatArray, FloatArray] = (np.zeros(3), np.ones(3))  # (target, eye)
         self._moving: list[list[tuple[int, str]]] = []
         vis[_ROOT].delete()
         for k, (arm, rgb) in enumerate(zip(self.arms, colors, strict=True)):
@@ -114,12 +117,23 @@ class TeamScene:
         self.frame(pts)
 
     def frame(self, points: FloatArray, margin: float = 0.0) -> None:
-        """Point meshcat's camera so that every world point in ``points`` (N, 3) is in view."""
+        """Point meshcat's camera so that every world point in ``points`` (N, 3) is in view.
+
+        meshcat 0.3.2's orbit controls always look at the world origin (its
+        camera-target command does not exist), so the team is moved instead:
+        the ``mrms`` node is shifted by ``-target`` and the grid follows in z,
+        which puts the framed box's centre at the origin.
+        """
         target, position = camera_pose(points, margin)
+        self.camera = (target, position)
+        shift = np.eye(4)
+        shift[:3, 3] = -target
+        self.vis[_ROOT].set_transform(shift)
+        grid = np.eye(4)
+        grid[2, 3] = -target[2]
+        self.vis["/Grid"].set_transform(grid)
         offset = position - target
-        cam = np.eye(4)
-        cam[:3, 3] = target
-        self.vis["/Cameras/default"].set_transform(cam)
+        self.vis["/Cameras/default"].set_transform(np.eye(4))
         # The camera lives in a y-up frame rotated +90° about x: (x, y, z) -> (x, z, -y).
         self.vis["/Cameras/default/rotated/<object>"].set_property(
             "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
