@@ -146,13 +146,30 @@ class LocalExecutor:
                         else:  # pragma: no cover - the pool should have failed it
                             p, _alone = inflight.pop(fut)
                             suspects.append(p)
-                    pool.shutdown(wait=False, cancel_futures=True)
+                    _discard(pool)
                     pool = self._pool()
             finished = True
         finally:
             if not finished:  # interrupted: do not wait for the runs in flight
                 _terminate(pool)
             pool.shutdown(wait=finished, cancel_futures=True)
+
+
+def _discard(pool: ProcessPoolExecutor) -> None:
+    """Shut a broken pool down and SIGKILL its remaining workers.
+
+    CPython's own clean-up of a broken pool can miss a worker spawned while
+    the pool was breaking and then wait for it forever (also at interpreter
+    exit); killing every worker it still has unblocks it.
+    """
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        try:
+            if proc.is_alive():
+                proc.kill()
+        except Exception:  # noqa: BLE001 - already gone
+            pass
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:
