@@ -8,11 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mrms.cli.main import main
 from mrms.errors import ConfigError
 from mrms.results.result import ARRAY_KEYS, Result
-from mrms.scenarios import SCENARIOS, get_scenario, run_experiment
+from mrms.scenarios import SCENARIOS, get_scenario, run_experiment, toml_io
 from mrms.scenarios.experiment import Experiment
 from mrms.scenarios.toml_io import (
     MAX_ARRAY_ITEMS,
@@ -302,3 +304,24 @@ def test_dump_refuses_none_inside_lists() -> None:
                                                                 "x": [1.0, None]}})
     with pytest.raises(ConfigError, match=r"trajectory\.x\[1\] is None, which TOML cannot hold"):
         dump_experiment(bad)
+
+
+# ------------------------------------------------------------------ property
+_floats = st.floats(allow_nan=False, allow_infinity=False, width=64)
+_text = st.text(st.characters(blacklist_categories=("Cs",)), max_size=40)
+
+
+@settings(max_examples=60, deadline=None)
+@given(kp=st.one_of(_floats, st.lists(_floats, min_size=1, max_size=4)), dt=_floats,
+       seed=st.integers(0, 2**63 - 1), description=_text,
+       extra=st.dictionaries(st.from_regex(r"[a-z_]{1,8}", fullmatch=True),
+                             st.one_of(_floats, st.integers(-2**63, 2**63 - 1), st.booleans(),
+                                       _text), max_size=4))
+def test_dump_then_load_is_the_identity(kp, dt, seed, description, extra) -> None:
+    """Any plain-data experiment comes back equal, floats bit for bit (validation aside)."""
+    data = get_scenario("paper-case1").to_dict()
+    data.update(seed=seed, description=description)
+    data["controller"] = {**data["controller"], "kp": kp, **extra}
+    data["sim"] = {**data["sim"], "dt": dt}
+    exp = Experiment.from_dict(data)
+    assert Experiment.from_dict(toml_io.tomllib.loads(dump_experiment(exp))) == exp
