@@ -133,7 +133,7 @@ def register(sub: Any) -> None:
     sw.add_argument("--executor", choices=("local", "dask"), default="local",
                     help="local process pool (default) or a Dask distributed cluster")
     sw.add_argument("--scheduler", metavar="ADDRESS",
-                    help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (with --executor dask)")
+                    help="Dask scheduler, e.g. tcp://scheduler-host:8786 (with --executor dask)")
     sw.add_argument("--save-results", metavar="DIR",
                     help="also save every run's result.npz under DIR/point-NNNNNN")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")

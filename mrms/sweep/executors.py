@@ -185,7 +185,7 @@ class DaskExecutor:
     """Runs on a Dask distributed cluster.
 
     Args:
-        address: Scheduler address, e.g. ``tcp://10.0.0.5:8786`` or
+        address: Scheduler address, e.g. ``tcp://scheduler-host:8786`` or
             ``tls://scheduler:8786``.
         client: An existing ``dask.distributed.Client`` to use instead
             (not closed afterwards).
