@@ -49,7 +49,8 @@ def plot_example1(lam: np.ndarray, path: Path) -> None:
     ax = fig.add_subplot(1, 1, 1)
     cmap = __import__("matplotlib").colormaps["viridis"]
     for j, kv in enumerate(EXAMPLE1_KV):
-        ax.plot(EXAMPLE1_KP, lam[:, j], color=cmap(j / (len(EXAMPLE1_KV) - 1)), label=f"Kv={kv:.1f}")
+        ax.plot(EXAMPLE1_KP, lam[:, j], color=cmap(j / (len(EXAMPLE1_KV) - 1)),
+                label=f"Kv={kv:.1f}")
     ax.set_yscale("log")
     ax.set_xlabel("Kp")
     ax.set_ylabel("λmax(P)")

@@ -165,7 +165,7 @@ def reproduce_paper(out: Path, *, quick: bool = False, workers: int | None = Non
 
 def _table1(out: Path, summaries: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     rows = []
-    for kp, paper in zip(PAPER_TABLE1_KP, PAPER_TABLE1):
+    for kp, paper in zip(PAPER_TABLE1_KP, PAPER_TABLE1, strict=True):
         row: dict[str, Any] = {"kp": kp, "paper": paper}
         for rate in RATES:
             s = summaries.get(f"table1-kp{kp:g}-{rate}", {})
@@ -178,7 +178,8 @@ def _table1(out: Path, summaries: dict[str, dict[str, Any]]) -> list[dict[str, A
     writer.writeheader()
     writer.writerows(rows)
     atomic_write_text(out / "table1.csv", buf.getvalue())
-    md = ["| Kp | paper ‖𝔼‖ | ours RMS (Γ) | ours max (Γ) | ours L2 (Γ) | ours RMS (1/Γ) | ours max (1/Γ) |",
+    md = ["| Kp | paper ‖𝔼‖ | ours RMS (Γ) | ours max (Γ) | ours L2 (Γ) | ours RMS (1/Γ) "
+          "| ours max (1/Γ) |",
           "|---|---|---|---|---|---|---|"]
     for r in rows:
         md.append(f"| {r['kp']:g} | {r['paper']:g} | {_fmt(r['direct_rms'])} | "

@@ -61,7 +61,8 @@ def test_bad_urdf_is_refused_with_a_named_error(name: str, exc: type, phrase: st
 
 
 def test_missing_mesh_when_geometry_is_asked_for() -> None:
-    with pytest.raises(MeshNotFoundError, match=r"mesh_missing.urdf: link 'link2': mesh .*not found"):
+    with pytest.raises(MeshNotFoundError,
+                       match=r"mesh_missing.urdf: link 'link2': mesh .*not found"):
         load_arm(DATA / "mesh_missing.urdf", geometry=True)
 
 
