@@ -41,6 +41,7 @@ __all__ = [
     "Team",
     "TipPayload",
     "Topology",
+    "TopologyError",
     "URDFError",
     "__version__",
     "load_arm",
