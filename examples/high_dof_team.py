@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import mrms
+from mrms.control.rbf import RBFSpec
 from mrms.plant import JointFriction, RandomInertial, TipPayload
 from mrms.scenarios.high_dof import HIGH_DOF_CONTROLLER
 from mrms.sim import InitialConditions, SimConfig
@@ -57,6 +58,7 @@ def main() -> None:
 
     # 5. controllers: the high-DOF gain set and the PD law with the same kp, kv
     gains = {k: v for k, v in HIGH_DOF_CONTROLLER.items() if k != "name"}
+    gains["rbf_f"] = RBFSpec(**gains["rbf_f"])                # one small network per joint
     laws = {
         "neuro": mrms.NeuroSyncController(mrms.NeuroSyncConfig(**gains)),
         "pd": mrms.PDController(kp=gains["kp"], kv=gains["kv"]),

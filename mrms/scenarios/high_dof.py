@@ -38,8 +38,13 @@ Controller (:data:`HIGH_DOF_CONTROLLER`): the neuro-agent law with
 acceleration-level gains ``kp = 400 1/s², kv = 40 1/s`` (critically damped,
 20 rad/s, the leader's own tracking gains), ``Q = diag(5, 0.1)`` and
 ``Γ = 5e5`` (rate Γ) so that the adaptation acts as an integral action of
-about ``Γ P21 ≈ 3e3 1/s³`` next to the PD; the paper's default RBF layout
-(7 nodes on a line over ±0.5 rad / ±1 rad/s errors), projection radius 1000.
+about ``Γ P21 ‖φ‖² ≈ 8e3 1/s³`` next to the PD; follower networks per joint
+(``layout="per-joint"``: joint k's 7 nodes on the diagonal of the
+``(e_p_k, e_v_k)`` box ±0.5 rad, ±0.5 rad/s, width 1), the default leader
+estimator (7 nodes on a line over home ± 0.5 rad, ± 1 rad/s), projection
+radius 1000. A single network over all 2m errors (the paper's default line
+layout) loses its features once ``Σ_k (e_k/0.5)²`` exceeds a few, i.e. its
+per-joint reach shrinks like ``1/sqrt(2m)``.
 
 Leader path: ``around-home`` (every joint ``0.2 sin(π/2 t + phase)`` rad
 around home, clipped to 80 % of the position and velocity limits). Initial
@@ -68,6 +73,8 @@ HIGH_DOF_CONTROLLER: dict[str, Any] = {
     "name": "neuro", "kp": 400.0, "kv": 40.0, "q_p": 5.0, "q_v": 0.1,
     "gamma_f": 5e5, "gamma_l": 5e5, "rate": "direct",
     "m_theta_f": 1000.0, "m_theta_l": 1000.0, "nn_input": "error", "error_scale": 0.5,
+    # one 2-D network per joint over (e_p_k, e_v_k): its reach does not shrink with the DOF
+    "rbf_f": {"layout": "per-joint", "n_nodes": 7, "width": 1.0, "input_scale": 0.5},
 }
 #: 20 s at 1 ms with RK4, one sample every 10 ms, like the paper cases.
 HIGH_DOF_SIM: dict[str, Any] = {"duration": 20.0, "dt": 1e-3, "integrator": "rk4",
