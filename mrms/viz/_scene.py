@@ -25,7 +25,7 @@ from mrms.errors import ConfigError
 from mrms.viz.colors import rgb_to_int
 from mrms.viz.layout import base_placements, camera_pose, default_spacing, reach
 
-__all__ = ["GEOMETRY_KINDS", "TeamScene"]
+__all__ = ["GEOMETRY_KINDS", "PackedTrack", "TeamScene"]
 
 FloatArray = NDArray[np.float64]
 
@@ -213,12 +213,12 @@ class TeamScene:
         import pinocchio as pin
 
         anim = ma.Animation(default_framerate=fps)
-        frames = list(range(q_frames.shape[0]))
+        n_frames = q_frames.shape[0]
         for k, viz in enumerate(self.vizs):
             n = len(self._moving[k])
-            pos = np.empty((len(frames), n, 3))
-            quat = np.empty((len(frames), n, 4))
-            for j in frames:
+            pos = np.empty((n_frames, n, 3))
+            quat = np.empty((n_frames, n, 4))
+            for j in range(n_frames):
                 pin.forwardKinematics(viz.model, viz.data, q_frames[j, k])
                 pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
                 for i, (gid, _) in enumerate(self._moving[k]):
@@ -227,20 +227,51 @@ class TeamScene:
                     quat[j, i] = pin.Quaternion(M.rotation).coeffs()  # x, y, z, w (three.js order)
             for i, (_, node) in enumerate(self._moving[k]):
                 clip = ma.AnimationClip(fps=fps)
-                clip.tracks["position"] = ma.AnimationTrack(
-                    "position", "vector3", frames, pos[:, i].tolist())
-                clip.tracks["quaternion"] = ma.AnimationTrack(
-                    "quaternion", "quaternion", frames, quat[:, i].tolist())
+                clip.tracks["position"] = PackedTrack("position", "vector3", pos[:, i])
+                clip.tracks["quaternion"] = PackedTrack("quaternion", "quaternion", quat[:, i])
                 anim.clips[self.vis.path.append(node)] = clip
             if frame_colors is not None and np.ptp(frame_colors[:, k], axis=0).max() > 0:
-                values = frame_colors[:, k].tolist()
                 for obj in viz.visual_model.geometryObjects:
                     node = viz.getViewerNodeName(obj, _visual()) + "/<object>"
                     clip = ma.AnimationClip(fps=fps)
-                    clip.tracks["material.color"] = ma.AnimationTrack(
-                        "material.color", "color", frames, values)
+                    clip.tracks["material.color"] = PackedTrack("material.color", "color",
+                                                                frame_colors[:, k])
                     anim.clips[self.vis.path.append(node)] = clip
         return anim
+
+
+class PackedTrack:
+    """An animation track sent as two binary float32 arrays (``times``, ``values``).
+
+    meshcat's ``AnimationTrack`` lowers every key as ``{"time", "value"}``
+    (about 40 bytes per key); three.js also reads ``times`` / flat
+    ``values`` arrays, which msgpack carries as typed-array extensions
+    (4 bytes per number). Times are frame numbers; the clip's fps scales them.
+
+    Args:
+        name: Animated property (``"position"``, ``"quaternion"``, ``"material.color"``).
+        jstype: three.js track type (``"vector3"``, ``"quaternion"``, ``"color"``).
+        values: One row per frame, shape ``(F, k)``.
+    """
+
+    _FLOAT32_EXT = 0x17  # msgpack extension code of Float32Array in meshcat / msgpack-lite
+
+    def __init__(self, name: str, jstype: str, values: FloatArray) -> None:
+        self.name = name
+        self.jstype = jstype
+        self.values = np.ascontiguousarray(values, dtype="<f4")
+        self.times = np.arange(self.values.shape[0], dtype="<f4")
+
+    def lower(self) -> dict[str, Any]:
+        """The track's three.js JSON, with binary arrays."""
+        import umsgpack
+
+        return {
+            "name": "." + self.name,
+            "type": self.jstype,
+            "times": umsgpack.Ext(self._FLOAT32_EXT, self.times.tobytes()),
+            "values": umsgpack.Ext(self._FLOAT32_EXT, self.values.tobytes()),
+        }
 
 
 def tip_positions(arm: Any, q: FloatArray) -> FloatArray:

@@ -23,7 +23,7 @@ __all__ = ["SceneRecorder", "pack", "pack_transform"]
 #: Server-side path of the animation (see the module docstring).
 ANIMATION_PATH = "/meshcat/_animation"
 
-_HTML = """<!DOCTYPE html>
+_HTML = r"""<!DOCTYPE html>
 <html>
   <head><meta charset="utf-8"><title>{title}</title></head>
   <body>
@@ -46,6 +46,12 @@ _HTML = """<!DOCTYPE html>
       for (var i = 0; i < mrms_commands.length; i++) {{
         viewer.handle_command_bytearray(mrms_decode(mrms_commands[i]));
         mrms_commands[i] = null;
+      }}
+      // replay.html#t=2.5 opens paused at 2.5 s of playback (the time slider's unit).
+      var mrms_seek = /[#&]t=([0-9]*\.?[0-9]+)/.exec(window.location.hash);
+      if (mrms_seek && viewer.animator.actions.length > 0) {{
+        viewer.animator.pause();
+        viewer.animator.seek(parseFloat(mrms_seek[1]));
       }}
       document.title = {title_done};
     </script>
@@ -148,7 +154,10 @@ class SceneRecorder:
         return out
 
     def static_html(self, title: str = "mrms replay") -> str:
-        """One self-contained HTML page (viewer code and scene inline; no network)."""
+        """One self-contained HTML page (viewer code and scene inline; no network).
+
+        Opened as ``page.html#t=SECONDS`` it starts paused at that playback time.
+        """
         from meshcat.servers.zmqserver import VIEWER_ROOT
 
         mainjs = Path(VIEWER_ROOT, "main.min.js").read_text(encoding="utf-8")

@@ -41,6 +41,13 @@ def _mesh_objects(commands: list[dict], root: str) -> dict[str, dict]:
             if c["type"] == "set_object" and c["path"].startswith(f"/meshcat/{root}/visuals/")}
 
 
+def _track(track: dict, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """(times, values) of a packed animation track (float32 msgpack extensions)."""
+    assert track["times"].type == track["values"].type == 0x17
+    times = np.frombuffer(track["times"].data, dtype="<f4")
+    return times, np.frombuffer(track["values"].data, dtype="<f4").reshape(times.size, width)
+
+
 def _scene(arms, colors, geometry="visual"):
     rec = SceneRecorder()
     vis = meshcat.Visualizer(window=rec)
@@ -134,10 +141,10 @@ def test_replay_animation_holds_pinocchio_placements_of_the_sampled_frames(panda
             continue
         assert clip["fps"] == 10
         tracks = {tr["name"]: tr for tr in clip["tracks"]}
-        assert [key["time"] for key in tracks[".position"]["keys"]] == list(range(idx.size))
-        np.testing.assert_allclose(tracks[".position"]["keys"][j]["value"], M.translation,
-                                   atol=FLOAT32_ATOL)
-        x, y, z, w = tracks[".quaternion"]["keys"][j]["value"]
+        times, position = _track(tracks[".position"], 3)
+        np.testing.assert_array_equal(times, np.arange(idx.size))
+        np.testing.assert_allclose(position[j], M.translation, atol=FLOAT32_ATOL)
+        x, y, z, w = map(float, _track(tracks[".quaternion"], 4)[1][j])
         R = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
         np.testing.assert_allclose(R, M.rotation, atol=FLOAT32_ATOL)
         checked += 1
@@ -156,8 +163,8 @@ def test_colour_by_error_animates_followers_only(paper_run):
     assert not any(rep.scene.roots[0] in p for p in colour)  # the leader stays gold
     follower1 = [tr for p, tr in colour.items() if rep.scene.roots[1] in p][0]
     assert follower1["name"] == ".material.color" and follower1["type"] == "color"
-    values = np.array([key["value"] for key in follower1["keys"]])
-    assert values.shape == (rep.n_frames, 3)
+    times, values = _track(follower1, 3)
+    assert values.shape == (rep.n_frames, 3) and times.size == rep.n_frames
     assert np.ptp(values, axis=0).max() > 0.05  # the colour changes as the error decays
     leader_objs = _mesh_objects(_decoded(rep._recorder), rep.scene.roots[0])
     assert {o["materials"][0]["color"] for o in leader_objs.values()} == {rgb_to_int(LEADER_COLOR)}
