@@ -306,3 +306,15 @@ def test_constructor_checks_shapes(result: Result):
     with pytest.raises(ResultFileError, match=r"result array 'q' must have shape \(T=\d+, "
                        r"n\+1=5, nq\)"):
         Result(**arrays)
+
+
+def test_saved_files_get_the_usual_permissions(tmp_path: Path, result: Result):
+    import os
+    import stat
+
+    umask = os.umask(0)
+    os.umask(umask)
+    result.save(tmp_path / "perm")
+    for name in ("result.npz", "summary.json"):
+        mode = stat.S_IMODE((tmp_path / "perm" / name).stat().st_mode)
+        assert mode == 0o666 & ~umask, oct(mode)

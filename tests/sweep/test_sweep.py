@@ -237,3 +237,19 @@ def test_dask_scheduler_unreachable_is_a_config_error(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"--scheduler tcp://127\.0\.0\.1:9: cannot connect "
                                           r"to the Dask scheduler"):
         list(executor.run([{"point": 0}]))
+
+
+def test_dask_worker_lost_mid_sweep_loses_no_completed_point(tmp_path: Path, reference,
+                                                             monkeypatch) -> None:
+    """A Dask worker process killed while running a point (issue 9): the nanny
+    restarts it, the point is recomputed, and the table equals the reference."""
+    distributed = pytest.importorskip("dask.distributed")
+    monkeypatch.setenv("MRMS_SWEEP_FAULT", "kill-once:2")
+    monkeypatch.setenv("MRMS_SWEEP_FAULT_DIR", str(tmp_path))
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        out = tmp_path / "dask-lost.csv"
+        assert main(["sweep", "paper-case1", *SETS, *GRID, "--quiet", "--out", str(out),
+                     "--executor", "dask", "--scheduler", cluster.scheduler_address]) == 0
+    assert (tmp_path / "killed-2").exists()  # the fault really fired
+    assert _rows(out) == reference
