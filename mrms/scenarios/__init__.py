@@ -3,13 +3,16 @@
 from mrms.scenarios.build import build_simulator, run_experiment
 from mrms.scenarios.builtin import SCENARIOS, get_scenario, scenario_names
 from mrms.scenarios.experiment import CONTROLLERS, Experiment
+from mrms.scenarios.toml_io import dump_experiment, load_experiment_file
 
 __all__ = [
     "CONTROLLERS",
     "SCENARIOS",
     "Experiment",
     "build_simulator",
+    "dump_experiment",
     "get_scenario",
+    "load_experiment_file",
     "run_experiment",
     "scenario_names",
 ]
