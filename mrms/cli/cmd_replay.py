@@ -30,9 +30,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         return 0
     rep = replay(result, host=args.host, port=args.port, open_browser=args.open, **options)
     try:  # from here on, Ctrl-C is the normal way out
-        if args.host not in ("127.0.0.1", "localhost", "::1"):
-            print(f"warning: the viewer listens on {args.host}, not only on this machine",
-                  file=sys.stderr)
+        _warn_if_exposed(args.host)
         print(f"replay of {result.metadata.get('scenario') or args.run}: {rep.url}", flush=True)
         print("press Ctrl-C to stop the viewer", file=sys.stderr, flush=True)
         rep.serve_forever()
@@ -41,6 +39,14 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     finally:
         rep.close()
     return 0
+
+
+def _warn_if_exposed(host: str) -> None:
+    from mrms.viz.server import is_loopback
+
+    if not is_loopback(host):
+        print(f"warning: the viewer listens on {host}: other machines can reach it",
+              file=sys.stderr)
 
 
 def register(sub: Any) -> None:
@@ -82,6 +88,7 @@ def start_live_view(sim: Any, args: argparse.Namespace) -> Any:
     from mrms.viz.live import LiveView
 
     view = LiveView.attach(sim, host=args.view_host, port=args.view_port)
+    _warn_if_exposed(args.view_host)
     print(f"live view: {view.url}", file=sys.stderr, flush=True)
     if sys.stdin.isatty():
         print(f"waiting up to {_WAIT_FOR_BROWSER_S:g} s for a browser to open it...",

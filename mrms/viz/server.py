@@ -28,7 +28,7 @@ from typing import Any
 
 from mrms.errors import MrmsError
 
-__all__ = ["DEFAULT_HOST", "ViewerError", "ViewerServer"]
+__all__ = ["DEFAULT_HOST", "ViewerError", "ViewerServer", "is_loopback"]
 
 log = logging.getLogger(__name__)
 
@@ -72,6 +72,9 @@ class ViewerServer:
         except OSError as exc:
             raise ViewerError(f"cannot listen on host {host!r}: {exc}; use an address of this "
                               "machine such as '127.0.0.1' (loopback, the default)") from exc
+        if not is_loopback(host):
+            log.warning("the meshcat viewer will listen on %s: reachable from other machines",
+                        host)
         self.host = host
         self.requested_port = port
         self._windows: list[Any] = []
@@ -226,6 +229,17 @@ class ViewerServer:
     def __repr__(self) -> str:
         state = "running" if self.running else "stopped"
         return f"ViewerServer(url={self.url!r}, pid={self.pid}, {state})"
+
+
+def is_loopback(host: str) -> bool:
+    """True if every address ``host`` resolves to is a loopback address."""
+    import ipaddress
+
+    try:
+        infos = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM)
+        return all(ipaddress.ip_address(info[4][0].split("%")[0]).is_loopback for info in infos)
+    except (OSError, ValueError):
+        return False
 
 
 def _stop_process(proc: subprocess.Popen[bytes]) -> None:

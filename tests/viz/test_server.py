@@ -127,3 +127,10 @@ def test_no_orphan_server_after_the_parent_process_ends(how):
         if child.poll() is None:
             child.kill()
             child.wait()
+
+
+def test_is_loopback_tells_private_from_exposed_hosts():
+    from mrms.viz.server import is_loopback
+
+    assert all(is_loopback(h) for h in ("127.0.0.1", "localhost", "127.0.0.2"))
+    assert not any(is_loopback(h) for h in ("0.0.0.0", "8.8.8.8", "no-such-host.invalid"))
