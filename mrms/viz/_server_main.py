@@ -26,6 +26,8 @@ import signal
 import sys
 from typing import Any
 
+__all__ = ["main"]
+
 _PR_SET_PDEATHSIG = 1
 _WATCHDOG_MS = 500
 

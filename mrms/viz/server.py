@@ -179,7 +179,7 @@ class ViewerServer:
         """Number of browsers connected right now."""
         import zmq
 
-        sock = zmq.Context.instance().socket(zmq.REQ)
+        sock: Any = zmq.Context.instance().socket(zmq.REQ)
         sock.setsockopt(zmq.LINGER, 0)
         sock.setsockopt(zmq.RCVTIMEO, 5000)
         try:
@@ -237,7 +237,8 @@ def is_loopback(host: str) -> bool:
 
     try:
         infos = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM)
-        return all(ipaddress.ip_address(info[4][0].split("%")[0]).is_loopback for info in infos)
+        return all(ipaddress.ip_address(str(info[4][0]).split("%")[0]).is_loopback
+                   for info in infos)
     except (OSError, ValueError):
         return False
 
@@ -287,8 +288,8 @@ def _window_class() -> Any:
             self.server_proc = None
             self.zmq_url = zmq_url
             self.web_url = web_url
-            self.zmq_socket = None
-            self._dealer = None
+            self.zmq_socket: Any = None
+            self._dealer: Any = None
             self.connect_zmq()
 
         def connect_zmq(self) -> None:
