@@ -89,14 +89,16 @@ class ConsensusSolver:
         self.sweeps = sweeps
         self.topology = topo
         n, m = team.n_followers, team.nv
-        # Centralized: H is factorized once and its (n, n) inverse formed from the
-        # factors, so a step costs one small matmul. LAPACK's getrs on a 5x5 system
-        # is threaded in OpenBLAS and took ~1 ms per call on a loaded 2-core machine
-        # (15x the whole rest of an oracle step); a matmul of this size is not.
+        # Centralized: H is factorized once (here, per bind) and its (n, n) inverse
+        # formed from the factors, so a step costs one small matmul. LAPACK's getrs on
+        # a 5x5 system is threaded in OpenBLAS and took ~1 ms per call on a loaded
+        # 2-core machine (15x the whole rest of an oracle step); a matmul of this size
+        # is not. SciPy's lu_solve even took 10-16 ms for the one solve against I on
+        # that machine, numpy's LAPACK (np.linalg.solve: LU + two triangular solves)
+        # 10 µs, so the inverse is formed with numpy.
         if mode == "centralized":
-            import scipy.linalg
-
-            self._h_inv: FloatArray | None = scipy.linalg.lu_solve(topo.H_lu(), np.eye(n))
+            self._h_inv: FloatArray | None = np.linalg.solve(np.asarray(topo.H, dtype=float),
+                                                            np.eye(n))
         else:
             self._h_inv = None
         follower_edges = [(j, i, w) for (j, i, w) in topo.edges if j != 0]
@@ -141,11 +143,23 @@ class ConsensusSolver:
 
 
 class NominalDynamics:
-    """One nominal RNEA per follower: τ_i = C0 q̇ + G0 + M0 a (eq. (29))."""
+    """One nominal RNEA per follower: τ_i = C0 q̇ + G0 + M0 a (eq. (29)).
+
+    :meth:`rnea` calls ``pinocchio.rnea`` follower by follower; :meth:`bind`
+    returns the batched equivalent (one ``rneaInParallel`` per distinct model).
+    """
 
     def __init__(self, team: Team) -> None:
         self.models = [arm.model for arm in team.followers]
         self.datas = [arm.model.createData() for arm in team.followers]
+
+    def bind(self, q: FloatArray, v: FloatArray, a: FloatArray, out: FloatArray,
+             threads: int = 1) -> Any:
+        """A function ``f()`` writing every follower's nominal RNEA of the current
+        ``(q, v, a)`` into ``out`` (n, m), batched over followers that share a model."""
+        from mrms.plant.plant import RowDynamics
+
+        return RowDynamics(self.models, "rnea", threads).bind(q, v, a, out)
 
     def rnea(self, q: FloatArray, v: FloatArray, a: FloatArray, out: FloatArray) -> FloatArray:
         """Write RNEA of every follower's nominal model into ``out`` (n, m)."""

@@ -11,11 +11,17 @@ state together with the arms, so a controller is a pure function of
 Shapes (``n`` followers, ``m`` joints per arm, see ``docs/conventions.md``):
 ``q`` ``(n, nq)``, ``v``/``e_p``/``e_v``/``tau`` ``(n, m)``, leader vectors
 ``(m,)`` (``(nq,)`` for its configuration).
+
+Fast path: a law may also offer :meth:`Controller.kernel`, the same
+computation bound once to fixed arrays that the simulator refills in place
+(no per-call checks, views or allocations). The simulator's default mode
+uses it when present and falls back to :meth:`Controller.compute`.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -46,6 +52,8 @@ class TeamState:
             and ``conventional`` laws may use it).
         e_p: Position synchronization errors (11), ``(n, m)``.
         e_v: Velocity synchronization errors (11), ``(n, m)``.
+        e: Optional ``[E_p, E_v]`` side by side, ``(n, 2m)``, when the caller
+            holds both in one array (``e_p`` and ``e_v`` are then its halves).
     """
 
     t: float
@@ -58,6 +66,7 @@ class TeamState:
     a_leader: FloatArray
     e_p: FloatArray
     e_v: FloatArray
+    e: FloatArray | None = None
 
 
 class Controller(ABC):
@@ -93,6 +102,37 @@ class Controller(ABC):
             tau: Output, ``(n, m)``.
             d_adaptive: Output time derivatives, same keys and shapes as ``adaptive``.
         """
+
+    def kernel(
+        self,
+        state: TeamState,
+        adaptive: dict[str, FloatArray],
+        tau: FloatArray,
+        d_adaptive: dict[str, FloatArray],
+        *,
+        threads: int = 1,
+    ) -> Callable[[float], None] | None:
+        """Optional fast path: :meth:`compute` bound to these arrays.
+
+        Returns a function ``f(t)`` with the effect of
+        ``compute(state, adaptive, tau, d_adaptive)`` for the *current contents*
+        of the arrays given here (the caller refills ``state``'s arrays and
+        ``adaptive`` in place before each call; ``state.t`` may be stale, use
+        ``t``), or None when the law has no fast path (the default). ``threads``
+        is the number of OpenMP threads batched Pinocchio calls may use.
+        """
+        return None
+
+    def kernel_state(self, adaptive: dict[str, FloatArray]) -> dict[str, FloatArray]:
+        """The adaptive state in the layout :meth:`kernel` integrates (default: as is).
+
+        A law may hold fewer numbers than :meth:`initial_state` (e.g. only the
+        non-zero blocks of block-diagonal weights); :meth:`kernel` is then given
+        arrays of these shapes, and :meth:`project` and
+        :meth:`leader_acceleration_estimate` must accept them, with the same
+        Frobenius norms.
+        """
+        return adaptive
 
     def project(self, adaptive: dict[str, FloatArray]) -> None:  # noqa: B027 - optional hook
         """Bring the adaptive state back into its admissible set after a step (default: none)."""

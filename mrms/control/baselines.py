@@ -86,6 +86,13 @@ class PDController(_Consensus):
         tau3 = self._tau3_from(state, None)
         self.nominal.rnea(state.q, state.v, tau3, tau)
 
+    def kernel(self, state: TeamState, adaptive: dict[str, FloatArray], tau: FloatArray,
+               d_adaptive: dict[str, FloatArray], *, threads: int = 1) -> Any:
+        """:meth:`compute` bound to these arrays (one batched nominal RNEA)."""
+        from mrms.control._kernels import PDKernel
+
+        return PDKernel(self, state, tau, threads)
+
 
 class ConventionalController(_Consensus):
     """The paper's Case 3 law: ĥ = κ_h h, leader acceleration κ_a q̈_l."""

@@ -243,10 +243,42 @@ class NeuroSyncController(Controller):
                                    out=d_adaptive["theta_l"])
         _ad.projected_update(theta_l, dl, self.config.m_theta_l, out=dl)      # (44)-(45)
 
+    def kernel(
+        self,
+        state: TeamState,
+        adaptive: dict[str, FloatArray],
+        tau: FloatArray,
+        d_adaptive: dict[str, FloatArray],
+        *,
+        threads: int = 1,
+    ) -> Any:
+        """:meth:`compute` bound to these arrays (:mod:`mrms.control._kernels`).
+
+        With per-joint follower networks the weights are the compact blocks of
+        :meth:`kernel_state`. None when the leader estimator has per-joint
+        networks (that takes :meth:`compute`).
+        """
+        from mrms.control._kernels import NeuroKernel, kernel_supported
+
+        if not kernel_supported(self):
+            return None
+        return NeuroKernel(self, state, adaptive, tau, d_adaptive, threads)
+
+    def kernel_state(self, adaptive: dict[str, FloatArray]) -> dict[str, FloatArray]:
+        """Per-joint follower networks: only the ``(n, m, N)`` diagonal weight blocks."""
+        from mrms.control._kernels import compact_weights, kernel_supported
+
+        if not kernel_supported(self):
+            return adaptive
+        return compact_weights(self, adaptive) or adaptive
+
     def project(self, adaptive: dict[str, FloatArray]) -> None:
         """Clip the weights back onto their balls after a discrete step."""
-        _ad.clip_to_ball(adaptive["theta_f"], self.config.m_theta_f)
-        _ad.clip_to_ball(adaptive["theta_l"], self.config.m_theta_l)
+        # the total squared norm bounds every follower's: skip the exact test when far inside
+        for key, radius in (("theta_f", self.config.m_theta_f), ("theta_l", self.config.m_theta_l)):
+            theta = adaptive[key]
+            if np.vdot(theta, theta) > radius * radius * (1.0 - 1e-9):
+                _ad.clip_to_ball(theta, radius)
 
     def leader_acceleration_estimate(
         self, state: TeamState, adaptive: dict[str, FloatArray]

@@ -13,6 +13,12 @@ One evaluation of the closed loop at (t, state):
 2. the synchronization errors E_p, E_v (11);
 3. the controller's follower torques and weight derivatives;
 4. every follower's true acceleration (ABA on its perturbed plant).
+
+Two modes compute the same trajectories (to rounding, ``tests/perf``):
+``"fast"`` (default, :mod:`mrms.sim._fast`) runs the loop on flat
+preallocated buffers with batched Pinocchio calls and the controller's
+kernel; ``"simple"`` is the direct transcription above, arm by arm and
+stage by stage, kept as the reference.
 """
 
 from __future__ import annotations
@@ -27,14 +33,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mrms.control.base import Controller, TeamState
-from mrms.errors import DimensionError, SimulationDiverged
+from mrms.errors import ConfigError, DimensionError, SimulationDiverged
 from mrms.results.result import Result
 from mrms.sim.config import InitialConditions, LeaderConfig, SimConfig
 from mrms.team.sync_error import SyncErrors
 from mrms.team.team import Team
 from mrms.trajectories.base import Trajectory
 
-__all__ = ["Simulator", "simulate"]
+__all__ = ["MODES", "Simulator", "simulate"]
+
+#: Execution modes of :class:`Simulator`.
+MODES: tuple[str, ...] = ("fast", "simple")
 
 log = logging.getLogger(__name__)
 
@@ -56,6 +65,11 @@ class Simulator:
             recorded sample with the time [s] and all configurations
             ``(n+1, nq)`` (leader first), e.g. a live viewer; it must not
             modify ``q``.
+        mode: ``"fast"`` (default) or ``"simple"`` (the reference
+            transcription; same trajectories to rounding).
+        threads: OpenMP threads of the batched Pinocchio calls in fast mode
+            (default 1; 2 pays only for large teams on an idle machine, see
+            ``benchmarks/RESULTS.md``).
     """
 
     def __init__(
@@ -69,7 +83,15 @@ class Simulator:
         initial: InitialConditions | None = None,
         metadata: Mapping[str, Any] | None = None,
         observer: Any = None,
+        mode: str = "fast",
+        threads: int = 1,
     ) -> None:
+        if mode not in MODES:
+            raise ConfigError(f"Simulator mode must be one of {list(MODES)}, got {mode!r}")
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ConfigError(f"Simulator threads must be an integer >= 1, got {threads!r}")
+        self.mode = mode
+        self.threads = threads
         self.team = team
         self.observer = observer
         self.controller = controller
@@ -167,55 +189,29 @@ class Simulator:
                 result (flagged ``diverged``) is attached as ``exc.result``.
         """
         cfg = self.sim
-        dt, n_steps, every = cfg.dt, cfg.n_steps, cfg.record_every
-        n, m, nq = self._n, self._m, self._nq
-        arm = self.team.leader
+        n_steps, every = cfg.n_steps, cfg.record_every
         # re-bind: a run starts from fresh controller workspaces (the distributed mode's
         # warm-started Jacobi values would otherwise leak from a previous run)
         self.controller.bind(self.team)
         ql, vl, Q, V = self.initial_state()
         ad = self.controller.initial_state()
-        d_ads = [{k: np.zeros_like(v) for k, v in ad.items()} for _ in range(4)]
         # one sample every `every` steps, plus the final state when `every` does not
         # divide the number of steps (so the record always ends at t = n_steps * dt)
         n_rec = n_steps // every + 1 + (1 if n_steps % every else 0)
-        rec = _Recorder(n_rec, n, m, nq)
+        rec = _Recorder(n_rec, self._n, self._m, self._nq)
         wall0 = _time.perf_counter()
         bar = _progress(cfg, n_steps)
         diverged: SimulationDiverged | None = None
-        t = 0.0
+        self._t = 0.0
         try:
-            for k in range(n_steps + 1):
-                t = k * dt
-                al1, A1, st = self._evaluate(t, ql, vl, Q, V, ad, d_ads[0])
-                if k % every == 0 or k == n_steps:
-                    al_est = self.controller.leader_acceleration_estimate(st, ad)
-                    rec.record(t, st.q_leader, st.v_leader, Q, V, self._tau_l, self._tau, st,
-                               self._qd, al1, al_est, ad)
-                    if self.observer is not None:
-                        self.observer(t, rec.q[rec.k - 1])
-                bad = _check(ql, vl, Q, V, arm, cfg.divergence_bound)
-                if bad is not None:
-                    diverged = self._diverged(t, bad)
-                    break
-                if k == n_steps:
-                    break
-                if cfg.integrator == "euler":
-                    # semi-implicit Euler: v+ = v + dt a(q, v); q+ = q ⊕ dt v+
-                    vl = st.v_leader + dt * al1
-                    ql = arm.integrate(st.q_leader, dt * vl)
-                    V = V + dt * A1
-                    Q = arm.integrate(Q, dt * V)
-                    for key in ad:
-                        ad[key] = ad[key] + dt * d_ads[0][key]
-                else:
-                    ql, vl, Q, V, ad = self._rk4(t, dt, st.q_leader, st.v_leader, Q, V, ad,
-                                                 al1, A1, d_ads)
-                self.controller.project(ad)
-                if bar is not None and k % 200 == 0:
-                    bar.update(min(200, n_steps - k))
+            if self.mode == "fast":
+                from mrms.sim._fast import FastLoop
+
+                self._t, diverged = FastLoop(self, self.threads).run(ql, vl, Q, V, ad, rec, bar)
+            else:
+                self._t, diverged = self._run_simple(ql, vl, Q, V, ad, rec, bar)
         except FloatingPointError as exc:  # pragma: no cover - numpy errstate not raised by default
-            diverged = self._diverged(t, (0, "?", str(exc)))
+            diverged = self._diverged(self._t, (0, "?", str(exc)))
         finally:
             if bar is not None:
                 bar.close()
@@ -226,6 +222,45 @@ class Simulator:
             diverged.result = result
             raise diverged
         return result
+
+    def _run_simple(self, ql, vl, Q, V, ad, rec, bar):  # type: ignore[no-untyped-def]
+        """The reference loop: every stage and arm transcribed directly."""
+        cfg = self.sim
+        dt, n_steps, every = cfg.dt, cfg.n_steps, cfg.record_every
+        arm = self.team.leader
+        d_ads = [{k: np.zeros_like(v) for k, v in ad.items()} for _ in range(4)]
+        diverged: SimulationDiverged | None = None
+        t = 0.0
+        for k in range(n_steps + 1):
+            t = self._t = k * dt
+            al1, A1, st = self._evaluate(t, ql, vl, Q, V, ad, d_ads[0])
+            if k % every == 0 or k == n_steps:
+                al_est = self.controller.leader_acceleration_estimate(st, ad)
+                rec.record(t, st.q_leader, st.v_leader, Q, V, self._tau_l, self._tau, st,
+                           self._qd, al1, al_est, ad)
+                if self.observer is not None:
+                    self.observer(t, rec.q[rec.k - 1])
+            bad = _check(ql, vl, Q, V, arm, cfg.divergence_bound)
+            if bad is not None:
+                diverged = self._diverged(t, bad)
+                break
+            if k == n_steps:
+                break
+            if cfg.integrator == "euler":
+                # semi-implicit Euler: v+ = v + dt a(q, v); q+ = q ⊕ dt v+
+                vl = st.v_leader + dt * al1
+                ql = arm.integrate(st.q_leader, dt * vl)
+                V = V + dt * A1
+                Q = arm.integrate(Q, dt * V)
+                for key in ad:
+                    ad[key] = ad[key] + dt * d_ads[0][key]
+            else:
+                ql, vl, Q, V, ad = self._rk4(t, dt, st.q_leader, st.v_leader, Q, V, ad,
+                                             al1, A1, d_ads)
+            self.controller.project(ad)
+            if bar is not None and k % 200 == 0:
+                bar.update(min(200, n_steps - k))
+        return t, diverged
 
     def _rk4(self, t, dt, ql, vl, Q, V, ad, al1, A1, d_ads):  # type: ignore[no-untyped-def]
         """One classical RK4 step of the whole closed loop (configurations on the manifold)."""

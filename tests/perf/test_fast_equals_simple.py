@@ -1,0 +1,201 @@
+"""The simulator's fast mode computes the same closed loop as the simple mode.
+
+Two independent transcriptions of one closed loop must give the same
+trajectories: ``Simulator(mode="simple")`` (arm by arm, stage by stage,
+``pinocchio.rnea``/``aba`` per arm, the laws' ``compute``) and the default
+``mode="fast"`` (flat buffers, batched ``rneaInParallel``/``abaInParallel``,
+the laws' kernels, batched friction). They differ only by rounding
+(summation order, Pinocchio's world- vs local-frame ABA), so every recorded
+array agrees to :data:`TRAJ_ATOL` over the short runs below.
+
+Covered: both integrators; the paper arm (identical plants: one batched ABA),
+Panda teams with per-follower perturbed plants (distinct models: per-arm
+pools), a heterogeneous UR3/UR10/UR5 team, a continuous-joint arm (Kinova),
+every law (neuro, pd, oracle, conventional: the last two through ``compute``),
+the distributed consensus, a kinematic leader, disturbances, other network
+inputs and layouts, two OpenMP threads, and divergence.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mrms.errors import ConfigError, SimulationDiverged
+from mrms.scenarios import Experiment
+from mrms.scenarios.build import build_simulator
+from mrms.scenarios.builtin import get_scenario
+
+#: Trajectories q, q̇ [rad, rad/s] and synchronization errors of the two modes (absolute).
+#: Measured: 4e-16 (paper arm) to 4e-15 (panda9) after 0.2 s; rounding differences do
+#: not grow in these stable loops.
+TRAJ_ATOL = 1e-12
+#: Torques [N·m], leader accelerations [rad/s²] and weight norms, relative to the
+#: largest value of the array: the kernels sum in another order, and the adaptive
+#: gain (Γ = 5e5 in the high-DOF recipe) turns rounding of the features into
+#: torque differences of order 1e-13 relative.
+VALUE_RTOL = 1e-10
+#: A diverging run (exponential growth) compared relatively, before the last sample:
+#: measured 2e-10.
+DIVERGED_RTOL = 1e-7
+
+ARRAYS_ATOL = ("q", "dq", "e_p", "e_v", "q_desired")
+ARRAYS_RTOL = ("tau", "leader_acc", "leader_acc_est", "theta_f_norm", "theta_l_norm")
+
+
+def _experiment(name: str, *, duration: float = 0.2, integrator: str = "rk4",
+                controller: dict | None = None, **changes) -> Experiment:
+    exp = get_scenario(name)
+    sim = {**exp.sim, "duration": duration, "integrator": integrator, "record_every": 1}
+    fields = {"sim": sim, **changes}
+    if controller is not None:
+        fields["controller"] = controller
+    return dataclasses.replace(exp, **fields)
+
+
+def _run(exp: Experiment, mode: str, threads: int = 1):  # type: ignore[no-untyped-def]
+    sim = build_simulator(exp, progress=False)
+    sim.mode, sim.threads = mode, threads
+    return sim.run()
+
+
+def _assert_same(fast, simple) -> None:  # type: ignore[no-untyped-def]
+    np.testing.assert_array_equal(fast.t, simple.t)
+    for key in ARRAYS_ATOL:
+        np.testing.assert_allclose(getattr(fast, key), getattr(simple, key), rtol=0,
+                                   atol=TRAJ_ATOL, err_msg=key)
+    for key in ARRAYS_RTOL:
+        a, b = getattr(fast, key), getattr(simple, key)
+        finite = np.isfinite(b)
+        np.testing.assert_array_equal(np.isfinite(a), finite, err_msg=key)
+        scale = max(float(np.abs(b[finite]).max(initial=0.0)), 1.0)
+        np.testing.assert_allclose(a[finite], b[finite], rtol=0, atol=VALUE_RTOL * scale,
+                                   err_msg=key)
+    md_f = {k: v for k, v in fast.metadata.items() if k != "wall_time_s"}
+    md_s = {k: v for k, v in simple.metadata.items() if k != "wall_time_s"}
+    assert md_f == md_s
+
+
+def _check(exp: Experiment, threads: int = 1) -> None:
+    _assert_same(_run(exp, "fast", threads), _run(exp, "simple"))
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+@pytest.mark.parametrize("name", ["paper-case1", "panda9", "mixed6", "kinova5"])
+def test_builtin_scenarios(name: str, integrator: str) -> None:
+    # paper arm: identical plants (one batched ABA); panda9: 8 distinct perturbed Panda
+    # plants with friction; mixed6: UR3/UR10/UR5 followers of a UR5 leader;
+    # kinova5: three continuous joints (configurations on the unit circle)
+    _check(_experiment(name, integrator=integrator))
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+@pytest.mark.parametrize("law", [
+    {"name": "pd", "kp": 400.0, "kv": 40.0},
+    {"name": "oracle", "kp": 400.0, "kv": 40.0},
+    {"name": "conventional", "kp": 400.0, "kv": 40.0},
+])
+def test_baseline_laws(law: dict, integrator: str) -> None:
+    _check(_experiment("mixed6", integrator=integrator, controller=law))
+
+
+@pytest.mark.parametrize("change", [
+    {"mode": "distributed", "sweeps": 3},
+    {"nn_input": "state"},
+    {"nn_input": "both", "rbf_f": {"layout": "line", "n_nodes": 7}},
+    {"rbf_f": {"layout": "line", "n_nodes": 7}},
+    {"kp": [400.0, 300.0, 200.0, 400.0, 300.0, 200.0, 100.0]},
+    {"rbf_f": {"layout": "per-joint", "n_nodes": 4, "joint_layout": "grid"}},
+    {"rbf_l": {"layout": "per-joint", "n_nodes": 3}},
+    {"m_theta_f": 35.0, "m_theta_l": 35.0},
+], ids=["distributed", "state-input", "both-inputs", "dense-line",
+        "per-joint-gains", "per-joint-grid", "per-joint-leader", "projection-active"])
+def test_neuro_variants(change: dict) -> None:
+    exp = get_scenario("panda9")
+    _check(_experiment("panda9", controller={**exp.controller, **change}))
+
+
+def test_grid_layout_on_the_paper_arm() -> None:
+    # a full grid over the paper arm's 4 error inputs (2**4 nodes) and a 3-node leader line
+    exp = get_scenario("paper-case1")
+    _check(_experiment("paper-case1", controller={
+        **exp.controller, "rbf_f": {"layout": "grid", "n_nodes": 2},
+        "rbf_l": {"layout": "line", "n_nodes": 3}}))
+
+
+def test_projection_variant_really_projects() -> None:
+    # radius 35: some followers' weights reach the ball within 0.2 s (unconstrained they
+    # reach 28-49, the leader estimator's 75), others stay inside.
+    # (A radius of 0.05 with this rate, 5e5, makes the discrete loop chaotic: the weights
+    # whirl around the tiny sphere and rounding differences grow 1e4-fold in 16 steps,
+    # in either mode; that is a property of the loop, not of either transcription.)
+    exp = get_scenario("panda9")
+    r = _run(_experiment("panda9", controller={**exp.controller, "m_theta_f": 35.0,
+                                               "m_theta_l": 35.0}), "fast")
+    peak = r.theta_f_norm.max(axis=0)
+    assert peak.max() == pytest.approx(35.0, rel=1e-9)
+    assert peak.min() < 34.0
+    assert r.theta_l_norm.max() == pytest.approx(35.0, rel=1e-9)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_kinematic_leader_and_disturbances(integrator: str) -> None:
+    exp = get_scenario("panda9")
+    unc = exp.uncertainty + ({"kind": "disturbance", "signal": "noise", "amplitude": 0.3,
+                              "frequency": 2.0},)
+    _check(_experiment("panda9", integrator=integrator, leader={"mode": "kinematic"},
+                       uncertainty=unc))
+
+
+def test_kinematic_leader_on_continuous_joints() -> None:
+    _check(_experiment("kinova5", leader={"mode": "kinematic"}))
+
+
+def test_friction_spread_differs_per_follower_and_per_plant_fallback() -> None:
+    # two friction models per plant with different smoothing stack per position
+    exp = get_scenario("ur5x5")
+    unc = exp.uncertainty + ({"kind": "joint-friction", "viscous": 0.1, "coulomb": 0.2,
+                              "smoothing": 0.2, "spread": 0.5},)
+    _check(_experiment("ur5x5", uncertainty=unc))
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_two_threads(integrator: str) -> None:
+    # two threads: identical models split over both, distinct neighbours paired on a
+    # two-slot pool (threads = batch size)
+    _check(_experiment("panda9", integrator=integrator), threads=2)
+    _check(_experiment("paper-case1", integrator=integrator), threads=2)
+    _check(_experiment("mixed6", integrator=integrator), threads=2)
+
+
+def test_divergence_at_the_same_step() -> None:
+    # dt = 50 ms is far too large for kp = 400: the loop blows up within 0.5 s. The growth
+    # amplifies rounding differences (by 1e5 here), so the partial results are compared
+    # relatively, to DIVERGED_RTOL.
+    exp = get_scenario("panda9")
+    diverging = dataclasses.replace(exp, sim={**exp.sim, "duration": 1.0, "dt": 0.05,
+                                              "integrator": "euler", "record_every": 1})
+    caught = {}
+    for mode in ("fast", "simple"):
+        with pytest.raises(SimulationDiverged) as info:
+            _run(diverging, mode)
+        caught[mode] = info.value
+    fast, simple = caught["fast"], caught["simple"]
+    assert (fast.time, fast.arm, fast.joint) == (simple.time, simple.arm, simple.joint)
+    assert fast.result.t.shape == simple.result.t.shape
+    for key in ("q", "dq", "tau"):
+        # up to the sample before the bound was crossed (the last one holds 1e5 N·m torques)
+        a, b = getattr(fast.result, key)[:-1], getattr(simple.result, key)[:-1]
+        np.testing.assert_allclose(a, b, rtol=DIVERGED_RTOL, atol=TRAJ_ATOL, err_msg=key)
+
+
+def test_unknown_mode_and_threads_are_refused() -> None:
+    sim = build_simulator(_experiment("paper-case1"), progress=False)
+    from mrms.sim import Simulator
+
+    with pytest.raises(ConfigError, match=r"mode must be one of \['fast', 'simple'\]"):
+        Simulator(sim.team, sim.controller, sim.trajectory, mode="quick")
+    with pytest.raises(ConfigError, match="threads must be an integer >= 1"):
+        Simulator(sim.team, sim.controller, sim.trajectory, threads=0)
