@@ -35,6 +35,7 @@ import numpy as np
 import scipy.linalg
 
 from mrms.errors import DimensionError, TopologyError
+from mrms.team._draw import LAYOUTS, draw_topology
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -44,9 +45,6 @@ __all__ = ["LAYOUTS", "PRESETS", "Topology", "unreachable_followers"]
 
 #: Names accepted by :meth:`Topology.preset`.
 PRESETS: tuple[str, ...] = ("paper5", "paper9")
-
-#: Layouts accepted by :meth:`Topology.draw`.
-LAYOUTS: tuple[str, ...] = ("circular", "layered")
 
 #: Names accepted by :meth:`Topology.block`.
 _BLOCK_NAMES: tuple[str, ...] = (
@@ -690,18 +688,6 @@ class Topology:
 
     # ------------------------------------------------------------------ drawing
 
-    def _positions(self, layout: str) -> np.ndarray:
-        n = self.n_followers
-        pos = np.zeros((n + 1, 2))
-        if layout == "circular":
-            angles = np.pi / 2 - 2 * np.pi * np.arange(n + 1) / (n + 1)
-            return np.column_stack([np.cos(angles), np.sin(angles)]) * max(1.0, (n + 1) / 4)
-        for level in range(1, self.depth() + 1):
-            members = [k for k in range(1, n + 1) if self._dist[k] == level]
-            for rank, k in enumerate(members):
-                pos[k] = (level, (len(members) - 1) / 2 - rank)
-        return pos
-
     def draw(self, ax: Axes | None = None, *, layout: str = "layered") -> Figure:
         """Draw the graph: nodes (leader "L" in red), arrows ``j -> i``, weights if not all 1.
 
@@ -719,42 +705,4 @@ class Topology:
         Raises:
             TopologyError: For an unknown layout (the valid ones are listed).
         """
-        from matplotlib.figure import Figure
-        from matplotlib.patches import FancyArrowPatch
-
-        if layout not in LAYOUTS:
-            raise TopologyError(f"unknown layout {layout!r}; choose from {list(LAYOUTS)}")
-        n = self.n_followers
-        pos = self._positions(layout)
-        if ax is None:
-            span = np.ptp(pos, axis=0)
-            fig = Figure(figsize=(2.0 + 1.6 * span[0], 2.0 + 1.2 * span[1]))
-            ax = fig.add_subplot()
-        else:
-            fig = ax.get_figure()  # type: ignore[assignment]
-        radius = 13.0  # marker radius [pt]; s is an area in pt^2
-        colors = ["tab:red"] + ["tab:blue"] * n
-        nodes = ax.scatter(pos[:, 0], pos[:, 1], s=np.pi * radius**2, c=colors, zorder=3)
-        nodes.set_gid("topology-nodes")
-        for k in range(n + 1):
-            ax.text(pos[k, 0], pos[k, 1], "L" if k == 0 else str(k), ha="center", va="center",
-                    color="white", fontweight="bold", zorder=4)  # fmt: skip
-        show_weights = any(w != 1.0 for _, _, w in self.edges)
-        rad = 0.2
-        for j, i, w in self.edges:
-            arrow = FancyArrowPatch(
-                tuple(pos[j]), tuple(pos[i]), arrowstyle="-|>", mutation_scale=12,
-                connectionstyle=f"arc3,rad={rad}", shrinkA=radius, shrinkB=radius,
-                color="0.3", zorder=2,
-            )  # fmt: skip
-            ax.add_patch(arrow)
-            if show_weights:
-                (dx, dy) = pos[i] - pos[j]
-                mid = (pos[i] + pos[j]) / 2 + 0.5 * rad * np.array([dy, -dx])
-                box = {"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none"}
-                ax.text(mid[0], mid[1], f"{w:g}", ha="center", va="center", fontsize=8, bbox=box)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.margins(0.25)
-        ax.set_axis_off()
-        ax.set_title(f"{n} follower{'s' if n != 1 else ''}, depth {self.depth()}")
-        return fig  # type: ignore[return-value]
+        return draw_topology(self, ax, layout=layout)

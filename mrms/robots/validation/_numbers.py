@@ -1,0 +1,40 @@
+"""Numbers and 3-vectors parsed the way urdfdom parses them."""
+
+from __future__ import annotations
+
+import math
+import re
+
+_FLOAT_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+_NONFINITE_RE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
+
+
+def _parse_float(text: str | None) -> tuple[float | None, str]:
+    """Parse a number the way urdfdom accepts it (no ``1_0``, no ``0x1``).
+
+    Returns:
+        ``(value, status)`` with status ``"ok"``, ``"missing"``, ``"nonfinite"``
+        (NaN, inf or overflow; the value is that float) or ``"malformed"``
+        (the value is ``None``).
+    """
+    if text is None:
+        return None, "missing"
+    text = text.lstrip()  # urdfdom skips leading whitespace but refuses trailing text
+    if _NONFINITE_RE.fullmatch(text):
+        return float(text), "nonfinite"
+    if not _FLOAT_RE.fullmatch(text):
+        return None, "malformed"
+    value = float(text)
+    return value, "ok" if math.isfinite(value) else "nonfinite"
+
+
+def _parse_vector(text: str) -> tuple[list[float] | None, str]:
+    """Parse a whitespace-separated 3-vector; statuses as :func:`_parse_float`."""
+    parts = text.split()
+    if len(parts) != 3:
+        return None, "malformed"
+    parsed = [_parse_float(p) for p in parts]
+    if any(v is None for v, _ in parsed):
+        return None, "malformed"
+    values = [v for v, _ in parsed if v is not None]
+    return values, "nonfinite" if any(s == "nonfinite" for _, s in parsed) else "ok"
