@@ -25,6 +25,7 @@ __all__ = [
     "URDFSecurityError",
     "URDFStructureError",
     "URDFSyntaxError",
+    "ViewerError",
 ]
 
 
@@ -74,6 +75,10 @@ class DimensionError(MrmsError, ValueError):
 
 class ResultFileError(MrmsError, ValueError):
     """A result file that is missing, corrupt, or holds forbidden content."""
+
+
+class ViewerError(MrmsError, RuntimeError):
+    """The Meshcat server could not start, or stopped answering."""
 
 
 class SimulationDiverged(MrmsError, RuntimeError):

@@ -26,7 +26,7 @@ import time
 import weakref
 from typing import Any
 
-from mrms.errors import MrmsError
+from mrms.errors import ViewerError
 
 __all__ = ["DEFAULT_HOST", "ViewerError", "ViewerServer", "is_loopback"]
 
@@ -37,10 +37,6 @@ DEFAULT_HOST = "127.0.0.1"
 _START_TIMEOUT_S = 30.0
 _REPLY_TIMEOUT_MS = 60_000
 _STOP_TIMEOUT_S = 5.0
-
-
-class ViewerError(MrmsError, RuntimeError):
-    """The Meshcat server could not start, or stopped answering."""
 
 
 class ViewerServer:
