@@ -19,7 +19,7 @@ import logging
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -42,7 +42,8 @@ _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismat
 HOME_MARGIN = 0.02
 
 
-def _finding(severity: str, code: str, element: str, message: str) -> _val.Finding:
+def _finding(severity: Literal["warning", "info"], code: str, element: str,
+             message: str) -> _val.Finding:
     return _val.Finding(severity=severity, code=code, element=element, message=message,
                         error_type=None)
 
