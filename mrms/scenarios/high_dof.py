@@ -23,16 +23,17 @@ drawn from the team seed):
   mass changes by about ±10 % and its COM moves by about 5 % of the link's
   own extent, different per link and follower. The metric default
   (``link_relative=False``) would move every COM by about 0.05 *m*, a large
-  fraction of the small wrist links; at scale 0.1 the Kinova's last joint
-  (0.0008 kg·m²) no longer synchronizes (``docs/high-dof.md``).
+  fraction of the small wrist links; scale 0.1 doubles the Kinova team's
+  error (``docs/high-dof.md``).
 * ``tip-payload`` at the end-effector frame: a 3 cm sphere 5 cm out along the
   tool axis, about 2 % of the arm's own mass (one shared 0.3 kg tool in mixed6).
 * ``joint-friction`` relative to the joint inertia: Coulomb 0.5 rad/s² and
-  viscous 0.5 1/s times each joint's nominal inertia M0_kk at home, ±30 %
+  viscous 0.5 1/s times each joint's effective nominal inertia 1/(M0⁻¹)_kk
+  at home, ±30 %
   per follower and joint. The URDFs carry no motor armature, so a fixed
   N·m (e.g. 0.3 N·m) would be 45 rad/s² on the Panda's last joint and
-  3000 rad/s² on the xArm7's; acceleration-level friction means the same on
-  every arm, as the M0-normalized law sees it.
+  about 2000 rad/s² on the xArm7's; acceleration-level friction means the
+  same on every arm, as the M0-normalized law sees it.
 
 Controller (:data:`HIGH_DOF_CONTROLLER`): the neuro-agent law with
 acceleration-level gains ``kp = 400 1/s², kv = 40 1/s`` (critically damped,
