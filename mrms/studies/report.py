@@ -102,7 +102,9 @@ def markdown_table(rows: Sequence[dict[str, Any]], *, title: str = "",
 def plot_rows(rows: Sequence[dict[str, Any]], path: str | Path, *, x: str) -> Path:
     """Residual error and wall time against ``x`` (``"dof"`` or ``"n_followers"``), log-log.
 
-    One line per (topology, law). Uses matplotlib's Agg backend (headless).
+    One line per (topology, law); the oracle's errors (zero up to rounding,
+    ~1e-15) are left out of the error panels so they keep a useful scale.
+    Uses matplotlib's Agg backend (headless).
     """
     import matplotlib
 
@@ -112,20 +114,25 @@ def plot_rows(rows: Sequence[dict[str, Any]], path: str | Path, *, x: str) -> Pa
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for row in rows:
         groups.setdefault((row["topology"], row["controller"]), []).append(row)
+    colors = {g: f"C{k}" for k, g in enumerate(sorted(groups))}   # same colour in every panel
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     panels = (("sync_rms", "windowed RMS ‖𝔼‖"), ("tracking_rms_rad", "RMS q_i − q_l [rad]"),
               ("wall_s", "wall time [s]"))
     for ax, (key, label) in zip(axes, panels, strict=True):
         for (topo, ctrl), rs in sorted(groups.items()):
+            if ctrl == "oracle" and key != "wall_s":
+                continue
             rs = sorted(rs, key=lambda r: r[x])
             ys = [max(r[key], 1e-16) for r in rs]
-            ax.plot([r[x] for r in rs], ys, marker="o", label=f"{ctrl}, {topo}")
+            ax.plot([r[x] for r in rs], ys, marker="o", color=colors[(topo, ctrl)],
+                    label=f"{ctrl}, {topo}")
         ax.set_xscale("log", base=2)
         ax.set_yscale("log")
         ax.set_xlabel("DOF (chain-N)" if x == "dof" else "followers n")
         ax.set_title(label)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=7)
+    axes[2].legend(fontsize=7)
+    axes[0].text(0.02, 0.02, "oracle: ~1e-15, not shown", transform=axes[0].transAxes, fontsize=7)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
