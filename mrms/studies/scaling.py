@@ -107,8 +107,9 @@ class StudySettings:
                               f"got {list(self.controllers)}")
 
 
-#: The full studies: 10 s at dt = 2 ms (the gains' fastest mode, ~35 rad/s, is
-#: well resolved; the 20 s / 1 ms scenarios agree to a few percent, docs/high-dof.md).
+#: The full studies: 10 s at dt = 2 ms. The gains' fastest closed-loop mode is about
+#: 48 rad/s (0.1 rad per step); at dt = 1 ms the DOF study gives the same three digits
+#: (docs/high-dof.md). Both studies take a few minutes on a 2-core machine.
 FULL = StudySettings(duration=10.0, dt=2e-3)
 #: A smoke run of the same tables (CI, examples): 1 s at dt = 2 ms.
 QUICK = StudySettings(duration=1.0, dt=2e-3)
