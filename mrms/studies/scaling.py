@@ -10,8 +10,8 @@ uncertainty, leader path and gains) and change one thing:
   n hops from the leader).
 
 Every case is an :class:`~mrms.scenarios.Experiment`; :func:`run_cases` runs
-them one after the other (the simulator is a per-arm Python loop, and the
-machine may be shared) and returns one row per case.
+them one after the other (the machine may be shared, and wall time is one of
+the measured columns) and returns one row per case.
 
 Besides the paper's windowed RMS of ‖𝔼‖ (which grows like ``sqrt(n m)`` even
 when every joint synchronizes equally well, since 𝔼 stacks ``2 n m`` errors),
@@ -109,7 +109,7 @@ class StudySettings:
 
 #: The full studies: 10 s at dt = 2 ms. The gains' fastest closed-loop mode is about
 #: 48 rad/s (0.1 rad per step); at dt = 1 ms the DOF study gives the same three digits
-#: (docs/high-dof.md). Both studies take a few minutes on a 2-core machine.
+#: (docs/high-dof.md). Both studies take minutes on a 2-core machine.
 FULL = StudySettings(duration=10.0, dt=2e-3)
 #: A smoke run of the same tables (CI, examples): 1 s at dt = 2 ms.
 QUICK = StudySettings(duration=1.0, dt=2e-3)
