@@ -5,12 +5,14 @@ buffers that it refills in place. A kernel is a law's ``compute`` bound to
 those buffers: the same equations in fewer array operations and no checks,
 views or allocations per call.
 
-* Dense RBF hidden layers (23) of the followers and the leader estimator in
-  one matmul (:class:`_DenseFeatures`): ``−‖z − c‖² = [z, z², 1] · [2c; −1; −‖c‖²]``,
-  then ``exp``; per-joint follower networks with the network's own direct
-  differences, their block-diagonal weights held as the ``(n, m, N)`` blocks.
+* The RBF hidden layers (23) of the followers and of the leader estimator in
+  one matmul (:class:`_Features`): ``−‖z − c‖² = [x, x², 1] · [2c; −1; −‖c‖²]``
+  (widths folded in), then ``exp``; per-joint follower networks are a
+  block-sparse part of the same matrix (or direct differences for many
+  joints) and their block-diagonal weights are held as the ``(n, m, N)`` blocks.
 * (37)–(39): the same consensus solve as the law (H⁻¹ formed once, or the
-  same warm-started Jacobi sweeps).
+  same warm-started Jacobi sweeps); with one set of gains for all followers
+  ``H⁻¹ b = 1`` and the product with ``H⁻¹`` is merged with the gradients' ``Hᵀ``.
 * P is used block by block (``S = P21 E_p + P22 E_v``, elementwise); no
   ``(2nm)²`` product is formed.
 * (42), (44): the follower and leader weight gradients come from one
@@ -50,6 +52,10 @@ except ImportError:  # pragma: no cover - other numpy layouts
 _GATE_RTOL = 1e-9
 
 
+def _nothing() -> None:
+    """Stands in for the RNEA when the caller runs it."""
+
+
 def _errors_view(state: TeamState, n: int, m: int) -> FloatArray | None:
     """``state.e`` if it is the ``(n, 2m)`` array whose halves are ``e_p``, ``e_v``."""
     e = state.e
@@ -60,60 +66,114 @@ def _errors_view(state: TeamState, n: int, m: int) -> FloatArray | None:
     return e
 
 
-class _DenseFeatures:
-    """Hidden layers of dense RBF networks (line/grid) for groups of stacked rows.
+class _Features:
+    """Hidden layers (23) of several RBF networks for stacked rows in one matmul.
 
-    Group ``g`` (``rows_g`` rows, input dimension ``d_g``) uses network ``g``: row ``b``
-    of ``[z_b, z_b², 1] @ W`` is ``−‖z_b − c_k‖²`` for every centre ``c_k`` of every
-    network (``W = [2Cᵀ; −1; −‖c‖²]`` in normalized input units, as
-    :meth:`RBFNetwork.features`); a group reads only its own column block.
+    Group ``g`` (``rows_g`` rows) uses network ``g``. The caller writes each group's
+    centred input ``x − input_center`` into :attr:`x_blocks` ``[g]``; then with
+    ``Z = [x, x², 1]`` row ``b`` of ``Z @ W`` is ``−Σ_d (x_d − c_kd)² / σ_d²`` for every
+    centre ``c_k`` (``W = [2 (c/σ²)ᵀ; −1/σ²; −Σ c²/σ²]`` in centred coordinates; a
+    per-joint network's node ``(k, j)`` only weighs the inputs ``k`` and ``m + k``),
+    and the features are ``exp(Z @ W)`` (:attr:`F`). Same expansion as
+    :meth:`RBFNetwork.features` for the dense layouts; the per-joint layout there
+    uses direct differences (the two agree to rounding).
+
+    ``shared=False``: every group has its own column block (:attr:`f_blocks`).
+    ``shared=True``: every group has its own *input* slots and all groups write the
+    same columns, so that row ``b`` of :attr:`F` is that row's own network. It needs
+    as many columns in every group; a dense network then fills the columns of a
+    per-joint one by repeating its nodes for every joint (column ``k*N + j`` is its
+    node ``j``).
     """
 
-    def __init__(self, groups: list[tuple[RBFNetwork, int]]) -> None:
+    def __init__(self, groups: list[tuple[RBFNetwork, int]], shared: bool = False) -> None:
         d = max(net.input_dim for net, _ in groups)
+        G = len(groups)
         n_rows = sum(rows for _, rows in groups)
-        n_cols = sum(net.n_features for net, _ in groups)
-        W = np.zeros((2 * d + 1, n_cols))
-        self.Z = np.zeros((n_rows, 2 * d + 1))
-        self.Z[:, 2 * d] = 1.0
-        self.F = np.zeros((n_rows, n_cols))
-        self.z, self.z2 = self.Z[:, :d], self.Z[:, d:2 * d]
-        self.blocks: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = []
+        width = max(_columns(net) for net, _ in groups) if shared else \
+            sum(net.n_features for net, _ in groups)
+        slots = G * d if shared else d            # input columns of x (and of x²)
+        n_const = G if shared else 1
+        W = np.zeros((2 * slots + n_const, width))
+        self.Z = np.zeros((n_rows, 2 * slots + n_const))
+        self.F = np.zeros((n_rows, width))
+        self.x, self.x2 = self.Z[:, :slots], self.Z[:, slots:2 * slots]
+        self.x_blocks: list[FloatArray] = []
+        self.centers: list[FloatArray] = []
+        self.f_blocks: list[FloatArray] = []
         r = c = 0
-        for net, rows in groups:
-            dim, nf = net.input_dim, net.n_features
-            inv_w = 1.0 / net.widths
-            zc = (net.centers - net.input_center) * inv_w  # (N, dim), as RBFNetwork
-            W[:dim, c:c + nf] = 2.0 * zc.T
-            W[d:d + dim, c:c + nf] = -1.0
-            W[2 * d, c:c + nf] = -np.einsum("nd,nd->n", zc, zc)
-            # (z rows, inv_w, center, features block)
-            self.blocks.append((self.Z[r:r + rows, :dim], inv_w, np.array(net.input_center),
-                                self.F[r:r + rows, c:c + nf]))
+        for g, (net, rows) in enumerate(groups):
+            off = g * d if shared else 0
+            const = 2 * slots + (g if shared else 0)
+            self.Z[r:r + rows, const] = 1.0
+            cols = slice(0, width) if shared else slice(c, c + net.n_features)
+            _fill(W, net, off, slots + off, const, cols)
+            self.x_blocks.append(self.Z[r:r + rows, off:off + net.input_dim])
+            self.centers.append(np.array(net.input_center))
+            self.f_blocks.append(self.F[r:r + rows, cols])
             r += rows
-            c += nf
+            c += net.n_features
         self.W = W
 
-    def __call__(self) -> None:
-        """Features from the normalized inputs already written into the ``z`` blocks."""
-        np.multiply(self.z, self.z, out=self.z2)
+    def finish(self) -> None:
+        """Features from the centred inputs written into :attr:`x_blocks`."""
+        np.multiply(self.x, self.x, out=self.x2)
         F = self.F
         np.matmul(self.Z, self.W, out=F)
-        np.minimum(F, 0.0, out=F)
+        # no clamp at 0 as in RBFNetwork.features: −‖z − c‖² rounds to at most ~1e-15 > 0,
+        # so a feature exceeds 1 by at most that
         np.exp(F, out=F)
 
 
+def _columns(net: RBFNetwork) -> int:
+    return int(net.n_features)
+
+
+def _fill(W: FloatArray, net: RBFNetwork, x_row: int, x2_row: int, const: int,
+          cols: slice) -> None:
+    """Write ``net``'s part of the features matrix (see :class:`_Features`)."""
+    dim = net.input_dim
+    center = np.array(net.input_center)
+    w2 = 1.0 / net.widths**2
+    width = cols.stop - cols.start
+    if net.mask is None:
+        cc = net.centers - center                                   # (N, dim), centred
+        block = np.zeros((2 * dim + 1, net.n_features))
+        block[:dim] = 2.0 * (cc * w2).T
+        block[dim:2 * dim] = -w2[:, None]
+        block[2 * dim] = -np.sum(cc * cc * w2, axis=1)
+        reps = width // net.n_features                              # repeated per joint
+        block = np.tile(block, (1, reps))
+        W[x_row:x_row + dim, cols] = block[:dim]
+        W[x2_row:x2_row + dim, cols] = block[dim:2 * dim]
+        W[const, cols] = block[2 * dim]
+        return
+    # per joint: node (k, j) at column k*N + j sees inputs k and m + k
+    m = net.output_dim
+    n_joint = net.centers.shape[1]
+    ca = net.centers[:, :, 0] - center[:m, None]                    # (m, N)
+    cb = net.centers[:, :, 1] - center[m:, None]
+    wa, wb = w2[:m, None], w2[m:, None]
+    for k in range(m):
+        ks = slice(cols.start + k * n_joint, cols.start + (k + 1) * n_joint)
+        W[x_row + k, ks] = 2.0 * ca[k] * wa[k]
+        W[x_row + m + k, ks] = 2.0 * cb[k] * wb[k]
+        W[x2_row + k, ks] = -wa[k]
+        W[x2_row + m + k, ks] = -wb[k]
+        W[const, ks] = -(ca[k] ** 2 * wa[k] + cb[k] ** 2 * wb[k])
+
+
 class _PerJointFeatures:
-    """Per-joint follower networks (``layout="per-joint"``), compact: ``(n, m, N)``.
+    """Per-joint follower networks by direct differences (many joints), ``(n, m, N)``.
 
     Feature ``(i, k, j)`` is node ``j`` of joint ``k``'s network for follower ``i``
     (column ``k*N + j`` of :meth:`RBFNetwork.features`), computed with the same
-    direct differences as the network itself.
+    direct differences as the network itself: ``O(m N)`` per follower where the
+    fused matmul of :class:`_Features` would cost ``O(m² N)``.
     """
 
     def __init__(self, net: RBFNetwork, n: int) -> None:
         m = net.output_dim
-        self.m = m
         inv_w = 1.0 / net.widths
         center = np.array(net.input_center)
         self.inv_w, self.center = inv_w, center
@@ -124,11 +184,15 @@ class _PerJointFeatures:
         self.phi = np.zeros((n, m, n_joint))
         self._tmp = np.zeros((n, m, n_joint))
         self._za, self._zb = self.z[:, :m, None], self.z[:, m:, None]
+        self._center_zero = not np.any(center)
 
     def __call__(self, x: FloatArray) -> None:
         z, phi, tmp = self.z, self.phi, self._tmp
-        np.subtract(x, self.center, out=z)
-        np.multiply(z, self.inv_w, out=z)
+        if self._center_zero:  # x − 0 = x exactly
+            np.multiply(x, self.inv_w, out=z)
+        else:
+            np.subtract(x, self.center, out=z)
+            np.multiply(z, self.inv_w, out=z)
         np.subtract(self._za, self.zc_a, out=phi)
         np.square(phi, out=phi)
         np.subtract(self._zb, self.zc_b, out=tmp)
@@ -136,6 +200,11 @@ class _PerJointFeatures:
         np.add(phi, tmp, out=phi)
         np.negative(phi, out=phi)
         np.exp(phi, out=phi)
+
+
+#: Per-joint follower networks with at most this many joints share the fused matmul
+#: of :class:`_Features` (its cost grows like m² N); more joints use direct differences.
+FUSED_PER_JOINT_MAX_DOF = 12
 
 
 def compact_weights(ctl: NeuroSyncController, adaptive: dict[str, FloatArray]
@@ -151,66 +220,210 @@ def compact_weights(ctl: NeuroSyncController, adaptive: dict[str, FloatArray]
     return {"theta_f": np.ascontiguousarray(blocks), "theta_l": adaptive["theta_l"]}
 
 
+def _adjacent(a: FloatArray, b: FloatArray) -> bool:
+    """True when C-contiguous ``b`` starts where C-contiguous ``a`` ends in memory."""
+    return (a.flags.c_contiguous and b.flags.c_contiguous
+            and a.ctypes.data + a.nbytes == b.ctypes.data)
+
+
+def _joined(a: FloatArray, b: FloatArray) -> FloatArray | None:
+    """One flat view over adjacent ``a`` and ``b`` (same buffer), else None."""
+    if not (_adjacent(a, b) and np.shares_memory(a, b) is False and a.base is not None
+            and a.base is b.base):
+        return None
+    return np.lib.stride_tricks.as_strided(a.reshape(-1), shape=(a.size + b.size,),
+                                           strides=(a.itemsize,), writeable=True)
+
+
+def _uniform(*arrays: FloatArray) -> bool:
+    """True when every row of every ``(n, m)`` array is the same."""
+    return all(bool(np.all(a == a[0])) for a in arrays)
+
+
 class NeuroKernel:
     """:meth:`NeuroSyncController.compute` bound to fixed arrays (see the module docstring).
 
     With per-joint follower networks ``adaptive["theta_f"]`` holds only the diagonal
     blocks, ``(n, m, N)`` (see :func:`compact_weights`): the off-block weights of
     (42) are identically zero, and the norms of (43) are the same.
+
+    Centralized consensus with the same gains for every follower (every built-in
+    scenario) takes the shortest path: ``H⁻¹ b = 1`` (``H 1 = L̄ 1 + b = b``), so
+    ``τ3 = 1 ⊗ â_l − H⁻¹ E K`` with ``E = [E_p, E_v]`` and ``K = [Kp; Kv]``, and the
+    weight gradients are ``[r_f Hᵀ; −r_l bᵀ] E [P21; P22]``; both from one product
+    ``[H⁻¹; r_f Hᵀ; −r_l bᵀ] E``.
     """
 
     def __init__(self, ctl: NeuroSyncController, state: TeamState,
                  adaptive: dict[str, FloatArray], tau: FloatArray,
-                 d_adaptive: dict[str, FloatArray], threads: int = 1) -> None:
+                 d_adaptive: dict[str, FloatArray], threads: int = 1,
+                 acceleration: FloatArray | None = None) -> None:
         n, m = state.v.shape
         c = ctl.config
         self.ctl, self.state, self.n, self.m = ctl, state, n, m
-        self.theta_f, self.theta_l = adaptive["theta_f"], adaptive["theta_l"]
-        self.d_theta_f, self.d_theta_l = d_adaptive["theta_f"], d_adaptive["theta_l"]
-        self.per_joint = ctl.net_f.mask is not None
-        if self.per_joint:
-            self.pj = _PerJointFeatures(ctl.net_f, n)
-            self.dense = _DenseFeatures([(ctl.net_l, 1)])
-            (self._zl, self._wl, self._cl, self.phi_l2), = self.dense.blocks
-            self._prod = np.zeros_like(self.pj.phi)
-            self._ones = np.ones(self.pj.phi.shape[2])
+        net_f, net_l = ctl.net_f, ctl.net_l
+        self.per_joint = net_f.mask is not None
+        self.direct = self.per_joint and m > FUSED_PER_JOINT_MAX_DOF
+        theta_f, theta_l = adaptive["theta_f"], adaptive["theta_l"]
+        n_joint = net_f.centers.shape[1] if self.per_joint else net_f.n_features
+        # the leader estimator as row n of the followers' arrays: same node count and
+        # weight sets adjacent in memory (as in the simulator's state vector)
+        th_all = _joined(theta_f, theta_l)
+        d_all = _joined(d_adaptive["theta_f"], d_adaptive["theta_l"])
+        self.stacked = (not self.direct and n_joint == net_l.n_features
+                        and th_all is not None and d_all is not None)
+        if self.direct:
+            self.pj: _PerJointFeatures | None = _PerJointFeatures(net_f, n)
+            self.feats = _Features([(net_l, 1)])
+            self._xf_block = None
+            self._xl_block = self.feats.x_blocks[0][0]
+            self._cl = self.feats.centers[0]
+            phi_f = self.pj.phi
+            self._phi_l = self.feats.f_blocks[0][0]
         else:
-            self.dense = _DenseFeatures([(ctl.net_f, n), (ctl.net_l, 1)])
-            (self._zf, self._wf, self._cf, self.phi_f), \
-                (self._zl, self._wl, self._cl, self.phi_l2) = self.dense.blocks
-            self._cf_zero = not np.any(self._cf)
-        self.phi_l = self.phi_l2[0]
-        self._zl_halves = (self._zl[0, :m], self._zl[0, m:])
+            self.pj = None
+            self.feats = _Features([(net_f, n), (net_l, 1)], shared=self.stacked)
+            self._xf_block = self.feats.x_blocks[0]
+            self._cf = self.feats.centers[0]
+            self._xl_block = self.feats.x_blocks[1][0]
+            self._cl = self.feats.centers[1]
+            phi_f = self.feats.f_blocks[0]
+            phi_l = self.feats.f_blocks[1][0]
+            if self.per_joint:
+                phi_f = phi_f.reshape(n, m, -1)
+                if self.stacked:  # the leader's nodes repeated for every joint
+                    phi_l = phi_l[:n_joint]
+            self._phi_l = phi_l
+        if self.stacked:
+            shape = (n + 1, m, n_joint)
+            self._theta_all = th_all.reshape(shape)
+            self._d_all = d_all.reshape(shape)
+            F = self.feats.F
+            self._phi_all = F.reshape(shape) if self.per_joint else F
+        self._phi_f = phi_f
+        self._cf_zero = not np.any(np.array(net_f.input_center))
         self._cl_halves = (self._cl[:m], self._cl[m:])
+        self._xl_halves = (self._xl_block[:m], self._xl_block[m:])
+        self._leader_x = _joined(state.q_leader, state.v_leader) if not ctl._wrap else None
         self.mode = c.nn_input
         self.e = _errors_view(state, n, m)
         if self.e is None:
             self._e = np.zeros((n, 2 * m))
-        self._x = np.zeros((n, ctl.net_f.input_dim))
-        self._h = np.zeros((n, m))
-        self._al = np.zeros(m)
+        self._x = np.zeros((n, net_f.input_dim))
+        rows = n + 1 if self.stacked else n
+        self._prod = np.zeros((rows, m, phi_f.shape[-1])) if self.per_joint else None
+        self._ones = np.ones(phi_f.shape[-1])
+        self._h_all = np.zeros((n + 1, m))       # [ĥ_1 .. ĥ_n; â_l]
+        self._h, self._al = self._h_all[:n], self._h_all[n]
+        #: â_l of the last call (32), what :meth:`leader_acceleration_estimate` returns
+        self.leader_estimate = self._al
         self._rhs = np.zeros((n, m))
         self._tau3 = np.zeros((n, m))
-        self._acc = np.zeros((n, m))
+        # commanded accelerations: the caller's array when it runs the RNEA itself
+        self._acc = acceleration if acceleration is not None else np.zeros((n, m))
         self._S = np.zeros((n, m))
         self._grad = np.zeros((n + 1, m))
         self._b = ctl.b[:, None].copy()
-        # [[kp, kv], [p12, p22]] against [E_p, E_v]: one product gives Kp E_p, Kv E_v,
-        # P21 E_p and P22 E_v (the diagonal blocks of P used block by block)
-        self._gains = np.stack([np.concatenate([ctl.kp, ctl.kv], axis=1),
-                                np.concatenate([ctl.blocks.p12, ctl.blocks.p22], axis=1)])
-        self._gx = np.zeros((2, n, 2 * m))
-        # (42)/(44): θ̇_f = r_f (Hᵀ S) φᵀ, θ̇_l = −r_l (bᵀ S) φ_lᵀ
         assert ctl.team is not None
         H = np.asarray(ctl.team.topology.H, dtype=float)
-        self._mix = np.vstack([ctl.rate_f * H.T, -ctl.rate_l * ctl.b[None, :]])
+        mix = np.vstack([ctl.rate_f * H.T, -ctl.rate_l * ctl.b[None, :]])
+        blocks = ctl.blocks
+        self.short = (ctl.solver._h_inv is not None
+                      and _uniform(ctl.kp, ctl.kv, blocks.p12, blocks.p22))
+        if self.short:
+            eye = np.eye(m)
+            self._stack = np.vstack([ctl.solver._h_inv, mix])      # (2n+1, n)
+            self._he = np.zeros((2 * n + 1, 2 * m))
+            self._kmat = np.vstack([eye * ctl.kp[0], eye * ctl.kv[0]])          # (2m, m)
+            self._pmat = np.vstack([eye * blocks.p12[0], eye * blocks.p22[0]])  # (2m, m)
+        else:
+            self._mix = mix
+            # [[kp, kv], [p12, p22]] against [E_p, E_v]: one product gives Kp E_p, Kv E_v,
+            # P21 E_p and P22 E_v (the diagonal blocks of P used block by block)
+            self._gains = np.stack([np.concatenate([ctl.kp, ctl.kv], axis=1),
+                                    np.concatenate([blocks.p12, blocks.p22], axis=1)])
+            self._gx = np.zeros((2, n, 2 * m))
         self._solve = ctl.solver.solve
         self._h_inv = ctl.solver._h_inv
-        self._rnea = ctl.nominal.bind(state.q, state.v, self._acc, tau, threads)
+        self._rnea = (ctl.nominal.bind(state.q, state.v, self._acc, tau, threads)
+                      if acceleration is None else _nothing)
+        self.theta_f, self.theta_l = theta_f, theta_l
+        self.d_theta_f, self.d_theta_l = d_adaptive["theta_f"], d_adaptive["theta_l"]
         self._radius = (float(c.m_theta_f), float(c.m_theta_l))
         self._gate = tuple(r * r * (1.0 - _ad.BOUNDARY_RTOL) ** 2 * (1.0 - _GATE_RTOL)
                            for r in self._radius)
+        # one norm for both weight sets when they are adjacent and share the radius
+        self._both = (_joined(self.theta_f, self.theta_l)
+                      if self._radius[0] == self._radius[1] else None)
         self._wrap = ctl._wrap
+        self._call = self._closure() or self._general
+        if self._both is not None:
+            self.project = self._project
+
+    def _project(self) -> None:
+        """:meth:`NeuroSyncController.project` of this kernel's weights (one norm first)."""
+        both = self._both
+        if np.vdot(both, both) > self._radius[0] ** 2 * (1.0 - 1e-9):
+            self.ctl.project({"theta_f": self.theta_f, "theta_l": self.theta_l})
+
+    def __call__(self, t: float) -> None:
+        self._call(t)
+
+    def _closure(self) -> Any:
+        """The common case (error inputs, one gain set, centralized, no continuous
+        joints, the leader estimator stacked as row n) as a closure over its arrays:
+        the same operations as :meth:`_general`, merged over the n + 1 rows, without
+        attribute look-ups and branches."""
+        if (self.mode != "error" or self._wrap or not self.short or self.e is None
+                or not self.stacked or self._leader_x is None or not self._cf_zero):
+            return None
+        n = self.n
+        e, xl, cl, xl_block, xf_block = self.e, self._leader_x, self._cl, self._xl_block, \
+            self._xf_block
+        finish, phi = self.feats.finish, self._phi_all
+        h_all, h, al, acc, grad, tau3 = (self._h_all, self._h, self._al, self._acc, self._grad,
+                                         self._tau3)
+        theta, d_theta = self._theta_all, self._d_all
+        theta_f, theta_l = self.theta_f, self.theta_l
+        dtf, dtl = self.d_theta_f, self.d_theta_l
+        stack, he, kmat, pmat = self._stack, self._he, self._kmat, self._pmat
+        he_f, he_g = he[:n], he[n:]
+        grad3 = grad[:, :, None]
+        rnea = self._rnea
+        per_joint = self.per_joint
+        rf, rl = self._radius
+        gf, gl = self._gate
+        both = self._both
+        matmul, multiply, subtract, copyto, vdot = (np.matmul, np.multiply, np.subtract,
+                                                    np.copyto, np.vdot)
+        project = _ad.projected_update
+
+        def call(t: float) -> None:
+            subtract(xl, cl, out=xl_block)                          # (23)
+            copyto(xf_block, e)
+            finish()
+            if per_joint:                                           # (25), (32)
+                _einsum("bkj,bkj->bk", theta, phi, out=h_all)
+            else:
+                _einsum("bij,bj->bi", theta, phi, out=h_all)
+            matmul(stack, e, out=he)                                # (37)-(39), (42), (44)
+            matmul(he_f, kmat, out=tau3)
+            matmul(he_g, pmat, out=grad)
+            subtract(al, tau3, out=acc)
+            subtract(acc, h, out=acc)                               # (29)
+            rnea()
+            if per_joint:
+                multiply(grad3, phi, out=d_theta)
+            else:
+                _einsum("bi,bj->bij", grad, phi, out=d_theta)
+            if both is not None and vdot(both, both) < gf:          # (43), (45)
+                return
+            if vdot(theta_f, theta_f) >= gf:
+                project(theta_f, dtf, rf, out=dtf)
+            if vdot(theta_l, theta_l) >= gl:
+                project(theta_l, dtl, rl, out=dtl)
+
+        return call
 
     def _inputs(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Follower network input ``(n, d_f)`` and the leader's ``(s_l, v_l)``."""
@@ -236,49 +449,54 @@ class NeuroKernel:
             x[:, 2 * m:3 * m], x[:, 3 * m:] = s, st.v
         return x, s_l, st.v_leader
 
-    def __call__(self, t: float) -> None:
+    def _general(self, t: float) -> None:
         m, n = self.m, self.n
         x_f, s_l, v_l = self._inputs()
         e = self.e if self.e is not None else self._e
-        # (23): hidden layers; the leader estimator's input [s_l, q̇_l]
-        za, zb = self._zl_halves
-        ca, cb = self._cl_halves
-        np.subtract(s_l, ca, out=za)
-        np.subtract(v_l, cb, out=zb)
-        np.multiply(self._zl, self._wl, out=self._zl)
-        h, al, rhs = self._h, self._al, self._rhs
-        theta_f, theta_l = self.theta_f, self.theta_l
-        if self.per_joint:
+        # (23): hidden layers; the leader estimator's input is [s_l, q̇_l]
+        if self._leader_x is not None:
+            np.subtract(self._leader_x, self._cl, out=self._xl_block)
+        else:
+            np.subtract(s_l, self._cl_halves[0], out=self._xl_halves[0])
+            np.subtract(v_l, self._cl_halves[1], out=self._xl_halves[1])
+        if self.pj is not None:
             self.pj(x_f)
-            self.dense()
-            phi = self.pj.phi
-            np.multiply(theta_f, phi, out=self._prod)              # (25): ĥ_ik = θ̂_ik · φ_ik
-            np.matmul(self._prod, self._ones, out=h)
+        elif self._cf_zero:
+            np.copyto(self._xf_block, x_f)
         else:
-            if self._cf_zero:
-                np.multiply(x_f, self._wf, out=self._zf)
-            else:
-                np.subtract(x_f, self._cf, out=self._zf)
-                np.multiply(self._zf, self._wf, out=self._zf)
-            self.dense()
-            phi = self.phi_f
-            _einsum("bij,bj->bi", theta_f, phi, out=h)              # (25): ĥ_i = θ̂_i φ_i
-        phi_l = self.phi_l
+            np.subtract(x_f, self._cf, out=self._xf_block)
+        self.feats.finish()
+        phi, phi_l = self._phi_f, self._phi_l
+        h, al = self._h, self._al
+        theta_f, theta_l = self.theta_f, self.theta_l
+        if self.per_joint:                                          # (25): ĥ_ik = θ̂_ik · φ_ik
+            prod = self._prod[:self.n]
+            np.multiply(theta_f, phi, out=prod)
+            np.matmul(prod, self._ones, out=h)
+        else:                                                       # (25): ĥ_i = θ̂_i φ_i
+            _einsum("bij,bj->bi", theta_f, phi, out=h)
         np.matmul(theta_l[0], phi_l, out=al)                        # (32): â_l = θ̂_l φ_l
-        gx = self._gx
-        np.multiply(self._gains, e, out=gx)
-        np.multiply(self._b, al, out=rhs)                           # (37)-(39)
-        rhs -= gx[0, :, :m]
-        rhs -= gx[0, :, m:]
-        if self._h_inv is not None:
-            np.matmul(self._h_inv, rhs, out=self._tau3)
+        acc, grad = self._acc, self._grad
+        if self.short:                                              # (37)-(39), (42), (44)
+            he = self._he
+            np.matmul(self._stack, e, out=he)
+            np.matmul(he[:n], self._kmat, out=self._tau3)           # H⁻¹ (Kp E_p + Kv E_v)
+            np.matmul(he[n:], self._pmat, out=grad)                 # [r_f Hᵀ; −r_l bᵀ] S
+            np.subtract(al, self._tau3, out=acc)                    # τ3 = â_l − ... (H⁻¹b = 1)
         else:
-            self._solve(rhs, self._tau3)
-        np.subtract(self._tau3, h, out=self._acc)                   # (29) as one RNEA
+            gx, rhs = self._gx, self._rhs
+            np.multiply(self._gains, e, out=gx)
+            np.multiply(self._b, al, out=rhs)
+            rhs -= gx[0, :, :m]
+            rhs -= gx[0, :, m:]
+            if self._h_inv is not None:
+                np.matmul(self._h_inv, rhs, out=acc)
+            else:
+                self._solve(rhs, acc)
+            np.add(gx[1, :, :m], gx[1, :, m:], out=self._S)       # S = P21 E_p + P22 E_v
+            np.matmul(self._mix, self._S, out=grad)
+        acc -= h                                                    # (29) as one RNEA
         self._rnea()
-        S, grad = self._S, self._grad
-        np.add(gx[1, :, :m], gx[1, :, m:], out=S)                  # S = P21 E_p + P22 E_v
-        np.matmul(self._mix, S, out=grad)
         dtf, dtl = self.d_theta_f, self.d_theta_l
         if self.per_joint:
             np.multiply(grad[:n, :, None], phi, out=dtf)            # (42), diagonal blocks
@@ -287,6 +505,9 @@ class NeuroKernel:
         np.multiply(grad[n][:, None], phi_l, out=dtl[0])            # (44)
         rf, rl = self._radius
         gf, gl = self._gate
+        both = self._both
+        if both is not None and np.vdot(both, both) < gf:
+            return                                                  # far inside both balls
         if np.vdot(theta_f, theta_f) >= gf:                         # (43) near the ball only
             _ad.projected_update(theta_f, dtf, rf, out=dtf)
         if np.vdot(theta_l, theta_l) >= gl:                         # (45)
@@ -300,17 +521,18 @@ class PDKernel:
     """
 
     def __init__(self, ctl: PDController, state: TeamState, tau: FloatArray,
-                 threads: int = 1) -> None:
+                 threads: int = 1, acceleration: FloatArray | None = None) -> None:
         n, m = state.v.shape
         self.state, self.m = state, m
         self.e = _errors_view(state, n, m)
         self._gains = np.concatenate([ctl.kp, ctl.kv], axis=1)
         self._gx = np.zeros((n, 2 * m))
         self._rhs = np.zeros((n, m))
-        self._tau3 = np.zeros((n, m))
+        self._tau3 = acceleration if acceleration is not None else np.zeros((n, m))
         self._solve = ctl.solver.solve
         self._h_inv = ctl.solver._h_inv
-        self._rnea = ctl.nominal.bind(state.q, state.v, self._tau3, tau, threads)
+        self._rnea = (ctl.nominal.bind(state.q, state.v, self._tau3, tau, threads)
+                      if acceleration is None else _nothing)
 
     def __call__(self, t: float) -> None:
         m, gx, rhs = self.m, self._gx, self._rhs

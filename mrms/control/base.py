@@ -111,6 +111,7 @@ class Controller(ABC):
         d_adaptive: dict[str, FloatArray],
         *,
         threads: int = 1,
+        acceleration: FloatArray | None = None,
     ) -> Callable[[float], None] | None:
         """Optional fast path: :meth:`compute` bound to these arrays.
 
@@ -120,6 +121,12 @@ class Controller(ABC):
         ``adaptive`` in place before each call; ``state.t`` may be stale, use
         ``t``), or None when the law has no fast path (the default). ``threads``
         is the number of OpenMP threads batched Pinocchio calls may use.
+
+        ``acceleration``: an ``(n, m)`` array; a law whose torque is one nominal
+        RNEA, ``τ_i = RNEA0(q_i, q̇_i, a_i)``, may then write the commanded
+        accelerations ``a_i`` there and leave ``tau`` to the caller (who batches
+        that RNEA with others); ``state.a_leader`` is not available to it then.
+        A law that cannot returns None for such a request.
         """
         return None
 

@@ -87,11 +87,12 @@ class PDController(_Consensus):
         self.nominal.rnea(state.q, state.v, tau3, tau)
 
     def kernel(self, state: TeamState, adaptive: dict[str, FloatArray], tau: FloatArray,
-               d_adaptive: dict[str, FloatArray], *, threads: int = 1) -> Any:
+               d_adaptive: dict[str, FloatArray], *, threads: int = 1,
+               acceleration: FloatArray | None = None) -> Any:
         """:meth:`compute` bound to these arrays (one batched nominal RNEA)."""
         from mrms.control._kernels import PDKernel
 
-        return PDKernel(self, state, tau, threads)
+        return PDKernel(self, state, tau, threads, acceleration)
 
 
 class ConventionalController(_Consensus):

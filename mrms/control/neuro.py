@@ -251,6 +251,7 @@ class NeuroSyncController(Controller):
         d_adaptive: dict[str, FloatArray],
         *,
         threads: int = 1,
+        acceleration: FloatArray | None = None,
     ) -> Any:
         """:meth:`compute` bound to these arrays (:mod:`mrms.control._kernels`).
 
@@ -262,7 +263,7 @@ class NeuroSyncController(Controller):
 
         if not kernel_supported(self):
             return None
-        return NeuroKernel(self, state, adaptive, tau, d_adaptive, threads)
+        return NeuroKernel(self, state, adaptive, tau, d_adaptive, threads, acceleration)
 
     def kernel_state(self, adaptive: dict[str, FloatArray]) -> dict[str, FloatArray]:
         """Per-joint follower networks: only the ``(n, m, N)`` diagonal weight blocks."""
@@ -274,9 +275,21 @@ class NeuroSyncController(Controller):
 
     def project(self, adaptive: dict[str, FloatArray]) -> None:
         """Clip the weights back onto their balls after a discrete step."""
-        # the total squared norm bounds every follower's: skip the exact test when far inside
-        for key, radius in (("theta_f", self.config.m_theta_f), ("theta_l", self.config.m_theta_l)):
-            theta = adaptive[key]
+        # The total squared norm bounds every follower's: skip the exact test when far
+        # inside (one norm for both weight sets when they are adjacent in memory and
+        # share the radius, as in the simulator's state vector).
+        theta_f, theta_l = adaptive["theta_f"], adaptive["theta_l"]
+        rf, rl = self.config.m_theta_f, self.config.m_theta_l
+        cache = getattr(self, "_project_cache", None)
+        if cache is None or cache[0] is not theta_f or cache[1] is not theta_l:
+            from mrms.control._kernels import _joined
+
+            both = _joined(theta_f, theta_l) if rf == rl else None
+            self._project_cache = cache = (theta_f, theta_l, both)
+        both = cache[2]
+        if both is not None and np.vdot(both, both) <= rf * rf * (1.0 - 1e-9):
+            return
+        for theta, radius in ((theta_f, rf), (theta_l, rl)):
             if np.vdot(theta, theta) > radius * radius * (1.0 - 1e-9):
                 _ad.clip_to_ball(theta, radius)
 

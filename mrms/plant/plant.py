@@ -18,7 +18,9 @@ RNEA. Both give the per-plant results up to rounding (``tests/perf``).
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable, Sequence
+from itertools import starmap
 from typing import Any
 
 import numpy as np
@@ -255,6 +257,10 @@ class RowDynamics:
         if len(jobs) == 1:
             fn, args = jobs[0]
             return lambda: fn(*args)
+        if all(fn is call for fn, _ in jobs):  # one C-level loop over the calls
+            arglist = [args for _, args in jobs]
+            consume = deque(maxlen=0).extend
+            return lambda: consume(starmap(call, arglist))
 
         def run() -> None:
             for fn, args in jobs:
@@ -359,23 +365,37 @@ class PlantBatch:
 
 
 def _batched_torques(plants: Sequence[Plant]) -> list[tuple[Any, ...]] | None:
-    """Stacked per-plant states of the torque models, or None if they do not stack."""
+    """Stacked per-plant states of the torque models, or None if they do not stack.
+
+    Plants without torque models join with zero coefficients (a zero force, exactly)
+    when the others share one stackable list.
+    """
     lists = [p._torque_models for p in plants]
-    if not lists[0] or any(len(lst) != len(lists[0]) for lst in lists):
-        return None if any(lists) else []
+    ref = next((lst for lst in lists if lst), None)
+    if ref is None:
+        return []
+    if any(lst and len(lst) != len(ref) for lst in lists):
+        return None
+    nv = plants[0].nv
     terms: list[tuple[Any, ...]] = []
-    for k, (model0, _) in enumerate(lists[0]):
-        models = [lst[k][0] for lst in lists]
-        states = [lst[k][1] for lst in lists]
+    for k, (model0, _) in enumerate(ref):
+        models = [lst[k][0] for lst in lists if lst]
+        states = [lst[k][1] if lst else None for lst in lists]
         if all(type(u) is JointFriction for u in models) and \
                 len({u.smoothing for u in models}) == 1:
-            terms.append(("friction", np.stack([s["b"] for s in states]),
-                          np.stack([s["c"] for s in states]), float(model0.smoothing)))
+            zero = np.zeros(nv)
+            terms.append(("friction",
+                          np.stack([zero if s is None else s["b"] for s in states]),
+                          np.stack([zero if s is None else s["c"] for s in states]),
+                          float(model0.smoothing)))
         elif all(type(u) is Disturbance for u in models) and \
-                len({s["w"].shape for s in states}) == 1:
-            terms.append(("disturbance", np.stack([s["w"] for s in states]),
-                          np.stack([s["phase"] for s in states]),
-                          np.stack([s["amp"] for s in states])))
+                len({s["w"].shape for s in states if s is not None}) == 1:
+            shape = next(s["w"].shape for s in states if s is not None)
+            full = [s if s is not None else {"w": np.zeros(shape), "phase": np.zeros(shape),
+                                             "amp": np.zeros(shape)} for s in states]
+            terms.append(("disturbance", np.stack([s["w"] for s in full]),
+                          np.stack([s["phase"] for s in full]),
+                          np.stack([s["amp"] for s in full])))
         else:
             return None
     return terms

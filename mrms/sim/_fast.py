@@ -48,6 +48,10 @@ FloatArray = NDArray[np.float64]
 CHUNK = 512
 
 
+class _NotMerged(Exception):
+    """The law has no acceleration kernel: the leader keeps its own Pinocchio calls."""
+
+
 class _Stage:
     """One state buffer ``y`` with its derivative ``k`` and everything bound to them."""
 
@@ -67,8 +71,23 @@ class _Stage:
                                v_leader=self.V[0], s_leader=s_l, a_leader=self.Ka[0],
                                e_p=e[:, :m], e_v=e[:, m:], e=e)
         ctl = loop.controller
-        kern = ctl.kernel(self.state, self.adaptive, loop.tau, self.d_adaptive,
-                          threads=loop.threads)
+        kern = None
+        if loop.merged:
+            # the law writes commanded accelerations; one RNEA for leader and followers
+            kern = ctl.kernel(self.state, self.adaptive, loop.tau, self.d_adaptive,
+                              threads=loop.threads, acceleration=loop.acc_all[1:])
+            if kern is None:
+                raise _NotMerged
+            self.rnea_all = loop.rnea_all.bind(self.Q, self.V, loop.acc_all, loop.tau_all)
+            self.plants_all = loop.plants_all.bind(self.Q, self.V, loop.tau_all, self.Ka)
+        else:
+            kern = ctl.kernel(self.state, self.adaptive, loop.tau, self.d_adaptive,
+                              threads=loop.threads)
+            self.plants = loop.plants.bind(self.Q[1:], self.V[1:], loop.tau, self.Ka[1:])
+            self.leader_rnea = loop.leader_rnea.bind(self.Q[:1], self.V[:1],
+                                                     loop.a_cmd[None, :], loop.tau_l[None, :])
+            self.leader_plant = loop.leader_plant.bind(self.Q[:1], self.V[:1],
+                                                       loop.tau_l[None, :], self.Ka[:1])
         if kern is None:
             st, ad, dad, tau = self.state, self.adaptive, self.d_adaptive, loop.tau
 
@@ -78,11 +97,9 @@ class _Stage:
 
             kern = compute
         self.control: Callable[[float], None] = kern
-        self.plants = loop.plants.bind(self.Q[1:], self.V[1:], loop.tau, self.Ka[1:])
-        self.leader_rnea = loop.leader_rnea.bind(self.Q[:1], self.V[:1], loop.a_cmd[None, :],
-                                                 loop.tau_l[None, :])
-        self.leader_plant = loop.leader_plant.bind(self.Q[:1], self.V[:1], loop.tau_l[None, :],
-                                                   self.Ka[:1])
+        #: the law's estimate of the leader acceleration at the last call, if the kernel keeps it
+        self.leader_estimate: FloatArray | None = getattr(kern, "leader_estimate", None)
+        self.evaluate = loop.evaluator(self)
 
 
 class FastLoop:
@@ -107,17 +124,27 @@ class FastLoop:
         self.kinematic = sim.leader_cfg.mode == "kinematic"
         self.arm_size = (n + 1) * (nq + m)
         self.karm_size = (n + 1) * 2 * m
-        # shared (stage-independent) work arrays
+        # shared (stage-independent) work arrays; row 0 of the team arrays is the leader
         self.e = np.zeros((n, 2 * m))
-        self.tau = np.zeros((n, m))
-        self.tau_l = np.zeros(m)
-        self.a_cmd = np.zeros(m)
-        self._eb = np.zeros((n, 2 * m))
+        self.tau_all = np.zeros((n + 1, m))
+        self.acc_all = np.zeros((n + 1, m))
+        self.tau, self.tau_l = self.tau_all[1:], self.tau_all[0]
+        self.a_cmd = self.acc_all[0]
         self.H = np.ascontiguousarray(team.topology.H, dtype=float)
         self.b = team.topology.leader_gains.astype(float)[:, None]
+        # (11) with the leader folded in: [E_p, E_v] = [−b, H] @ [[q_l, q̇_l]; [Q, Q̇]]
+        self._Hb = np.hstack([-self.b, self.H])
+        self._tables: list[tuple[FloatArray, ...]] = []
         self.plants = PlantBatch(team.plants, threads)
         self.leader_plant = PlantBatch([team.leader_plant], 1)
         self.leader_rnea = RowDynamics([team.leader.model], "rnea", 1)
+        # With a law that returns commanded accelerations (its torque is one nominal
+        # RNEA) the leader's RNEA and ABA join the followers' batched calls.
+        self.merged = not self.kinematic
+        if self.merged:
+            self.rnea_all = RowDynamics([team.leader.model, *(a.model for a in team.followers)],
+                                        "rnea", threads)
+            self.plants_all = PlantBatch([team.leader_plant, *team.plants], threads)
         cfg = sim.leader_cfg
         # a_cmd = q̈_d + kp (q_d − q) + kd (q̇_d − q̇) = c(t) − [q, q̇] @ [kp I; kd I]
         self._leader_gain = np.vstack([cfg.kp * np.eye(m), cfg.kd * np.eye(m)])
@@ -137,12 +164,19 @@ class FastLoop:
         self._layout = [(key, a.shape, a.size) for key, a in ad.items()]
         size = sum(s for _, _, s in self._layout)
         n_stages = 4 if self.rk4 else 1
-        self.stages = [_Stage(self, np.zeros(self.arm_size + size), np.zeros(self.karm_size + size))
-                       for _ in range(n_stages)]
         self._tmp = np.zeros(self.karm_size + size)
         self._acc = np.zeros(self.karm_size + size)
         self._abs = np.zeros(self.arm_size)
         self._kv_tmp = np.zeros((self.n + 1, self.m))
+        try:
+            self.stages = self._make_stages(n_stages, size)
+        except _NotMerged:
+            self.merged = False
+            self.stages = self._make_stages(n_stages, size)
+
+    def _make_stages(self, count: int, size: int) -> list[_Stage]:
+        return [_Stage(self, np.zeros(self.arm_size + size), np.zeros(self.karm_size + size))
+                for _ in range(count)]
 
     # ---------------------------------------------------- desired trajectory
     def _table(self, k0: int, count: int) -> None:
@@ -160,10 +194,59 @@ class FastLoop:
             else:
                 c = a + cfg.kp * s + cfg.kd * v
             tables.append((q, v, a, c))
-        self._tables = tables
+        self._tables[:] = tables  # in place: the stage evaluators hold this list
         self._k0 = k0
 
     # ---------------------------------------------------------- evaluation
+    def evaluator(self, stage: _Stage) -> Callable[[float, int, int], None]:
+        """``f(t, row, which)``: :meth:`_evaluate` for ``stage``, specialized when possible."""
+        if self.kinematic or self.manifold:
+            return lambda t, row, which: self._evaluate(stage, t, row, which)
+        tables, Y, e, Hb = self._tables, stage.Y, self.e, self._Hb
+        y0, gain, a_cmd = stage.Y[0], self._leader_gain, self.a_cmd
+        control, Kv, Ka, V = stage.control, stage.Kv, stage.Ka, stage.V
+        matmul, subtract, copyto, multiply, add = (np.matmul, np.subtract, np.copyto,
+                                                   np.multiply, np.add)
+        dt, tmp = self.sim.sim.dt, self._kv_tmp
+        euler = not self.rk4
+
+        def rates() -> None:
+            if euler:
+                # semi-implicit Euler: the configuration rate is the *new* velocity
+                # q̇ + dt q̈, so that one pass y + dt k is the whole step (see _euler)
+                multiply(Ka, dt, out=tmp)
+                add(V, tmp, out=Kv)
+            else:
+                copyto(Kv, V)
+
+        if self.merged:
+            rnea, plants = stage.rnea_all, stage.plants_all
+
+            def evaluate(t: float, row: int, which: int) -> None:
+                matmul(y0, gain, out=a_cmd)                        # leader: computed torque
+                subtract(tables[which][3][row], a_cmd, out=a_cmd)
+                matmul(Hb, Y, out=e)                               # (11)
+                control(t)                                         # commanded accelerations
+                rnea()                                             # τ = RNEA0, every arm
+                plants(t)                                          # q̈ = true ABA, every arm
+                rates()
+
+            return evaluate
+        leader_rnea, leader_plant, followers = (stage.leader_rnea, stage.leader_plant,
+                                                stage.plants)
+
+        def evaluate_separately(t: float, row: int, which: int) -> None:
+            matmul(y0, gain, out=a_cmd)
+            subtract(tables[which][3][row], a_cmd, out=a_cmd)
+            leader_rnea()
+            leader_plant(t)                                        # the law may read q̈_l
+            matmul(Hb, Y, out=e)
+            control(t)
+            followers(t)
+            rates()
+
+        return evaluate_separately
+
     def _evaluate(self, stage: _Stage, t: float, row: int, which: int) -> None:
         """Write ``stage.k`` for the state in ``stage.y`` at time ``t``."""
         qd_t, vd_t, ad_t, c_t = self._tables[which]
@@ -184,8 +267,9 @@ class FastLoop:
             else:
                 np.matmul(Y[0], self._leader_gain, out=a_cmd)
                 np.subtract(c_t[row], a_cmd, out=a_cmd)
-            stage.leader_rnea()
-            stage.leader_plant(t)
+            if not self.merged:
+                stage.leader_rnea()
+                stage.leader_plant(t)
         e = self.e
         if self.manifold:
             errors = self.sim.errors
@@ -195,12 +279,18 @@ class FastLoop:
             stage.state.s[...] = self.arm.to_coordinates(stage.Q[1:])
             stage.state.s_leader[...] = self.arm.to_coordinates(stage.Q[0])
         else:
-            np.matmul(self.H, Y[1:], out=e)                        # (11): H [Q, Q̇]
-            np.multiply(self.b, Y[0], out=self._eb)
-            np.subtract(e, self._eb, out=e)                        # − b ⊗ [q_l, q̇_l]
+            np.matmul(self._Hb, Y, out=e)                          # (11)
         stage.control(t)
-        stage.plants(t)
-        np.copyto(stage.Kv, stage.V)
+        if self.merged:
+            stage.rnea_all()
+            stage.plants_all(t)
+        else:
+            stage.plants(t)
+        if self.rk4 or self.manifold:
+            np.copyto(stage.Kv, stage.V)
+        else:  # see evaluator: the new velocity for semi-implicit Euler
+            np.multiply(stage.Ka, self.sim.sim.dt, out=self._kv_tmp)
+            np.add(stage.V, self._kv_tmp, out=stage.Kv)
 
     # ----------------------------------------------------------- stepping
     def _axpy(self, base: _Stage, c: float, k: FloatArray, out: _Stage) -> None:
@@ -221,30 +311,37 @@ class FastLoop:
         np.add(base.y[A:], tmp[K:], out=out.y[A:])
 
     def _euler(self, s: _Stage, dt: float) -> None:
-        """Semi-implicit Euler: q̇ += dt q̈, then q ⊕= dt q̇, θ += dt θ̇."""
+        """Semi-implicit Euler: q̇ += dt q̈, θ += dt θ̇, then q ⊕= dt q̇ (the new q̇).
+
+        Without continuous joints the evaluation already stored the new velocity
+        ``q̇ + dt q̈`` as the configuration rate, so ``y + dt k`` is the whole step,
+        in the same operations as the simple mode.
+        """
+        tmp = self._tmp
+        if not self.manifold:
+            np.multiply(s.k, dt, out=tmp)
+            np.add(s.y, tmp, out=s.y)
+            return
         A, K = self.arm_size, self.karm_size
-        tmp = self._kv_tmp
-        np.multiply(s.Ka, dt, out=tmp)
-        np.add(s.V, tmp, out=s.V)
+        t1 = self._kv_tmp
+        np.multiply(s.Ka, dt, out=t1)
+        np.add(s.V, t1, out=s.V)
         if A < s.y.size:
-            t2 = self._tmp[K:]
+            t2 = tmp[K:]
             np.multiply(s.k[K:], dt, out=t2)
             np.add(s.y[A:], t2, out=s.y[A:])
-        np.multiply(s.V, dt, out=tmp)
-        if self.manifold:
-            self.arm.integrate(s.Q, tmp, out=s.Q)
-        else:
-            np.add(s.Q, tmp, out=s.Q)
+        np.multiply(s.V, dt, out=t1)
+        self.arm.integrate(s.Q, t1, out=s.Q)
 
     def _rk4(self, t: float, dt: float, row: int) -> None:
         s1, s2, s3, s4 = self.stages
         h = 0.5 * dt
         self._axpy(s1, h, s1.k, s2)
-        self._evaluate(s2, t + h, row, 1)
+        s2.evaluate(t + h, row, 1)
         self._axpy(s1, h, s2.k, s3)
-        self._evaluate(s3, t + h, row, 1)
+        s3.evaluate(t + h, row, 1)
         self._axpy(s1, dt, s3.k, s4)
-        self._evaluate(s4, t + dt, row, 2)
+        s4.evaluate(t + dt, row, 2)
         acc, tmp = self._acc, self._tmp
         np.multiply(s2.k, 2, out=tmp)
         np.add(s1.k, tmp, out=acc)
@@ -274,39 +371,65 @@ class FastLoop:
         for key, arr in ad.items():
             s1.adaptive[key][...] = arr
         ctl, arm, observer = self.controller, self.arm, sim.observer
-        project = ctl.project
+        # the base stage's kernel may offer the projection of its own weights
+        kproject = getattr(s1.control, "project", None)
+        if kproject is not None:
+            def project(ad: dict[str, FloatArray]) -> None:
+                kproject()
+        else:
+            project = ctl.project
         abs_buf, Y1 = self._abs, s1.y[:self.arm_size]
         amax = np.maximum.reduce
+        vdot = np.vdot
+        bound2 = bound * bound
+        evaluate = s1.evaluate
+        estimate = s1.leader_estimate
+        if self.rk4:
+            rk4 = self._rk4
+
+            def step(t: float, row: int) -> None:
+                rk4(t, dt, row)
+        elif not self.manifold:
+            tmp, y, kk = self._tmp, s1.y, s1.k
+            multiply, add = np.multiply, np.add
+
+            def step(t: float, row: int) -> None:
+                multiply(kk, dt, out=tmp)                          # see _euler
+                add(y, tmp, out=y)
+        else:
+            euler = self._euler
+
+            def step(t: float, row: int) -> None:
+                euler(s1, dt)
         diverged = None
         t = 0.0
-        k0_next = 0
+        k0_next = k0 = 0
         for k in range(n_steps + 1):
             if k == k0_next:
                 self._table(k, min(CHUNK, n_steps + 1 - k))
-                k0_next = k + CHUNK
-            row = k - self._k0
+                k0, k0_next = k, k + CHUNK
+            row = k - k0
             t = k * dt
-            self._evaluate(s1, t, row, 0)
+            evaluate(t, row, 0)
             if k % every == 0 or k == n_steps:
                 st = s1.state
                 st.t = t
-                al_est = ctl.leader_acceleration_estimate(st, s1.adaptive)
-                rec.record(t, s1.Q[0], s1.V[0], s1.Q[1:], s1.V[1:], self.tau_l, self.tau, st,
-                           self._tables[0][0][row], s1.Ka[0], al_est, s1.adaptive)
+                al_est = (estimate if estimate is not None
+                          else ctl.leader_acceleration_estimate(st, s1.adaptive))
+                rec.record_team(t, s1.Q, s1.V, self.tau_all, self.e, self._tables[0][0][row],
+                                s1.Ka[0], al_est, s1.adaptive)
                 if observer is not None:
                     observer(t, rec.q[rec.k - 1])
-            np.absolute(Y1, out=abs_buf)
-            if not amax(abs_buf) <= bound:
+            # every |entry| <= ‖Y‖₂: the exact test only when the norm could exceed the bound
+            # (NaN and inf fail the comparison too)
+            if not vdot(Y1, Y1) <= bound2 and not amax(np.absolute(Y1, out=abs_buf)) <= bound:
                 bad = _check(s1.Q[0], s1.V[0], s1.Q[1:], s1.V[1:], arm, bound)
                 if bad is not None:
                     diverged = sim._diverged(t, bad)
                     break
             if k == n_steps:
                 break
-            if self.rk4:
-                self._rk4(t, dt, row)
-            else:
-                self._euler(s1, dt)
+            step(t, row)
             project(s1.adaptive)
             if bar is not None and k % 200 == 0:
                 bar.update(min(200, n_steps - k))

@@ -398,9 +398,32 @@ class _Recorder:
         self.leader_acc[k] = al
         self.leader_acc_est[k] = al_est
         if "theta_f" in ad:
-            self.theta_f_norm[k] = np.sqrt(np.sum(ad["theta_f"] ** 2, axis=(1, 2)))
+            row = self.theta_f_norm[k]
+            np.einsum("bpq,bpq->b", ad["theta_f"], ad["theta_f"], out=row)
+            np.sqrt(row, out=row)
         if "theta_l" in ad:
-            self.theta_l_norm[k] = float(np.sqrt(np.sum(ad["theta_l"] ** 2)))
+            self.theta_l_norm[k] = float(np.sqrt(np.vdot(ad["theta_l"], ad["theta_l"])))
+        self.k += 1
+
+    def record_team(self, t, Q, V, tau, e, qd, al, al_est, ad):  # type: ignore[no-untyped-def]
+        """:meth:`record` from team arrays with the leader in row 0 and ``e = [E_p, E_v]``."""
+        k = self.k
+        self.t[k] = t
+        self.q[k] = Q
+        self.dq[k] = V
+        self.tau[k] = tau
+        m = self.e_p.shape[2]
+        self.e_p[k] = e[:, :m]
+        self.e_v[k] = e[:, m:]
+        self.q_desired[k] = qd
+        self.leader_acc[k] = al
+        self.leader_acc_est[k] = al_est
+        if "theta_f" in ad:
+            row = self.theta_f_norm[k]
+            np.einsum("bpq,bpq->b", ad["theta_f"], ad["theta_f"], out=row)
+            np.sqrt(row, out=row)
+        if "theta_l" in ad:
+            self.theta_l_norm[k] = float(np.sqrt(np.vdot(ad["theta_l"], ad["theta_l"])))
         self.k += 1
 
     def result(self, team: Team, metadata: dict[str, Any]) -> Result:

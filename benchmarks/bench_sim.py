@@ -1,0 +1,304 @@
+"""Closed-loop simulation cost: mrms against the bare Pinocchio calls it needs.
+
+Run ``python benchmarks/bench_sim.py [--quick]`` (see ``benchmarks/README.md``).
+
+For each case (``paper-case1``, ``panda9``, a 32-follower Panda team, a team of
+``chain-32`` arms, and Panda teams of 4..64 followers for the scaling) and each
+integrator it measures, interleaved in one process and repeated:
+
+* ``fast``: :class:`mrms.Simulator` in its default mode (also with 2 threads);
+* ``simple``: the simulator's reference mode (the library's previous hot path);
+* ``per-arm``: the straightforward loop of ``benchmarks/_per_arm_loop.py``;
+* ``bare``: the Pinocchio calls the simulation needs and nothing else: one
+  ``pinocchio.rnea`` (nominal model) and one ``pinocchio.aba`` (the arm's true
+  plant) per arm and per RK4 stage / Euler step, on states recorded from the
+  run, timed on a sample of calls and scaled to the run's count;
+* ``native``: the same number of RNEA and ABA evaluations as single-thread
+  batched calls (``rneaInParallel``/``abaInParallel``, one per stage, on the
+  nominal model): Pinocchio's C++ cost without Python's per-call overhead.
+
+Reported: µs per arm-step (wall time / (steps × (n + 1) arms), leader
+included), the real-time factor at dt = 1 ms, the overhead ratio
+``fast / bare`` (and ``fast / native``), the speedup over the per-arm loop and
+the simple mode, and the peak memory of a fast run (tracemalloc) and of the
+process (ru_maxrss). Times are CPU times of this process (``process_time``) unless
+marked wall: on a shared machine they are less disturbed by other jobs; the
+two-thread rows are wall time. Medians over the repetitions; ratios are taken
+within each repetition, then the median.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import platform
+import resource
+import statistics
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _per_arm_loop import PerArmLoop  # noqa: E402
+
+from mrms.scenarios import Experiment  # noqa: E402
+from mrms.scenarios.build import build_simulator  # noqa: E402
+from mrms.scenarios.builtin import get_scenario  # noqa: E402
+from mrms.scenarios.high_dof import (  # noqa: E402
+    HIGH_DOF_CONTROLLER,
+    HIGH_DOF_INITIAL,
+    HIGH_DOF_SIM,
+    HIGH_DOF_TRAJECTORY,
+    high_dof_uncertainty,
+)
+
+#: Calls timed per repetition for the bare / native floors (then scaled).
+FLOOR_SAMPLE = 20000
+
+
+# --------------------------------------------------------------------- cases
+def panda_team(n: int) -> Experiment:
+    """``n`` Panda followers on a seeded random spanning tree, the high-DOF recipe."""
+    return Experiment(
+        name=f"panda{n}-tree", arms=("panda",),
+        topology={"generator": "random-tree", "n": n, "seed": 0},
+        controller=dict(HIGH_DOF_CONTROLLER), trajectory=dict(HIGH_DOF_TRAJECTORY),
+        uncertainty=high_dof_uncertainty(0.35), sim=dict(HIGH_DOF_SIM),
+        initial=dict(HIGH_DOF_INITIAL), seed=0)
+
+
+def chain_team(dof: int = 32, n: int = 4) -> Experiment:
+    """``n`` followers of the generated ``chain-<dof>`` arm (paper5 topology), same recipe."""
+    return Experiment(
+        name=f"chain{dof}x{n}", arms=(f"chain-{dof}",),
+        topology={"preset": "paper5"} if n == 4 else {"generator": "chain", "n": n},
+        controller=dict(HIGH_DOF_CONTROLLER), trajectory=dict(HIGH_DOF_TRAJECTORY),
+        uncertainty=high_dof_uncertainty(0.2), sim=dict(HIGH_DOF_SIM),
+        initial=dict(HIGH_DOF_INITIAL), seed=0)
+
+
+def cases(quick: bool) -> list[tuple[str, Experiment, bool]]:
+    """(label, experiment, run the slow references) in benchmark order."""
+    main = [("paper-case1", get_scenario("paper-case1"), True),
+            ("panda9", get_scenario("panda9"), True),
+            ("panda32", panda_team(32), True),
+            ("chain-32 x4", chain_team(32, 4), True)]
+    sizes = (4, 16, 64) if quick else (4, 8, 16, 32, 64)
+    scaling = [(f"panda x{n}", panda_team(n), False) for n in sizes]
+    return main + scaling
+
+
+# ------------------------------------------------------------------- timing
+def _with_sim(exp: Experiment, duration: float, integrator: str) -> Experiment:
+    return dataclasses.replace(exp, sim={**exp.sim, "duration": duration, "dt": 1e-3,
+                                         "integrator": integrator, "record_every": 10})
+
+
+def _timed(fn: Any) -> tuple[float, float, Any]:
+    w0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return time.perf_counter() - w0, time.process_time() - c0, out
+
+
+def _floor_calls(sim: Any, result: Any, n_calls: int) -> tuple[float, float]:
+    """CPU seconds of ``n_calls`` (rnea + aba) pairs per arm-stage, per-arm and batched."""
+    team = sim.team
+    arms = [team.leader, *team.followers]
+    plants = [team.leader_plant, *team.plants]
+    nominal = [(a.model, a.model.createData()) for a in arms]
+    true = [(p.model, p.model.createData()) for p in plants]
+    q = result.q.reshape(-1, team.nq)
+    v = result.dq.reshape(-1, team.nv)
+    tau = result.tau.reshape(-1, team.nv)
+    a = np.clip(np.nan_to_num(result.leader_acc), -50, 50)
+    a = np.repeat(a, len(arms), axis=0)
+    rows = q.shape[0]
+    n_arms = len(arms)
+    sample = min(n_calls, FLOOR_SAMPLE)
+    rnea, aba = pin.rnea, pin.aba
+    c0 = time.process_time()
+    k = 0
+    for s in range(sample):
+        i = s % n_arms
+        r = k % rows
+        rnea(nominal[i][0], nominal[i][1], q[r], v[r], a[r])
+        aba(true[i][0], true[i][1], q[r], v[r], tau[r])
+        k += 1
+    per_arm = (time.process_time() - c0) / sample * n_calls
+    # batched: one call of n_arms columns per stage and algorithm
+    model = team.leader.model
+    pool = pin.ModelPool(model, 1)
+    qb = np.asfortranarray(q[:n_arms].T)
+    vb = np.asfortranarray(v[:n_arms].T)
+    ab = np.asfortranarray(a[:n_arms].T)
+    tb = np.asfortranarray(tau[:n_arms].T)
+    out = np.zeros((team.nv, n_arms), order="F")
+    batches = max(1, sample // n_arms)
+    c0 = time.process_time()
+    for _ in range(batches):
+        pin.rneaInParallel(1, pool, qb, vb, ab, out)
+        pin.abaInParallel(1, pool, qb, vb, tb, out)
+    native = (time.process_time() - c0) / (batches * n_arms) * n_calls
+    return per_arm, native
+
+
+def _stages(integrator: str) -> int:
+    return 4 if integrator == "rk4" else 1
+
+
+def bench_case(label: str, exp: Experiment, integrator: str, refs: bool, reps: int,
+               quick: bool) -> dict[str, Any]:
+    """All measurements of one case and integrator (medians over ``reps``)."""
+    n = len(build_simulator(exp, progress=False).team.followers)
+    big = n >= 16
+    d_fast = (0.1 if quick else (0.5 if big else 1.0))
+    d_ref = (0.05 if quick else (0.1 if big else 0.25))
+    e_fast, e_ref = _with_sim(exp, d_fast, integrator), _with_sim(exp, d_ref, integrator)
+    rows: dict[str, list[float]] = {k: [] for k in (
+        "fast", "fast_wall", "fast2_wall", "simple", "per_arm", "bare", "native",
+        "ratio_bare", "ratio_native", "speedup_loop", "speedup_simple", "speedup_threads")}
+    agree = None
+    for _ in range(reps):
+        sim = build_simulator(e_fast, progress=False)
+        arms_steps = sim.sim.n_steps * (n + 1)
+        w, c, res = _timed(sim.run)
+        fast = c / arms_steps
+        rows["fast"].append(fast * 1e6)
+        rows["fast_wall"].append(w / arms_steps * 1e6)
+        n_calls = sim.sim.n_steps * _stages(integrator) * (n + 1)
+        bare, native = _floor_calls(sim, res, n_calls)
+        rows["bare"].append(bare / arms_steps * 1e6)
+        rows["native"].append(native / arms_steps * 1e6)
+        rows["ratio_bare"].append(c / bare)
+        rows["ratio_native"].append(c / native)
+        if big or label.startswith("chain"):
+            sim2 = build_simulator(e_fast, progress=False)
+            sim2.threads = 2
+            w2, _, _ = _timed(sim2.run)
+            rows["fast2_wall"].append(w2 / arms_steps * 1e6)
+            rows["speedup_threads"].append(w / w2)
+        if refs:
+            ref_steps = build_simulator(e_ref, progress=False).sim.n_steps * (n + 1)
+            simple = build_simulator(e_ref, progress=False)
+            simple.mode = "simple"
+            _, cs, _ = _timed(simple.run)
+            rows["simple"].append(cs / ref_steps * 1e6)
+            rows["speedup_simple"].append(cs / ref_steps / fast)
+            loop_sim = build_simulator(e_ref, progress=False)
+            _, cl, final = _timed(PerArmLoop(loop_sim).run)
+            rows["per_arm"].append(cl / ref_steps * 1e6)
+            rows["speedup_loop"].append(cl / ref_steps / fast)
+            if agree is None:  # same law: the loop's final state against the simulator's
+                check = build_simulator(e_ref, progress=False).run()
+                agree = max(float(np.abs(check.q[-1, 1:] - final[2]).max()),
+                            float(np.abs(check.dq[-1, 1:] - final[3]).max()))
+    med = {k: (statistics.median(v) if v else None) for k, v in rows.items()}
+    # peak memory of one fast run (allocations traced; not timed)
+    sim = build_simulator(e_fast, progress=False)
+    tracemalloc.start()
+    sim.run()
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    med.update(label=label, integrator=integrator, n=n, dof=sim.team.nv,
+               rtf=1e3 / ((n + 1) * med["fast_wall"]) if med["fast_wall"] else None,
+               rtf_cpu=1e3 / ((n + 1) * med["fast"]),
+               peak_mb=peak / 2**20,
+               maxrss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+               loop_agrees=agree, reps=reps, fast_duration_s=d_fast, ref_duration_s=d_ref)
+    return med
+
+
+# ------------------------------------------------------------------- report
+def _f(x: Any, fmt: str = ".1f") -> str:
+    return "–" if x is None else format(x, fmt)
+
+
+def machine() -> dict[str, str]:
+    """Python, NumPy, Pinocchio versions and the CPU."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    import os
+
+    return {"python": platform.python_version(), "numpy": np.__version__,
+            "pinocchio": pin.__version__, "cpu": cpu, "cores": str(os.cpu_count()),
+            "load_average": " ".join(f"{x:.2f}" for x in os.getloadavg())}
+
+
+def report(results: list[dict[str, Any]]) -> str:
+    """Markdown tables of the medians."""
+    lines = ["| case | int. | n | dof | fast µs/arm-step | wall | RTF | bare | native "
+             "| fast/bare | fast/native | per-arm loop | ×loop | simple | ×simple "
+             "| 2 thr wall | ×thr | peak MB |",
+             "|" + "---|" * 18]
+    for r in results:
+        lines.append(
+            f"| {r['label']} | {r['integrator']} | {r['n']} | {r['dof']} | {_f(r['fast'], '.2f')} "
+            f"| {_f(r['fast_wall'], '.2f')} | {_f(r['rtf'], '.1f')} | {_f(r['bare'], '.2f')} "
+            f"| {_f(r['native'], '.2f')} | {_f(r['ratio_bare'], '.2f')} "
+            f"| {_f(r['ratio_native'], '.2f')} | {_f(r['per_arm'], '.1f')} "
+            f"| {_f(r['speedup_loop'], '.1f')} | {_f(r['simple'], '.1f')} "
+            f"| {_f(r['speedup_simple'], '.1f')} | {_f(r['fast2_wall'], '.2f')} "
+            f"| {_f(r['speedup_threads'], '.2f')} | {_f(r['peak_mb'], '.1f')} |")
+    scale = {}
+    for r in results:
+        if r["label"].startswith("panda x"):
+            scale.setdefault(r["integrator"], {})[r["n"]] = r["fast"]
+    if scale:
+        lines += ["", "| integrator | " + " | ".join(f"n={k}" for k in sorted(
+            next(iter(scale.values())))) + " | ratio max-n / 4 |",
+            "|" + "---|" * (2 + len(next(iter(scale.values()))))]
+        for integ, row in scale.items():
+            ks = sorted(row)
+            lines.append(f"| {integ} | " + " | ".join(f"{row[k]:.2f}" for k in ks)
+                         + f" | {row[ks[-1]] / row[ks[0]]:.2f} |")
+    agree = [r["loop_agrees"] for r in results if r["loop_agrees"] is not None]
+    if agree:
+        lines += ["", f"Per-arm loop vs simulator, final state: max |Δ| = {max(agree):.1e}"]
+    lines += ["", f"Process peak RSS: {max(r['maxrss_mb'] for r in results):.0f} MB"]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--quick", action="store_true", help="short runs, fewer cases and repetitions")
+    p.add_argument("--reps", type=int, default=None, help="repetitions (default 5, quick 2)")
+    p.add_argument("--only", default="", help="comma-separated case labels to run")
+    p.add_argument("--integrators", default="euler,rk4")
+    p.add_argument("--json", type=Path, default=None, help="also write the medians here")
+    args = p.parse_args(argv)
+    reps = args.reps or (2 if args.quick else 5)
+    info = machine()
+    print("machine: " + ", ".join(f"{k} {v}" for k, v in info.items()), flush=True)
+    wanted = {s.strip() for s in args.only.split(",") if s.strip()}
+    results = []
+    for label, exp, refs in cases(args.quick):
+        if wanted and label not in wanted:
+            continue
+        for integ in args.integrators.split(","):
+            r = bench_case(label, exp, integ, refs, reps, args.quick)
+            results.append(r)
+            print(f"  {label:12s} {integ:5s} fast {r['fast']:.2f} µs/arm-step, "
+                  f"fast/bare {r['ratio_bare']:.2f}, fast/native {r['ratio_native']:.2f}, "
+                  f"×loop {_f(r['speedup_loop'])}", flush=True)
+    print()
+    print(report(results))
+    if args.json:
+        args.json.write_text(json.dumps({"machine": info, "results": results}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
