@@ -158,14 +158,19 @@ def bench_case(label: str, exp: Experiment, integrator: str, refs: bool, reps: i
     """All measurements of one case and integrator (medians over ``reps``)."""
     n = len(build_simulator(exp, progress=False).team.followers)
     big = n >= 16
-    d_fast = (0.1 if quick else (0.5 if big else 1.0))
-    d_ref = (0.05 if quick else (0.1 if big else 0.25))
+    d_fast = (0.1 if big else 0.3) if quick else (0.5 if big else 2.0)
+    d_ref = 0.05 if quick else (0.1 if big else 0.25)
     e_fast, e_ref = _with_sim(exp, d_fast, integrator), _with_sim(exp, d_ref, integrator)
     rows: dict[str, list[float]] = {k: [] for k in (
         "fast", "fast_wall", "fast2_wall", "simple", "per_arm", "bare", "native",
-        "ratio_bare", "ratio_native", "speedup_loop", "speedup_simple", "speedup_threads")}
+        "ratio_bare", "ratio_native", "speedup_loop", "speedup_simple", "speedup_threads",
+        "setup_ms")}
     agree = None
+    one_step = dataclasses.replace(e_fast, sim={**e_fast.sim, "duration": 1e-3})
     for _ in range(reps):
+        # set-up cost (binding, batched calls, kernels): a one-step run
+        _, c1, _ = _timed(build_simulator(one_step, progress=False).run)
+        rows["setup_ms"].append(c1 * 1e3)
         sim = build_simulator(e_fast, progress=False)
         arms_steps = sim.sim.n_steps * (n + 1)
         w, c, res = _timed(sim.run)
@@ -178,12 +183,12 @@ def bench_case(label: str, exp: Experiment, integrator: str, refs: bool, reps: i
         rows["native"].append(native / arms_steps * 1e6)
         rows["ratio_bare"].append(c / bare)
         rows["ratio_native"].append(c / native)
-        if big or label.startswith("chain"):
-            sim2 = build_simulator(e_fast, progress=False)
-            sim2.threads = 2
-            w2, _, _ = _timed(sim2.run)
-            rows["fast2_wall"].append(w2 / arms_steps * 1e6)
-            rows["speedup_threads"].append(w / w2)
+        # two OpenMP threads (wall time)
+        sim2 = build_simulator(e_fast, progress=False)
+        sim2.threads = 2
+        w2, _, _ = _timed(sim2.run)
+        rows["fast2_wall"].append(w2 / arms_steps * 1e6)
+        rows["speedup_threads"].append(w / w2)
         if refs:
             ref_steps = build_simulator(e_ref, progress=False).sim.n_steps * (n + 1)
             simple = build_simulator(e_ref, progress=False)
@@ -241,8 +246,8 @@ def report(results: list[dict[str, Any]]) -> str:
     """Markdown tables of the medians."""
     lines = ["| case | int. | n | dof | fast µs/arm-step | wall | RTF | bare | native "
              "| fast/bare | fast/native | per-arm loop | ×loop | simple | ×simple "
-             "| 2 thr wall | ×thr | peak MB |",
-             "|" + "---|" * 18]
+             "| 2 thr wall | ×thr | setup ms | peak MB |",
+             "|" + "---|" * 19]
     for r in results:
         lines.append(
             f"| {r['label']} | {r['integrator']} | {r['n']} | {r['dof']} | {_f(r['fast'], '.2f')} "
@@ -251,7 +256,8 @@ def report(results: list[dict[str, Any]]) -> str:
             f"| {_f(r['ratio_native'], '.2f')} | {_f(r['per_arm'], '.1f')} "
             f"| {_f(r['speedup_loop'], '.1f')} | {_f(r['simple'], '.1f')} "
             f"| {_f(r['speedup_simple'], '.1f')} | {_f(r['fast2_wall'], '.2f')} "
-            f"| {_f(r['speedup_threads'], '.2f')} | {_f(r['peak_mb'], '.1f')} |")
+            f"| {_f(r['speedup_threads'], '.2f')} | {_f(r['setup_ms'], '.1f')} "
+            f"| {_f(r['peak_mb'], '.1f')} |")
     scale = {}
     for r in results:
         if r["label"].startswith("panda x"):
@@ -293,6 +299,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {label:12s} {integ:5s} fast {r['fast']:.2f} µs/arm-step, "
                   f"fast/bare {r['ratio_bare']:.2f}, fast/native {r['ratio_native']:.2f}, "
                   f"×loop {_f(r['speedup_loop'])}", flush=True)
+    import os
+
+    print(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print()
     print(report(results))
     if args.json:

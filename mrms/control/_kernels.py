@@ -172,7 +172,7 @@ class _PerJointFeatures:
     fused matmul of :class:`_Features` would cost ``O(m² N)``.
     """
 
-    def __init__(self, net: RBFNetwork, n: int) -> None:
+    def __init__(self, net: RBFNetwork, n: int, out: FloatArray | None = None) -> None:
         m = net.output_dim
         inv_w = 1.0 / net.widths
         center = np.array(net.input_center)
@@ -181,7 +181,7 @@ class _PerJointFeatures:
         self.zc_b = (net.centers[:, :, 1] - center[m:, None]) * inv_w[m:, None]
         n_joint = net.centers.shape[1]
         self.z = np.zeros((n, 2 * m))
-        self.phi = np.zeros((n, m, n_joint))
+        self.phi = out if out is not None else np.zeros((n, m, n_joint))
         self._tmp = np.zeros((n, m, n_joint))
         self._za, self._zb = self.z[:, :m, None], self.z[:, m:, None]
         self._center_zero = not np.any(center)
@@ -270,16 +270,21 @@ class NeuroKernel:
         # weight sets adjacent in memory (as in the simulator's state vector)
         th_all = _joined(theta_f, theta_l)
         d_all = _joined(d_adaptive["theta_f"], d_adaptive["theta_l"])
-        self.stacked = (not self.direct and n_joint == net_l.n_features
-                        and th_all is not None and d_all is not None)
+        self.stacked = (n_joint == net_l.n_features and th_all is not None
+                        and d_all is not None)
         if self.direct:
-            self.pj: _PerJointFeatures | None = _PerJointFeatures(net_f, n)
+            # followers by direct differences into rows 0..n-1 of the stacked features,
+            # the leader's nodes (its own small matmul) repeated for every joint in row n
+            phi_rows = np.zeros((n + 1, m, n_joint)) if self.stacked else None
+            self.pj: _PerJointFeatures | None = _PerJointFeatures(
+                net_f, n, out=None if phi_rows is None else phi_rows[:n])
             self.feats = _Features([(net_l, 1)])
             self._xf_block = None
             self._xl_block = self.feats.x_blocks[0][0]
             self._cl = self.feats.centers[0]
             phi_f = self.pj.phi
             self._phi_l = self.feats.f_blocks[0][0]
+            self._phi_rows = phi_rows
         else:
             self.pj = None
             self.feats = _Features([(net_f, n), (net_l, 1)], shared=self.stacked)
@@ -299,7 +304,8 @@ class NeuroKernel:
             self._theta_all = th_all.reshape(shape)
             self._d_all = d_all.reshape(shape)
             F = self.feats.F
-            self._phi_all = F.reshape(shape) if self.per_joint else F
+            self._phi_all = (self._phi_rows if self.direct
+                             else F.reshape(shape) if self.per_joint else F)
         self._phi_f = phi_f
         self._cf_zero = not np.any(np.array(net_f.input_center))
         self._cl_halves = (self._cl[:m], self._cl[m:])
@@ -377,10 +383,23 @@ class NeuroKernel:
         if (self.mode != "error" or self._wrap or not self.short or self.e is None
                 or not self.stacked or self._leader_x is None or not self._cf_zero):
             return None
+        if self.direct:
+            pj, phi_row, phi_l_src = self.pj, self._phi_rows[self.n], self._phi_l
+            leader_feats, e_ = self.feats.finish, self.e
+
+            def features() -> None:
+                leader_feats()
+                pj(e_)
+                np.copyto(phi_row, phi_l_src)                       # row n: the leader's
+        else:
+            fused, xf, e_ = self.feats.finish, self._xf_block, self.e
+
+            def features() -> None:
+                np.copyto(xf, e_)
+                fused()
         n = self.n
-        e, xl, cl, xl_block, xf_block = self.e, self._leader_x, self._cl, self._xl_block, \
-            self._xf_block
-        finish, phi = self.feats.finish, self._phi_all
+        e, xl, cl, xl_block = self.e, self._leader_x, self._cl, self._xl_block
+        phi = self._phi_all
         h_all, h, al, acc, grad, tau3 = (self._h_all, self._h, self._al, self._acc, self._grad,
                                          self._tau3)
         theta, d_theta = self._theta_all, self._d_all
@@ -394,14 +413,12 @@ class NeuroKernel:
         rf, rl = self._radius
         gf, gl = self._gate
         both = self._both
-        matmul, multiply, subtract, copyto, vdot = (np.matmul, np.multiply, np.subtract,
-                                                    np.copyto, np.vdot)
+        matmul, multiply, subtract, vdot = np.matmul, np.multiply, np.subtract, np.vdot
         project = _ad.projected_update
 
         def call(t: float) -> None:
             subtract(xl, cl, out=xl_block)                          # (23)
-            copyto(xf_block, e)
-            finish()
+            features()
             if per_joint:                                           # (25), (32)
                 _einsum("bkj,bkj->bk", theta, phi, out=h_all)
             else:

@@ -24,6 +24,7 @@ stage by stage, kept as the reference.
 from __future__ import annotations
 
 import logging
+import os
 import sys
 import time as _time
 from collections.abc import Mapping
@@ -68,8 +69,10 @@ class Simulator:
         mode: ``"fast"`` (default) or ``"simple"`` (the reference
             transcription; same trajectories to rounding).
         threads: OpenMP threads of the batched Pinocchio calls in fast mode
-            (default 1; 2 pays only for large teams on an idle machine, see
-            ``benchmarks/RESULTS.md``).
+            (default: the environment variable ``MRMS_THREADS``, else 1). Two
+            threads gave 1.1-1.4x on an idle 2-core machine and were 3-8x
+            *slower* while other jobs kept the second core busy
+            (``benchmarks/RESULTS.md``); results are identical either way.
     """
 
     def __init__(
@@ -84,10 +87,16 @@ class Simulator:
         metadata: Mapping[str, Any] | None = None,
         observer: Any = None,
         mode: str = "fast",
-        threads: int = 1,
+        threads: int | None = None,
     ) -> None:
         if mode not in MODES:
             raise ConfigError(f"Simulator mode must be one of {list(MODES)}, got {mode!r}")
+        if threads is None:
+            raw = os.environ.get("MRMS_THREADS", "1")
+            try:
+                threads = int(raw)
+            except ValueError:
+                raise ConfigError(f"MRMS_THREADS must be an integer >= 1, got {raw!r}") from None
         if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
             raise ConfigError(f"Simulator threads must be an integer >= 1, got {threads!r}")
         self.mode = mode

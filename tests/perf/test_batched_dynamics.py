@@ -176,9 +176,9 @@ def _random_weights(ctl, rng, scale: float):  # type: ignore[no-untyped-def]
     {},
     {"rbf_f": RBFSpec(layout="per-joint", n_nodes=7, input_scale=0.5)},
     {"nn_input": "state", "mode": "distributed", "sweeps": 4},
-    {"nn_input": "both", "kp": [1.0, 2, 3, 4, 5, 6]},
+    {"nn_input": "both", "kp": 3.0},
 ], ids=["line", "per-joint", "state-distributed", "both"])
-@pytest.mark.parametrize("arm_name", ["ur5", "kinova"])
+@pytest.mark.parametrize("arm_name", ["ur5", "kinova", "chain-16"])
 def test_neuro_kernel_equals_compute(arm_name: str, config: dict, near_ball: bool) -> None:
     arm = load_arm(arm_name)
     team = Team.build(arm, Topology.preset("paper9"))

@@ -27,10 +27,20 @@ from mrms.errors import ConfigError, SimulationDiverged
 from mrms.scenarios import Experiment
 from mrms.scenarios.build import build_simulator
 from mrms.scenarios.builtin import get_scenario
+from mrms.scenarios.high_dof import (
+    HIGH_DOF_CONTROLLER,
+    HIGH_DOF_INITIAL,
+    HIGH_DOF_SIM,
+    HIGH_DOF_TRAJECTORY,
+    high_dof_uncertainty,
+)
 
-#: Trajectories q, q̇ [rad, rad/s] and synchronization errors of the two modes (absolute).
-#: Measured: 4e-16 (paper arm) to 4e-15 (panda9) after 0.2 s; rounding differences do
-#: not grow in these stable loops.
+#: Trajectories q, q̇ [rad, rad/s] and synchronization errors of the two modes, absolute
+#: up to magnitudes of 1 and relative to the array's largest magnitude above (chain-16's
+#: light tip joint reaches 3.3 rad/s). Measured: 4e-16 (paper arm) to 4e-15 (panda9)
+#: after 0.2 s, 2e-12 rad/s at 3.3 rad/s on chain-16 with Euler (its stiff tip joint,
+#: M⁻¹ ~ 1e4, turns torque rounding into acceleration differences of that size; they
+#: decay again, they do not grow).
 TRAJ_ATOL = 1e-12
 #: Torques [N·m], leader accelerations [rad/s²] and weight norms, relative to the
 #: largest value of the array: the kernels sum in another order, and the adaptive
@@ -64,8 +74,10 @@ def _run(exp: Experiment, mode: str, threads: int = 1):  # type: ignore[no-untyp
 def _assert_same(fast, simple) -> None:  # type: ignore[no-untyped-def]
     np.testing.assert_array_equal(fast.t, simple.t)
     for key in ARRAYS_ATOL:
-        np.testing.assert_allclose(getattr(fast, key), getattr(simple, key), rtol=0,
-                                   atol=TRAJ_ATOL, err_msg=key)
+        b = getattr(simple, key)
+        scale = max(float(np.abs(b).max(initial=0.0)), 1.0)
+        np.testing.assert_allclose(getattr(fast, key), b, rtol=0, atol=TRAJ_ATOL * scale,
+                                   err_msg=key)
     for key in ARRAYS_RTOL:
         a, b = getattr(fast, key), getattr(simple, key)
         finite = np.isfinite(b)
@@ -89,6 +101,19 @@ def test_builtin_scenarios(name: str, integrator: str) -> None:
     # plants with friction; mixed6: UR3/UR10/UR5 followers of a UR5 leader;
     # kinova5: three continuous joints (configurations on the unit circle)
     _check(_experiment(name, integrator=integrator))
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_many_joints_chain(integrator: str) -> None:
+    # 16 joints: per-joint follower features by direct differences (more than
+    # FUSED_PER_JOINT_MAX_DOF joints), the leader estimator's nodes repeated per joint
+    exp = Experiment(
+        name="chain16x4", arms=("chain-16",), topology={"preset": "paper5"},
+        controller=dict(HIGH_DOF_CONTROLLER), trajectory=dict(HIGH_DOF_TRAJECTORY),
+        uncertainty=high_dof_uncertainty(0.2),
+        sim={**HIGH_DOF_SIM, "duration": 0.2, "integrator": integrator, "record_every": 1},
+        initial=dict(HIGH_DOF_INITIAL))
+    _check(exp)
 
 
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])
@@ -199,3 +224,25 @@ def test_unknown_mode_and_threads_are_refused() -> None:
         Simulator(sim.team, sim.controller, sim.trajectory, mode="quick")
     with pytest.raises(ConfigError, match="threads must be an integer >= 1"):
         Simulator(sim.team, sim.controller, sim.trajectory, threads=0)
+
+
+def test_threads_from_the_environment(monkeypatch) -> None:
+    sim = build_simulator(_experiment("paper-case1"), progress=False)
+    from mrms.sim import Simulator
+
+    monkeypatch.setenv("MRMS_THREADS", "2")
+    assert Simulator(sim.team, sim.controller, sim.trajectory).threads == 2
+    monkeypatch.setenv("MRMS_THREADS", "two")
+    with pytest.raises(ConfigError, match="MRMS_THREADS must be an integer >= 1, got 'two'"):
+        Simulator(sim.team, sim.controller, sim.trajectory)
+    monkeypatch.delenv("MRMS_THREADS")
+    assert Simulator(sim.team, sim.controller, sim.trajectory).threads == 1
+
+
+@pytest.mark.parametrize("name", ["panda9", "mixed6"])
+def test_two_threads_are_bitwise_one_thread(name: str) -> None:
+    # each element is computed by exactly one thread with the same code
+    exp = _experiment(name, integrator="euler")
+    one, two = _run(exp, "fast", 1), _run(exp, "fast", 2)
+    for key in ("q", "dq", "tau"):
+        np.testing.assert_array_equal(getattr(one, key), getattr(two, key))
