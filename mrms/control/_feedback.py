@@ -151,7 +151,14 @@ class NominalDynamics:
 
     def __init__(self, team: Team) -> None:
         self.models = [arm.model for arm in team.followers]
-        self.datas = [arm.model.createData() for arm in team.followers]
+        self._datas: list[Any] | None = None
+
+    @property
+    def datas(self) -> list[Any]:
+        """One Pinocchio ``Data`` per follower (made on first use)."""
+        if self._datas is None:
+            self._datas = [model.createData() for model in self.models]
+        return self._datas
 
     def bind(self, q: FloatArray, v: FloatArray, a: FloatArray, out: FloatArray,
              threads: int = 1) -> Any:

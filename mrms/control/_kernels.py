@@ -95,9 +95,11 @@ class _Features:
         slots = G * d if shared else d            # input columns of x (and of x²)
         n_const = G if shared else 1
         W = np.zeros((2 * slots + n_const, width))
-        self.Z = np.zeros((n_rows, 2 * slots + n_const))
+        # Z is held transposed (inputs x rows), so that x and x² are contiguous blocks
+        self.Zt = np.zeros((2 * slots + n_const, n_rows))
+        self.Z = self.Zt.T
         self.F = np.zeros((n_rows, width))
-        self.x, self.x2 = self.Z[:, :slots], self.Z[:, slots:2 * slots]
+        self.x, self.x2 = self.Zt[:slots], self.Zt[slots:2 * slots]
         self.x_blocks: list[FloatArray] = []
         self.centers: list[FloatArray] = []
         self.f_blocks: list[FloatArray] = []
@@ -105,10 +107,10 @@ class _Features:
         for g, (net, rows) in enumerate(groups):
             off = g * d if shared else 0
             const = 2 * slots + (g if shared else 0)
-            self.Z[r:r + rows, const] = 1.0
+            self.Zt[const, r:r + rows] = 1.0
             cols = slice(0, width) if shared else slice(c, c + net.n_features)
             _fill(W, net, off, slots + off, const, cols)
-            self.x_blocks.append(self.Z[r:r + rows, off:off + net.input_dim])
+            self.x_blocks.append(self.Zt[off:off + net.input_dim, r:r + rows].T)
             self.centers.append(np.array(net.input_center))
             self.f_blocks.append(self.F[r:r + rows, cols])
             r += rows

@@ -149,16 +149,34 @@ class Plant:
         return [u.to_dict() for u in self.uncertainties]
 
 
+def _fingerprint(model: Any) -> tuple[Any, ...]:
+    """Cheap key of a model's dynamics: equal models have equal keys."""
+    inertias = np.array([[i.mass, *np.asarray(i.lever), *np.asarray(i.inertia).ravel()]
+                         for i in model.inertias])
+    return (model.nq, model.nv, model.njoints, inertias.tobytes(),
+            np.asarray(model.armature).tobytes())
+
+
 def _groups(models: Sequence[Any]) -> list[list[int]]:
-    """Row indices grouped by equal Pinocchio model (first appearance order)."""
+    """Row indices grouped by equal Pinocchio model (first appearance order).
+
+    Models are compared with ``==`` only when their inertias match (a perturbed
+    team has one key per plant, so this stays linear in the team size).
+    """
     reps: list[Any] = []
     groups: list[list[int]] = []
+    by_key: dict[tuple[Any, ...], list[int]] = {}
+    keys: dict[int, tuple[Any, ...]] = {}
     for i, model in enumerate(models):
-        for g, rep in enumerate(reps):
-            if model is rep or model == rep:
+        key = keys.get(id(model))
+        if key is None:
+            key = keys[id(model)] = _fingerprint(model)
+        for g in by_key.get(key, []):
+            if model is reps[g] or model == reps[g]:
                 groups[g].append(i)
                 break
         else:
+            by_key.setdefault(key, []).append(len(reps))
             reps.append(model)
             groups.append([i])
     return groups

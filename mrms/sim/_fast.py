@@ -135,13 +135,12 @@ class FastLoop:
         # (11) with the leader folded in: [E_p, E_v] = [−b, H] @ [[q_l, q̇_l]; [Q, Q̇]]
         self._Hb = np.hstack([-self.b, self.H])
         self._tables: list[tuple[FloatArray, ...]] = []
-        self.plants = PlantBatch(team.plants, threads)
-        self.leader_plant = PlantBatch([team.leader_plant], 1)
-        self.leader_rnea = RowDynamics([team.leader.model], "rnea", 1)
         # With a law that returns commanded accelerations (its torque is one nominal
         # RNEA) the leader's RNEA and ABA join the followers' batched calls.
         self.merged = not self.kinematic
-        if self.merged:
+        if not self.merged:
+            self._separate()
+        else:
             self.rnea_all = RowDynamics([team.leader.model, *(a.model for a in team.followers)],
                                         "rnea", threads)
             self.plants_all = PlantBatch([team.leader_plant, *team.plants], threads)
@@ -172,11 +171,29 @@ class FastLoop:
             self.stages = self._make_stages(n_stages, size)
         except _NotMerged:
             self.merged = False
+            self._separate()
             self.stages = self._make_stages(n_stages, size)
 
+    def _separate(self) -> None:
+        """Batched calls for the followers and the leader's own calls (laws without an
+        acceleration kernel, kinematic leader)."""
+        team, threads = self.team, self.threads
+        self.plants = PlantBatch(team.plants, threads)
+        self.leader_plant = PlantBatch([team.leader_plant], 1)
+        self.leader_rnea = RowDynamics([team.leader.model], "rnea", 1)
+
     def _make_stages(self, count: int, size: int) -> list[_Stage]:
-        return [_Stage(self, np.zeros(self.arm_size + size), np.zeros(self.karm_size + size))
-                for _ in range(count)]
+        ly, lk = self.arm_size + size, self.karm_size + size
+        self._stack = None
+        if count == 4 and ly == lk:
+            # RK4 without continuous joints: the base state and the four derivatives
+            # are the rows of one array, so that every stage state and the final
+            # combination is one small product (coefficients @ rows)
+            stack = np.zeros((5, ly))
+            self._stack = stack
+            ys = [stack[0]] + [np.zeros(ly) for _ in range(3)]
+            return [_Stage(self, ys[i], stack[i + 1]) for i in range(4)]
+        return [_Stage(self, np.zeros(ly), np.zeros(lk)) for _ in range(count)]
 
     # ---------------------------------------------------- desired trajectory
     def _table(self, k0: int, count: int) -> None:
@@ -333,6 +350,32 @@ class FastLoop:
         np.multiply(s.V, dt, out=t1)
         self.arm.integrate(s.Q, t1, out=s.Q)
 
+    def _rk4_stacked(self, dt: float) -> Callable[[float, int], None]:
+        """RK4 on the stacked rows ``[y, k1, k2, k3, k4]`` (see :meth:`_make_stages`)."""
+        s1, s2, s3, s4 = self.stages
+        stack, out = self._stack, self._acc
+        h, w = 0.5 * dt, dt / 6.0
+        c2 = np.array([1.0, h])
+        c3 = np.array([1.0, 0.0, h])
+        c4 = np.array([1.0, 0.0, 0.0, dt])
+        c5 = np.array([1.0, w, 2.0 * w, 2.0 * w, w])     # y + dt/6 (k1 + 2 k2 + 2 k3 + k4)
+        r2, r3, r4 = stack[:2], stack[:3], stack[:4]
+        y2, y3, y4, y = s2.y, s3.y, s4.y, s1.y
+        e2, e3, e4 = s2.evaluate, s3.evaluate, s4.evaluate
+        matmul, copyto = np.matmul, np.copyto
+
+        def step(t: float, row: int) -> None:
+            matmul(c2, r2, out=y2)
+            e2(t + h, row, 1)
+            matmul(c3, r3, out=y3)
+            e3(t + h, row, 1)
+            matmul(c4, r4, out=y4)
+            e4(t + dt, row, 2)
+            matmul(c5, stack, out=out)
+            copyto(y, out)
+
+        return step
+
     def _rk4(self, t: float, dt: float, row: int) -> None:
         s1, s2, s3, s4 = self.stages
         h = 0.5 * dt
@@ -384,7 +427,9 @@ class FastLoop:
         bound2 = bound * bound
         evaluate = s1.evaluate
         estimate = s1.leader_estimate
-        if self.rk4:
+        if self.rk4 and self._stack is not None:
+            step = self._rk4_stacked(dt)
+        elif self.rk4:
             rk4 = self._rk4
 
             def step(t: float, row: int) -> None:
