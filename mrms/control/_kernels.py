@@ -365,6 +365,8 @@ class NeuroKernel:
                       if self._radius[0] == self._radius[1] else None)
         self._wrap = ctl._wrap
         self._call = self._closure() or self._general
+        #: the fastest callable with the effect of ``self(t)``
+        self.function = self._call
         if self._both is not None:
             self.project = self._project
 
@@ -377,28 +379,29 @@ class NeuroKernel:
     def __call__(self, t: float) -> None:
         self._call(t)
 
-    def _closure(self) -> Any:
+    def _closure(self, clip_on_entry: bool = False) -> Any:
         """The common case (error inputs, one gain set, centralized, no continuous
         joints, the leader estimator stacked as row n) as a closure over its arrays:
         the same operations as :meth:`_general`, merged over the n + 1 rows, without
-        attribute look-ups and branches."""
+        attribute look-ups and branches.
+
+        ``clip_on_entry``: first do :meth:`NeuroSyncController.project` (the clip of
+        the weights back onto their balls that follows every discrete step), sharing
+        the one norm this evaluation needs anyway.
+        """
         if (self.mode != "error" or self._wrap or not self.short or self.e is None
                 or not self.stacked or self._leader_x is None or not self._cf_zero):
             return None
-        if self.direct:
+        both = self._both
+        if clip_on_entry and both is None:
+            return None
+        direct = self.direct
+        if direct:
             pj, phi_row, phi_l_src = self.pj, self._phi_rows[self.n], self._phi_l
-            leader_feats, e_ = self.feats.finish, self.e
-
-            def features() -> None:
-                leader_feats()
-                pj(e_)
-                np.copyto(phi_row, phi_l_src)                       # row n: the leader's
+            leader_feats = self.feats.finish
         else:
-            fused, xf, e_ = self.feats.finish, self._xf_block, self.e
-
-            def features() -> None:
-                np.copyto(xf, e_)
-                fused()
+            W, F = self.feats.W, self.feats.F
+            x, x2, Z, xf = self.feats.x, self.feats.x2, self.feats.Z, self._xf_block
         n = self.n
         e, xl, cl, xl_block = self.e, self._leader_x, self._cl, self._xl_block
         phi = self._phi_all
@@ -410,17 +413,32 @@ class NeuroKernel:
         stack, he, kmat, pmat = self._stack, self._he, self._kmat, self._pmat
         he_f, he_g = he[:n], he[n:]
         grad3 = grad[:, :, None]
-        rnea = self._rnea
+        rnea = self._rnea if self._rnea is not _nothing else None
         per_joint = self.per_joint
         rf, rl = self._radius
         gf, gl = self._gate
-        both = self._both
-        matmul, multiply, subtract, vdot = np.matmul, np.multiply, np.subtract, np.vdot
+        clip_gate = rf * rf * (1.0 - 1e-9)
+        clip = self.ctl.project
+        weights = {"theta_f": theta_f, "theta_l": theta_l}
+        matmul, multiply, subtract, vdot, copyto, exp = (np.matmul, np.multiply, np.subtract,
+                                                         np.vdot, np.copyto, np.exp)
         project = _ad.projected_update
 
         def call(t: float) -> None:
+            norm2 = vdot(both, both) if both is not None else 0.0
+            if clip_on_entry and norm2 > clip_gate:                 # after the last step
+                clip(weights)
+                norm2 = vdot(both, both)
             subtract(xl, cl, out=xl_block)                          # (23)
-            features()
+            if direct:
+                leader_feats()
+                pj(e)
+                copyto(phi_row, phi_l_src)                          # row n: the leader's
+            else:
+                copyto(xf, e)
+                multiply(x, x, out=x2)
+                matmul(Z, W, out=F)
+                exp(F, out=F)
             if per_joint:                                           # (25), (32)
                 _einsum("bkj,bkj->bk", theta, phi, out=h_all)
             else:
@@ -430,12 +448,13 @@ class NeuroKernel:
             matmul(he_g, pmat, out=grad)
             subtract(al, tau3, out=acc)
             subtract(acc, h, out=acc)                               # (29)
-            rnea()
+            if rnea is not None:
+                rnea()
             if per_joint:
                 multiply(grad3, phi, out=d_theta)
             else:
                 _einsum("bi,bj->bij", grad, phi, out=d_theta)
-            if both is not None and vdot(both, both) < gf:          # (43), (45)
+            if both is not None and norm2 < gf:                     # (43), (45)
                 return
             if vdot(theta_f, theta_f) >= gf:
                 project(theta_f, dtf, rf, out=dtf)
@@ -443,6 +462,15 @@ class NeuroKernel:
                 project(theta_l, dtl, rl, out=dtl)
 
         return call
+
+    def enable_clip_on_entry(self) -> bool:
+        """Make every call start with the clip of :meth:`NeuroSyncController.project`
+        (for the kernel of the state the integrator steps); False if not possible."""
+        fn = self._closure(clip_on_entry=True)
+        if fn is None:
+            return False
+        self._call = self.function = fn
+        return True
 
     def _inputs(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Follower network input ``(n, d_f)`` and the leader's ``(s_l, v_l)``."""

@@ -55,7 +55,7 @@ class _NotMerged(Exception):
 class _Stage:
     """One state buffer ``y`` with its derivative ``k`` and everything bound to them."""
 
-    def __init__(self, loop: FastLoop, y: FloatArray, k: FloatArray) -> None:
+    def __init__(self, loop: FastLoop, y: FloatArray, k: FloatArray, base: bool = False) -> None:
         n, m, nq = loop.n, loop.m, loop.nq
         self.y, self.k = y, k
         self.Y = y[:loop.arm_size].reshape(n + 1, nq + m)
@@ -96,9 +96,15 @@ class _Stage:
                 ctl.compute(st, ad, tau, dad)
 
             kern = compute
-        self.control: Callable[[float], None] = kern
+        #: True when the kernel itself projects the weights at the start of each call
+        #: (the base stage only: that is the state the integrator just stepped)
+        enable = getattr(kern, "enable_clip_on_entry", None)
+        self.clips = bool(base and enable is not None and enable())
+        self.kernel = kern
+        self.control: Callable[[float], None] = getattr(kern, "function", kern)
         #: the law's estimate of the leader acceleration at the last call, if the kernel keeps it
         self.leader_estimate: FloatArray | None = getattr(kern, "leader_estimate", None)
+        self.project = getattr(kern, "project", None)
         self.evaluate = loop.evaluator(self)
 
 
@@ -192,8 +198,8 @@ class FastLoop:
             stack = np.zeros((5, ly))
             self._stack = stack
             ys = [stack[0]] + [np.zeros(ly) for _ in range(3)]
-            return [_Stage(self, ys[i], stack[i + 1]) for i in range(4)]
-        return [_Stage(self, np.zeros(ly), np.zeros(lk)) for _ in range(count)]
+            return [_Stage(self, ys[i], stack[i + 1], base=i == 0) for i in range(4)]
+        return [_Stage(self, np.zeros(ly), np.zeros(lk), base=i == 0) for i in range(count)]
 
     # ---------------------------------------------------- desired trajectory
     def _table(self, k0: int, count: int) -> None:
@@ -414,9 +420,13 @@ class FastLoop:
         for key, arr in ad.items():
             s1.adaptive[key][...] = arr
         ctl, arm, observer = self.controller, self.arm, sim.observer
-        # the base stage's kernel may offer the projection of its own weights
-        kproject = getattr(s1.control, "project", None)
-        if kproject is not None:
+        # the base stage's kernel projects at the start of its next call, or offers the
+        # projection of its own weights; else the law's project()
+        kproject = s1.project
+        if s1.clips:
+            def project(ad: dict[str, FloatArray]) -> None:
+                pass
+        elif kproject is not None:
             def project(ad: dict[str, FloatArray]) -> None:
                 kproject()
         else:
