@@ -186,18 +186,26 @@ class _PerJointFeatures:
         self.phi = out if out is not None else np.zeros((n, m, n_joint))
         self._tmp = np.zeros((n, m, n_joint))
         self._za, self._zb = self.z[:, :m, None], self.z[:, m:, None]
+        # the centres tiled over followers: every product below is between contiguous
+        # arrays (NumPy 2 buffers broadcast ufunc operands in temporaries)
+        self._ca = np.ascontiguousarray(np.broadcast_to(self.zc_a, (n, m, n_joint)))
+        self._cb = np.ascontiguousarray(np.broadcast_to(self.zc_b, (n, m, n_joint)))
+        self._inv_w = np.ascontiguousarray(np.broadcast_to(inv_w, (n, 2 * m)))
+        self._center = np.ascontiguousarray(np.broadcast_to(center, (n, 2 * m)))
         self._center_zero = not np.any(center)
 
     def __call__(self, x: FloatArray) -> None:
         z, phi, tmp = self.z, self.phi, self._tmp
         if self._center_zero:  # x − 0 = x exactly
-            np.multiply(x, self.inv_w, out=z)
+            np.multiply(x, self._inv_w, out=z)
         else:
-            np.subtract(x, self.center, out=z)
-            np.multiply(z, self.inv_w, out=z)
-        np.subtract(self._za, self.zc_a, out=phi)
+            np.subtract(x, self._center, out=z)
+            np.multiply(z, self._inv_w, out=z)
+        np.copyto(phi, self._za)
+        np.subtract(phi, self._ca, out=phi)
         np.square(phi, out=phi)
-        np.subtract(self._zb, self.zc_b, out=tmp)
+        np.copyto(tmp, self._zb)
+        np.subtract(tmp, self._cb, out=tmp)
         np.square(tmp, out=tmp)
         np.add(phi, tmp, out=phi)
         np.negative(phi, out=phi)
@@ -446,12 +454,16 @@ class NeuroKernel:
             matmul(stack, e, out=he)                                # (37)-(39), (42), (44)
             matmul(he_f, kmat, out=tau3)
             matmul(he_g, pmat, out=grad)
-            subtract(al, tau3, out=acc)
+            copyto(acc, al)                                         # τ3 = 1 ⊗ â_l − ...
+            subtract(acc, tau3, out=acc)
             subtract(acc, h, out=acc)                               # (29)
             if rnea is not None:
                 rnea()
             if per_joint:
-                multiply(grad3, phi, out=d_theta)
+                # (broadcast by copyto then a contiguous product: NumPy 2 buffers
+                # broadcast ufunc operands in temporaries)
+                copyto(d_theta, grad3)
+                multiply(d_theta, phi, out=d_theta)
             else:
                 _einsum("bi,bj->bij", grad, phi, out=d_theta)
             if both is not None and norm2 < gf:                     # (43), (45)

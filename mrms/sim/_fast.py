@@ -78,8 +78,9 @@ class _Stage:
                               threads=loop.threads, acceleration=loop.acc_all[1:])
             if kern is None:
                 raise _NotMerged
-            self.rnea_all = loop.rnea_all.bind(self.Q, self.V, loop.acc_all, loop.tau_all)
-            self.plants_all = loop.plants_all.bind(self.Q, self.V, loop.tau_all, self.Ka)
+            # velocities read from a contiguous copy (loop.v), refreshed by the evaluation
+            self.rnea_all = loop.rnea_all.bind(self.Q, loop.v, loop.acc_all, loop.tau_all)
+            self.plants_all = loop.plants_all.bind(self.Q, loop.v, loop.tau_all, self.Ka)
         else:
             kern = ctl.kernel(self.state, self.adaptive, loop.tau, self.d_adaptive,
                               threads=loop.threads)
@@ -136,6 +137,10 @@ class FastLoop:
         self.acc_all = np.zeros((n + 1, m))
         self.tau, self.tau_l = self.tau_all[1:], self.tau_all[0]
         self.a_cmd = self.acc_all[0]
+        # contiguous copies of the stage's velocities and accelerations: NumPy 2 runs
+        # ufuncs on strided 2-D views through temporary buffers, copyto does not
+        self.v = np.zeros((n + 1, m))
+        self.a = np.zeros((n + 1, m))
         self.H = np.ascontiguousarray(team.topology.H, dtype=float)
         self.b = team.topology.leader_gains.astype(float)[:, None]
         # (11) with the leader folded in: [E_p, E_v] = [−b, H] @ [[q_l, q̇_l]; [Q, Q̇]]
@@ -230,22 +235,27 @@ class FastLoop:
         control, Kv, Ka, V = stage.control, stage.Kv, stage.Ka, stage.V
         matmul, subtract, copyto, multiply, add = (np.matmul, np.subtract, np.copyto,
                                                    np.multiply, np.add)
-        dt, tmp = self.sim.sim.dt, self._kv_tmp
+        dt = self.sim.sim.dt
         euler = not self.rk4
+
+        vc, ac = self.v, self.a
 
         def rates() -> None:
             if euler:
                 # semi-implicit Euler: the configuration rate is the *new* velocity
                 # q̇ + dt q̈, so that one pass y + dt k is the whole step (see _euler)
-                multiply(Ka, dt, out=tmp)
-                add(V, tmp, out=Kv)
+                copyto(ac, Ka)
+                multiply(ac, dt, out=ac)
+                add(vc, ac, out=ac)
+                copyto(Kv, ac)
             else:
-                copyto(Kv, V)
+                copyto(Kv, vc)
 
         if self.merged:
             rnea, plants = stage.rnea_all, stage.plants_all
 
             def evaluate(t: float, row: int, which: int) -> None:
+                copyto(vc, V)
                 matmul(y0, gain, out=a_cmd)                        # leader: computed torque
                 subtract(tables[which][3][row], a_cmd, out=a_cmd)
                 matmul(Hb, Y, out=e)                               # (11)
@@ -259,6 +269,7 @@ class FastLoop:
                                                 stage.plants)
 
         def evaluate_separately(t: float, row: int, which: int) -> None:
+            copyto(vc, V)
             matmul(y0, gain, out=a_cmd)
             subtract(tables[which][3][row], a_cmd, out=a_cmd)
             leader_rnea()
@@ -293,6 +304,7 @@ class FastLoop:
             if not self.merged:
                 stage.leader_rnea()
                 stage.leader_plant(t)
+        np.copyto(self.v, stage.V)
         e = self.e
         if self.manifold:
             errors = self.sim.errors
@@ -312,8 +324,11 @@ class FastLoop:
         if self.rk4 or self.manifold:
             np.copyto(stage.Kv, stage.V)
         else:  # see evaluator: the new velocity for semi-implicit Euler
-            np.multiply(stage.Ka, self.sim.sim.dt, out=self._kv_tmp)
-            np.add(stage.V, self._kv_tmp, out=stage.Kv)
+            ac = self.a
+            np.copyto(ac, stage.Ka)
+            np.multiply(ac, self.sim.sim.dt, out=ac)
+            np.add(self.v, ac, out=ac)
+            np.copyto(stage.Kv, ac)
 
     # ----------------------------------------------------------- stepping
     def _axpy(self, base: _Stage, c: float, k: FloatArray, out: _Stage) -> None:
