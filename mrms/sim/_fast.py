@@ -137,10 +137,9 @@ class FastLoop:
         self.acc_all = np.zeros((n + 1, m))
         self.tau, self.tau_l = self.tau_all[1:], self.tau_all[0]
         self.a_cmd = self.acc_all[0]
-        # contiguous copies of the stage's velocities and accelerations: NumPy 2 runs
+        # a contiguous copy of the stage's velocities: NumPy 2 runs
         # ufuncs on strided 2-D views through temporary buffers, copyto does not
         self.v = np.zeros((n + 1, m))
-        self.a = np.zeros((n + 1, m))
         self.H = np.ascontiguousarray(team.topology.H, dtype=float)
         self.b = team.topology.leader_gains.astype(float)[:, None]
         # (11) with the leader folded in: [E_p, E_v] = [−b, H] @ [[q_l, q̇_l]; [Q, Q̇]]
@@ -195,7 +194,8 @@ class FastLoop:
 
     def _make_stages(self, count: int, size: int) -> list[_Stage]:
         ly, lk = self.arm_size + size, self.karm_size + size
-        self._stack = None
+        self._stack: FloatArray | None = None
+        self._shift_q: FloatArray | None = None
         if count == 4 and ly == lk:
             # RK4 without continuous joints: the base state and the four derivatives
             # are the rows of one array, so that every stage state and the final
@@ -204,6 +204,14 @@ class FastLoop:
             self._stack = stack
             ys = [stack[0]] + [np.zeros(ly) for _ in range(3)]
             return [_Stage(self, ys[i], stack[i + 1], base=i == 0) for i in range(4)]
+        if count == 1 and ly == lk:
+            # semi-implicit Euler without continuous joints: q ⊕ dt (q̇ + dt q̈) =
+            # q + dt q̇ + dt² q̈, so the step is [1, dt, dt²] @ [y, k, s] with s holding
+            # q̈ in the configuration slots (zero elsewhere)
+            stack = np.zeros((3, ly))
+            self._stack = stack
+            self._shift_q = stack[2][:self.karm_size].reshape(self.n + 1, 2 * self.m)[:, :self.m]
+            return [_Stage(self, stack[0], stack[1], base=True)]
         return [_Stage(self, np.zeros(ly), np.zeros(lk), base=i == 0) for i in range(count)]
 
     # ---------------------------------------------------- desired trajectory
@@ -233,23 +241,14 @@ class FastLoop:
         tables, Y, e, Hb = self._tables, stage.Y, self.e, self._Hb
         y0, gain, a_cmd = stage.Y[0], self._leader_gain, self.a_cmd
         control, Kv, Ka, V = stage.control, stage.Kv, stage.Ka, stage.V
-        matmul, subtract, copyto, multiply, add = (np.matmul, np.subtract, np.copyto,
-                                                   np.multiply, np.add)
-        dt = self.sim.sim.dt
-        euler = not self.rk4
-
-        vc, ac = self.v, self.a
+        matmul, subtract, copyto = np.matmul, np.subtract, np.copyto
+        vc = self.v
+        shift = None if self.rk4 else self._shift_q
 
         def rates() -> None:
-            if euler:
-                # semi-implicit Euler: the configuration rate is the *new* velocity
-                # q̇ + dt q̈, so that one pass y + dt k is the whole step (see _euler)
-                copyto(ac, Ka)
-                multiply(ac, dt, out=ac)
-                add(vc, ac, out=ac)
-                copyto(Kv, ac)
-            else:
-                copyto(Kv, vc)
+            copyto(Kv, vc)
+            if shift is not None:                                  # Euler: q̈ for the dt² term
+                copyto(shift, Ka)
 
         if self.merged:
             rnea, plants = stage.rnea_all, stage.plants_all
@@ -321,14 +320,9 @@ class FastLoop:
             stage.plants_all(t)
         else:
             stage.plants(t)
-        if self.rk4 or self.manifold:
-            np.copyto(stage.Kv, stage.V)
-        else:  # see evaluator: the new velocity for semi-implicit Euler
-            ac = self.a
-            np.copyto(ac, stage.Ka)
-            np.multiply(ac, self.sim.sim.dt, out=ac)
-            np.add(self.v, ac, out=ac)
-            np.copyto(stage.Kv, ac)
+        np.copyto(stage.Kv, stage.V)
+        if not self.rk4 and self._stack is not None:  # see _make_stages
+            np.copyto(self._shift_q, stage.Ka)
 
     # ----------------------------------------------------------- stepping
     def _axpy(self, base: _Stage, c: float, k: FloatArray, out: _Stage) -> None:
@@ -349,19 +343,12 @@ class FastLoop:
         np.add(base.y[A:], tmp[K:], out=out.y[A:])
 
     def _euler(self, s: _Stage, dt: float) -> None:
-        """Semi-implicit Euler: q̇ += dt q̈, θ += dt θ̇, then q ⊕= dt q̇ (the new q̇).
+        """Semi-implicit Euler on the manifold: q̇ += dt q̈, θ += dt θ̇, then q ⊕= dt q̇.
 
-        Without continuous joints the evaluation already stored the new velocity
-        ``q̇ + dt q̈`` as the configuration rate, so ``y + dt k`` is the whole step,
-        in the same operations as the simple mode.
+        (Without continuous joints the step is one product, see :meth:`_make_stages`.)
         """
-        tmp = self._tmp
-        if not self.manifold:
-            np.multiply(s.k, dt, out=tmp)
-            np.add(s.y, tmp, out=s.y)
-            return
         A, K = self.arm_size, self.karm_size
-        t1 = self._kv_tmp
+        tmp, t1 = self._tmp, self._kv_tmp
         np.multiply(s.Ka, dt, out=t1)
         np.add(s.V, t1, out=s.V)
         if A < s.y.size:
@@ -459,13 +446,14 @@ class FastLoop:
 
             def step(t: float, row: int) -> None:
                 rk4(t, dt, row)
-        elif not self.manifold:
-            tmp, y, kk = self._tmp, s1.y, s1.k
-            multiply, add = np.multiply, np.add
+        elif self._stack is not None:
+            tmp, y, stack = self._tmp, s1.y, self._stack
+            coef = np.array([1.0, dt, dt * dt])
+            matmul, copyto = np.matmul, np.copyto
 
             def step(t: float, row: int) -> None:
-                multiply(kk, dt, out=tmp)                          # see _euler
-                add(y, tmp, out=y)
+                matmul(coef, stack, out=tmp)                       # see _make_stages
+                copyto(y, tmp)
         else:
             euler = self._euler
 
