@@ -121,7 +121,7 @@ class _Features:
         """Features from the centred inputs written into :attr:`x_blocks`."""
         np.multiply(self.x, self.x, out=self.x2)
         F = self.F
-        np.matmul(self.Z, self.W, out=F)
+        np.dot(self.Z, self.W, out=F)
         # no clamp at 0 as in RBFNetwork.features: −‖z − c‖² rounds to at most ~1e-15 > 0,
         # so a feature exceeds 1 by at most that
         np.exp(F, out=F)
@@ -428,8 +428,9 @@ class NeuroKernel:
         clip_gate = rf * rf * (1.0 - 1e-9)
         clip = self.ctl.project
         weights = {"theta_f": theta_f, "theta_l": theta_l}
-        matmul, multiply, subtract, vdot, copyto, exp = (np.matmul, np.multiply, np.subtract,
-                                                         np.vdot, np.copyto, np.exp)
+        # np.dot: the same BLAS products as np.matmul with less per-call overhead
+        dot, multiply, subtract, vdot, copyto, exp = (np.dot, np.multiply, np.subtract,
+                                                      np.vdot, np.copyto, np.exp)
         project = _ad.projected_update
 
         def call(t: float) -> None:
@@ -445,15 +446,15 @@ class NeuroKernel:
             else:
                 copyto(xf, e)
                 multiply(x, x, out=x2)
-                matmul(Z, W, out=F)
+                dot(Z, W, out=F)
                 exp(F, out=F)
             if per_joint:                                           # (25), (32)
                 _einsum("bkj,bkj->bk", theta, phi, out=h_all)
             else:
                 _einsum("bij,bj->bi", theta, phi, out=h_all)
-            matmul(stack, e, out=he)                                # (37)-(39), (42), (44)
-            matmul(he_f, kmat, out=tau3)
-            matmul(he_g, pmat, out=grad)
+            dot(stack, e, out=he)                                # (37)-(39), (42), (44)
+            dot(he_f, kmat, out=tau3)
+            dot(he_g, pmat, out=grad)
             copyto(acc, al)                                         # τ3 = 1 ⊗ â_l − ...
             subtract(acc, tau3, out=acc)
             subtract(acc, h, out=acc)                               # (29)
@@ -603,7 +604,7 @@ class PDKernel:
         np.negative(gx[:, :m], out=rhs)                             # 0 − Kp E_p
         rhs -= gx[:, m:]
         if self._h_inv is not None:
-            np.matmul(self._h_inv, rhs, out=self._tau3)
+            np.dot(self._h_inv, rhs, out=self._tau3)
         else:
             self._solve(rhs, self._tau3)
         self._rnea()

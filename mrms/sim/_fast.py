@@ -241,7 +241,8 @@ class FastLoop:
         tables, Y, e, Hb = self._tables, stage.Y, self.e, self._Hb
         y0, gain, a_cmd = stage.Y[0], self._leader_gain, self.a_cmd
         control, Kv, Ka, V = stage.control, stage.Kv, stage.Ka, stage.V
-        matmul, subtract, copyto = np.matmul, np.subtract, np.copyto
+        # np.dot: the same BLAS products as np.matmul with less per-call overhead
+        dot, subtract, copyto = np.dot, np.subtract, np.copyto
         vc = self.v
         shift = None if self.rk4 else self._shift_q
 
@@ -255,9 +256,9 @@ class FastLoop:
 
             def evaluate(t: float, row: int, which: int) -> None:
                 copyto(vc, V)
-                matmul(y0, gain, out=a_cmd)                        # leader: computed torque
+                dot(y0, gain, out=a_cmd)                           # leader: computed torque
                 subtract(tables[which][3][row], a_cmd, out=a_cmd)
-                matmul(Hb, Y, out=e)                               # (11)
+                dot(Hb, Y, out=e)                                  # (11)
                 control(t)                                         # commanded accelerations
                 rnea()                                             # τ = RNEA0, every arm
                 plants(t)                                          # q̈ = true ABA, every arm
@@ -269,11 +270,11 @@ class FastLoop:
 
         def evaluate_separately(t: float, row: int, which: int) -> None:
             copyto(vc, V)
-            matmul(y0, gain, out=a_cmd)
+            dot(y0, gain, out=a_cmd)
             subtract(tables[which][3][row], a_cmd, out=a_cmd)
             leader_rnea()
             leader_plant(t)                                        # the law may read q̈_l
-            matmul(Hb, Y, out=e)
+            dot(Hb, Y, out=e)
             control(t)
             followers(t)
             rates()
@@ -370,16 +371,16 @@ class FastLoop:
         r2, r3, r4 = stack[:2], stack[:3], stack[:4]
         y2, y3, y4, y = s2.y, s3.y, s4.y, s1.y
         e2, e3, e4 = s2.evaluate, s3.evaluate, s4.evaluate
-        matmul, copyto = np.matmul, np.copyto
+        dot, copyto = np.dot, np.copyto
 
         def step(t: float, row: int) -> None:
-            matmul(c2, r2, out=y2)
+            dot(c2, r2, out=y2)
             e2(t + h, row, 1)
-            matmul(c3, r3, out=y3)
+            dot(c3, r3, out=y3)
             e3(t + h, row, 1)
-            matmul(c4, r4, out=y4)
+            dot(c4, r4, out=y4)
             e4(t + dt, row, 2)
-            matmul(c5, stack, out=out)
+            dot(c5, stack, out=out)
             copyto(y, out)
 
         return step
@@ -449,10 +450,10 @@ class FastLoop:
         elif self._stack is not None:
             tmp, y, stack = self._tmp, s1.y, self._stack
             coef = np.array([1.0, dt, dt * dt])
-            matmul, copyto = np.matmul, np.copyto
+            dot, copyto = np.dot, np.copyto
 
             def step(t: float, row: int) -> None:
-                matmul(coef, stack, out=tmp)                       # see _make_stages
+                dot(coef, stack, out=tmp)                          # see _make_stages
                 copyto(y, tmp)
         else:
             euler = self._euler
