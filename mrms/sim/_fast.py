@@ -3,27 +3,35 @@
 The whole state of the closed loop is one flat float64 vector ``y``:
 
 * ``(n+1, nq+nv)`` arm rows ``[q_i, q̇_i]`` (leader first, then the followers),
-* then every adaptive array of the controller (``theta_f``, ``theta_l``...),
+* then every adaptive array of the controller in the layout of its kernel
+  (:meth:`Controller.kernel_state`; e.g. only the diagonal blocks of per-joint
+  network weights),
 
 and its time derivative ``k`` has the same layout with arm rows
 ``[q̇_i, q̈_i]`` (``(n+1, 2nv)``). With plain joint coordinates (``nq = nv``)
-an RK4 stage ``y + c k`` and the final combination are a handful of whole-vector
-operations, in the same order as the simple path (so the integration adds no
-rounding difference); with continuous joints the configuration part goes
+the integrator is a few small products over stacked rows: RK4 stages and the
+final combination are ``coefficients @ [y, k1, k2, k3, k4]``, semi-implicit
+Euler is ``[1, dt, dt²] @ [y, k, s]`` (``s``: q̈ in the configuration slots, so
+that ``q ⊕ dt (q̇ + dt q̈)``). With continuous joints the configurations go
 through :meth:`Arm.integrate`.
 
 One evaluation of the closed loop writes ``k`` for one stage buffer ``y``:
 
-1. the leader's commanded acceleration from a table of the desired trajectory
-   precomputed in chunks (one vectorized ``Trajectory.sample``), its nominal
-   RNEA and its plant's ABA;
-2. ``[E_p, E_v] = H [Q, Q̇] − b ⊗ [q_l, q̇_l]`` in one matmul (11);
-3. the controller's kernel (:meth:`Controller.kernel`) or, without one,
-   :meth:`Controller.compute`;
-4. the followers' true accelerations through :class:`mrms.plant.plant.PlantBatch`.
+1. the leader's commanded acceleration ``c(t) − [q_l, q̇_l] @ [kp I; kd I]`` with
+   ``c = q̈_d + kp q_d + kd q̇_d`` from a table of the desired trajectory
+   precomputed in chunks (one vectorized ``Trajectory.sample`` per 512 steps);
+2. ``[E_p, E_v] = [−b, H] @ [[q_l, q̇_l]; [Q, Q̇]]``, one product (11);
+3. the law's kernel (:meth:`Controller.kernel`) writes the commanded accelerations
+   (or, without a kernel, :meth:`Controller.compute` the torques);
+4. one batched nominal RNEA for the leader and every follower, then every arm's
+   true acceleration (friction and disturbances as whole-team array operations, ABA
+   batched where plants share a model) through :class:`mrms.plant.plant.PlantBatch`.
 
-Every buffer, view and bound Pinocchio call is built once per run; the loop
-itself allocates nothing but Pinocchio's own argument conversions.
+Every buffer, view and bound Pinocchio call is built once per run, and every NumPy
+operand in the loop is contiguous (NumPy 2 runs ufuncs on strided or broadcast
+2-D operands through temporary buffers): the loop allocates no arrays
+(``tests/perf/test_no_allocation.py``). The results equal the simple mode's to
+rounding (``tests/perf/test_fast_equals_simple.py``).
 """
 
 from __future__ import annotations
@@ -161,7 +169,7 @@ class FastLoop:
 
     # ------------------------------------------------------------- layout
     def views(self, buf: FloatArray, start: int) -> dict[str, FloatArray]:
-        """The adaptive arrays as views of ``buf`` from ``start`` (layout of :meth:`pack`)."""
+        """The adaptive arrays as views of ``buf`` from ``start`` (in :attr:`_layout` order)."""
         out: dict[str, FloatArray] = {}
         off = start
         for key, shape, size in self._layout:
