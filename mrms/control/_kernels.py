@@ -39,6 +39,9 @@ if TYPE_CHECKING:  # pragma: no cover
     from mrms.control.neuro import NeuroSyncController
     from mrms.control.rbf import RBFNetwork
 
+__all__ = ["FUSED_PER_JOINT_MAX_DOF", "NeuroKernel", "PDKernel", "compact_weights",
+           "kernel_supported"]
+
 FloatArray = NDArray[np.float64]
 
 try:  # einsum without the Python wrapper (about 1 µs less per call)
@@ -285,16 +288,16 @@ class NeuroKernel:
         if self.direct:
             # followers by direct differences into rows 0..n-1 of the stacked features,
             # the leader's nodes (its own small matmul) repeated for every joint in row n
-            phi_rows = np.zeros((n + 1, m, n_joint)) if self.stacked else None
+            phi_rows: Any = np.zeros((n + 1, m, n_joint)) if self.stacked else None
             self.pj: _PerJointFeatures | None = _PerJointFeatures(
                 net_f, n, out=None if phi_rows is None else phi_rows[:n])
             self.feats = _Features([(net_l, 1)])
-            self._xf_block = None
+            self._xf_block: Any = None
             self._xl_block = self.feats.x_blocks[0][0]
             self._cl = self.feats.centers[0]
             phi_f = self.pj.phi
             self._phi_l = self.feats.f_blocks[0][0]
-            self._phi_rows = phi_rows
+            self._phi_rows: Any = phi_rows
         else:
             self.pj = None
             self.feats = _Features([(net_f, n), (net_l, 1)], shared=self.stacked)
@@ -310,6 +313,7 @@ class NeuroKernel:
                     phi_l = phi_l[:n_joint]
             self._phi_l = phi_l
         if self.stacked:
+            assert th_all is not None and d_all is not None
             shape = (n + 1, m, n_joint)
             self._theta_all = th_all.reshape(shape)
             self._d_all = d_all.reshape(shape)
@@ -327,7 +331,7 @@ class NeuroKernel:
             self._e = np.zeros((n, 2 * m))
         self._x = np.zeros((n, net_f.input_dim))
         rows = n + 1 if self.stacked else n
-        self._prod = np.zeros((rows, m, phi_f.shape[-1])) if self.per_joint else None
+        self._prod: Any = np.zeros((rows, m, phi_f.shape[-1])) if self.per_joint else None
         self._ones = np.ones(phi_f.shape[-1])
         self._h_all = np.zeros((n + 1, m))       # [ĥ_1 .. ĥ_n; â_l]
         self._h, self._al = self._h_all[:n], self._h_all[n]
@@ -348,6 +352,7 @@ class NeuroKernel:
                       and _uniform(ctl.kp, ctl.kv, blocks.p12, blocks.p22))
         if self.short:
             eye = np.eye(m)
+            assert ctl.solver._h_inv is not None
             self._stack = np.vstack([ctl.solver._h_inv, mix])      # (2n+1, n)
             self._he = np.zeros((2 * n + 1, 2 * m))
             self._kmat = np.vstack([eye * ctl.kp[0], eye * ctl.kv[0]])          # (2m, m)
@@ -369,7 +374,7 @@ class NeuroKernel:
         self._gate = tuple(r * r * (1.0 - _ad.BOUNDARY_RTOL) ** 2 * (1.0 - _GATE_RTOL)
                            for r in self._radius)
         # one norm for both weight sets when they are adjacent and share the radius
-        self._both = (_joined(self.theta_f, self.theta_l)
+        self._both: Any = (_joined(self.theta_f, self.theta_l)
                       if self._radius[0] == self._radius[1] else None)
         self._wrap = ctl._wrap
         self._call = self._closure() or self._general
@@ -404,8 +409,9 @@ class NeuroKernel:
         if clip_on_entry and both is None:
             return None
         direct = self.direct
+        pj: Any = self.pj
         if direct:
-            pj, phi_row, phi_l_src = self.pj, self._phi_rows[self.n], self._phi_l
+            phi_row, phi_l_src = self._phi_rows[self.n], self._phi_l
             leader_feats = self.feats.finish
         else:
             W, F = self.feats.W, self.feats.F

@@ -277,7 +277,7 @@ class RowDynamics:
             return lambda: fn(*args)
         if all(fn is call for fn, _ in jobs):  # one C-level loop over the calls
             arglist = [args for _, args in jobs]
-            consume = deque(maxlen=0).extend
+            consume: Callable[[Any], None] = deque(maxlen=0).extend
             return lambda: consume(starmap(call, arglist))
 
         def run() -> None:
@@ -396,16 +396,16 @@ def _batched_torques(plants: Sequence[Plant]) -> list[tuple[Any, ...]] | None:
         return None
     nv = plants[0].nv
     terms: list[tuple[Any, ...]] = []
-    for k, (model0, _) in enumerate(ref):
+    for k in range(len(ref)):
         models = [lst[k][0] for lst in lists if lst]
         states = [lst[k][1] if lst else None for lst in lists]
         if all(type(u) is JointFriction for u in models) and \
-                len({u.smoothing for u in models}) == 1:
+                len({getattr(u, "smoothing", None) for u in models}) == 1:
             zero = np.zeros(nv)
             terms.append(("friction",
                           np.stack([zero if s is None else s["b"] for s in states]),
                           np.stack([zero if s is None else s["c"] for s in states]),
-                          float(model0.smoothing)))
+                          float(models[0].smoothing)))  # type: ignore[attr-defined]
         elif all(type(u) is Disturbance for u in models) and \
                 len({s["w"].shape for s in states if s is not None}) == 1:
             shape = next(s["w"].shape for s in states if s is not None)

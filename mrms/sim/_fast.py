@@ -330,7 +330,7 @@ class FastLoop:
         else:
             stage.plants(t)
         np.copyto(stage.Kv, stage.V)
-        if not self.rk4 and self._stack is not None:  # see _make_stages
+        if not self.rk4 and self._shift_q is not None:  # see _make_stages
             np.copyto(self._shift_q, stage.Ka)
 
     # ----------------------------------------------------------- stepping
@@ -371,6 +371,7 @@ class FastLoop:
         """RK4 on the stacked rows ``[y, k1, k2, k3, k4]`` (see :meth:`_make_stages`)."""
         s1, s2, s3, s4 = self.stages
         stack, out = self._stack, self._acc
+        assert stack is not None
         h, w = 0.5 * dt, dt / 6.0
         c2 = np.array([1.0, h])
         c3 = np.array([1.0, 0.0, h])
@@ -434,6 +435,7 @@ class FastLoop:
         # the base stage's kernel projects at the start of its next call, or offers the
         # projection of its own weights; else the law's project()
         kproject = s1.project
+        project: Callable[[dict[str, FloatArray]], None]
         if s1.clips:
             def project(ad: dict[str, FloatArray]) -> None:
                 pass
@@ -441,7 +443,7 @@ class FastLoop:
             def project(ad: dict[str, FloatArray]) -> None:
                 kproject()
         else:
-            project = ctl.project
+            project = ctl.project  # type: ignore[assignment]
         abs_buf, Y1 = self._abs, s1.y[:self.arm_size]
         amax = np.maximum.reduce
         vdot = np.vdot
