@@ -6,7 +6,6 @@ Each run is a built-in scenario plus overrides; results are saved under
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -45,45 +44,37 @@ def paper_runs(quick: bool) -> list[RunSpec]:
     return runs
 
 
-def _run_one(spec: RunSpec, out: str) -> dict[str, Any]:
-    from mrms.errors import SimulationDiverged
-    from mrms.scenarios.build import build_simulator
+def _payloads(specs: Sequence[RunSpec], out: Path) -> list[dict[str, Any]]:
+    """Sweep payloads (:func:`mrms.sweep.runner.run_point`): one point per run."""
     from mrms.scenarios.builtin import get_scenario
 
-    exp = get_scenario(spec.scenario).with_overrides(list(spec.overrides))
-    folder = Path(out) / "runs" / spec.name
-    try:
-        result = build_simulator(exp, progress=False).run()
-    except SimulationDiverged as exc:
-        if exc.result is not None:
-            exc.result.metadata["run"] = spec.name
-            exc.result.save(folder)
-        return {"name": spec.name, "status": "diverged", "error": str(exc)}
-    result.metadata["run"] = spec.name
-    result.save(folder)
-    return {"name": spec.name, "status": "ok", **result.metrics()}
+    return [{"point": k,
+             "experiment": get_scenario(s.scenario).with_overrides(list(s.overrides)).to_dict(),
+             "save_dir": str(out / "runs" / s.name)}
+            for k, s in enumerate(specs)]
 
 
 def run_all(specs: Sequence[RunSpec], out: Path, *, workers: int | None = None,
             on_done: Callable[[dict[str, Any]], None] | None = None) -> dict[str, dict[str, Any]]:
-    """Run ``specs`` in a process pool; returns summaries by run name."""
+    """Run ``specs`` with the sweep machinery; returns summaries by run name.
+
+    Each run is one sweep point (:func:`mrms.sweep.runner.run_point`): its
+    result, or its partial result if it diverged, is saved under
+    ``out/runs/<name>``; with several workers the sweep's
+    :class:`~mrms.sweep.executors.LocalExecutor` retries runs whose worker died.
+    """
+    from mrms.sweep.executors import LocalExecutor
+    from mrms.sweep.runner import run_point
+
+    payloads = _payloads(specs, Path(out))
     workers = workers or min(len(specs), os.cpu_count() or 1)
+    outcomes = (map(run_point, payloads) if workers <= 1
+                else LocalExecutor(workers).run(payloads))
     done: dict[str, dict[str, Any]] = {}
-    if workers <= 1:
-        for s in specs:
-            done[s.name] = _run_one(s, str(out))
-            if on_done:
-                on_done(done[s.name])
-        return done
-    with cf.ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(_run_one, s, str(out)): s for s in specs}
-        for fut in cf.as_completed(futures):
-            spec = futures[fut]
-            try:
-                summary = fut.result()
-            except Exception as exc:  # a crashed worker is recorded, not fatal
-                summary = {"name": spec.name, "status": "error", "error": repr(exc)}
-            done[spec.name] = summary
-            if on_done:
-                on_done(summary)
+    for outcome in outcomes:
+        name = specs[outcome["point"]].name
+        done[name] = {"name": name, "status": outcome["status"], "error": outcome["error"],
+                      **outcome["metrics"]}
+        if on_done:
+            on_done(done[name])
     return done
