@@ -403,16 +403,7 @@ class _Recorder:
         self.dq[k, 0], self.dq[k, 1:] = vl, V
         self.tau[k, 0], self.tau[k, 1:] = tau_l, tau
         self.e_p[k], self.e_v[k] = st.e_p, st.e_v
-        self.q_desired[k] = qd
-        self.leader_acc[k] = al
-        self.leader_acc_est[k] = al_est
-        if "theta_f" in ad:
-            row = self.theta_f_norm[k]
-            np.einsum("bpq,bpq->b", ad["theta_f"], ad["theta_f"], out=row)
-            np.sqrt(row, out=row)
-        if "theta_l" in ad:
-            self.theta_l_norm[k] = float(np.sqrt(np.vdot(ad["theta_l"], ad["theta_l"])))
-        self.k += 1
+        self._record_rest(k, qd, al, al_est, ad)
 
     def record_team(self, t, Q, V, tau, e, qd, al, al_est, ad):  # type: ignore[no-untyped-def]
         """:meth:`record` from team arrays with the leader in row 0 and ``e = [E_p, E_v]``."""
@@ -424,6 +415,10 @@ class _Recorder:
         m = self.e_p.shape[2]
         self.e_p[k] = e[:, :m]
         self.e_v[k] = e[:, m:]
+        self._record_rest(k, qd, al, al_est, ad)
+
+    def _record_rest(self, k, qd, al, al_est, ad):  # type: ignore[no-untyped-def]
+        """The leader's desired pose and acceleration, the weight norms; next sample."""
         self.q_desired[k] = qd
         self.leader_acc[k] = al
         self.leader_acc_est[k] = al_est
