@@ -10,9 +10,15 @@ safety ``margin``:
     a_k = \\min\\Big(a^{req}_k,\\; \\mu (u_k - c_k),\\; \\mu (c_k - l_k),\\;
           \\mu \\frac{\\bar v_k}{\\omega_k}\\Big)
 
-so ``|s_k - c_k| <= a_k < min(u_k - c_k, c_k - l_k)`` and
-``|s_dot_k| = a_k omega_k <= mu vbar_k``. :func:`amplitude_budget` returns
-the per-joint numbers, including which joints were clipped and by what.
+with the safety margin ``mu`` in ``(0, 1]``. The contract is the closed box:
+the extremes ``c_k - a_k >= l_k`` and ``c_k + a_k <= u_k`` hold exactly, in
+floating point too (``a_k`` is stepped down by a few ulps where rounding would
+put ``c_k + a_k`` one ulp past a limit), so every sampled position lies in
+``[l_k, u_k]``; ``|s_dot_k| = a_k omega_k <= mu vbar_k``. ``margin = 1`` uses
+the whole range, so the path touches a binding limit; ``margin < 1`` keeps a
+gap of ``(1 - mu)`` times the distance from the centre to each finite limit.
+:func:`amplitude_budget` returns the per-joint numbers, including which joints
+were clipped and by what.
 
 The limits are those of :class:`mrms.robots.arm.Arm` (``lower_limits``,
 ``upper_limits``, ``velocity_limits``; centre ``s_home``).
@@ -109,11 +115,13 @@ def amplitude_budget(
             >= 0; ``inf`` or NaN means unbounded.
         omega: Angular frequency [rad/s], scalar or shape ``(m,)``, > 0.
         amplitude: Requested amplitude, scalar or shape ``(m,)``, >= 0.
-        margin: Fraction of each limit that may be used, in ``(0, 1]``.
+        margin: Fraction of each limit that may be used, in ``(0, 1]``;
+            ``1`` lets the extremes ``c +- a`` reach the limits.
         joint_names: Joint names for messages, ``m`` of them.
 
     Returns:
-        The :class:`AmplitudeBudget`.
+        The :class:`AmplitudeBudget`; ``center +- amplitude`` lies in
+        ``[lower, upper]`` exactly (in floating point).
 
     Raises:
         ConfigError: Non-finite centre, out-of-range ``omega``, ``amplitude``,
@@ -171,7 +179,7 @@ def amplitude_budget(
             f"velocity_limit={float(vlim[i])!r}, omega={float(om[i])!r}, "
             f"margin={margin!r}; move the centre away from the limits or check the "
             f"velocity limit")
-    amp = np.minimum(req, admissible)
+    amp = _inside(c, np.minimum(req, admissible), lo, up)
     kinds = ("upper", "lower", "velocity")
     binding = tuple("requested" if req[i] <= admissible[i]
                     else kinds[int(np.argmin(bounds[:, i]))] for i in range(m))
@@ -204,13 +212,15 @@ def around_home(
         velocity_limit: Speed limits, scalar or ``(m,)``; ``inf``/NaN = none.
         omega: Angular frequency [rad/s], scalar or ``(m,)``, > 0.
         amplitude: Requested amplitude, scalar or ``(m,)``, >= 0.
-        margin: Fraction of each limit that may be used, in ``(0, 1]``.
+        margin: Fraction of each limit that may be used, in ``(0, 1]``;
+            ``1`` lets the path touch the limits.
         pattern: ``"paper"``: phases ``0, -pi/2, 0, ...`` (joint 1 sin, joint 2
             -cos, ... as in the paper); ``"sin"``: all phases 0.
         joint_names: Joint names for messages, ``m`` of them.
 
     Returns:
-        A :class:`Sinusoid` whose positions stay in ``[lower, upper]`` and
+        A :class:`Sinusoid` whose positions stay in ``[lower, upper]``
+        (closed: with ``margin=1`` a binding limit is reached) and
         whose speeds stay within ``margin * velocity_limit`` for all time.
 
     Raises:
@@ -228,6 +238,24 @@ def around_home(
     if pattern == "paper":
         return Sinusoid.paper_like(c, budget.amplitude, omega)
     return Sinusoid(c, budget.amplitude, omega, 0.0)
+
+
+def _inside(c: FloatArray, amp: FloatArray, lo: FloatArray, up: FloatArray) -> FloatArray:
+    """``amp`` stepped down until ``c - amp >= lo`` and ``c + amp <= up`` in floating point.
+
+    ``c + margin * (up - c)`` can round one ulp past ``up`` (e.g. with
+    ``margin = 1``); the step starts at one ulp of the larger term and doubles,
+    so a handful of passes suffice (``amp = 0`` is always inside, the centre
+    being strictly inside its limits).
+    """
+    step = np.spacing(np.maximum(np.abs(c), amp))
+    for _ in range(64):
+        over = (c + amp > up) | (c - amp < lo)
+        if not over.any():
+            return amp
+        amp = np.where(over, np.maximum(amp - step, 0.0), amp)
+        step = 2.0 * step
+    raise AssertionError("around_home: amplitude did not fit the limits")  # pragma: no cover
 
 
 def _joint(i: int, names: tuple[str, ...] | None) -> str:

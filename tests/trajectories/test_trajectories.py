@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import CubicSpline
 
@@ -326,8 +326,20 @@ def _limit_boxes(draw: st.DrawFn) -> dict[str, Any]:
             "margin": draw(floats(0.1, 1.0)), "pattern": draw(st.sampled_from(["paper", "sin"]))}
 
 
+# Where c + (u - c) rounds one ulp past u (joint 0) and c - (c - l) one ulp
+# below l (joint 1): with margin = 1 the extremes must still be inside.
+_ROUNDING_EDGE = {"center": [-2.75484499435612, 4.010363500995631],
+                  "lower": [-np.inf, -1.0444272689512402],
+                  "upper": [1.7192522034355973, np.inf],
+                  "velocity_limit": [np.inf, np.inf], "omega": 1.0, "amplitude": 6.0,
+                  "margin": 1.0, "pattern": "sin"}
+
+
 @settings(max_examples=80, deadline=None, derandomize=True)
 @given(_limit_boxes())
+@example(_ROUNDING_EDGE)
+@example({"center": [0.5], "lower": [0.0], "upper": [1.0], "velocity_limit": [np.inf],
+          "omega": 1.0, "amplitude": 2.0, "margin": 1.0, "pattern": "paper"})
 def test_around_home_stays_inside_position_and_velocity_limits(box: dict[str, Any]) -> None:
     traj = around_home(**box)
     c = np.asarray(box["center"])
@@ -344,10 +356,16 @@ def test_around_home_stays_inside_position_and_velocity_limits(box: dict[str, An
     period = 2 * np.pi / omega
     ts = np.linspace(0.0, 50 * period, 20001)
     pos, vel, _ = traj.sample(ts)
-    assert np.all(pos >= lo - LIMIT_SLACK) and np.all(pos <= up + LIMIT_SLACK)
+    # The contract is the closed box, exactly: no rounding slack on positions.
+    assert np.all(pos >= lo) and np.all(pos <= up)
     assert np.all(np.abs(vel) <= margin * vlim * (1 + 1e-12) + LIMIT_SLACK)
-    # The analytic extremes c +- a are strictly inside finite limits.
-    assert np.all(c + traj.amplitude < up) and np.all(c - traj.amplitude > lo)
+    # The analytic extremes c +- a: inside [lo, up] exactly, and with a gap of
+    # (1 - margin) times the distance to each finite limit.
+    a = traj.amplitude
+    assert np.all(c + a <= up) and np.all(c - a >= lo)
+    gap = (1.0 - margin) * np.minimum(up - c, c - lo)
+    finite = np.isfinite(gap)
+    assert np.all((np.minimum(up - c - a, c - a - lo) >= gap * (1 - 1e-12) - LIMIT_SLACK)[finite])
 
 
 def test_around_home_pattern_and_defaults() -> None:
