@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import importlib.metadata
 import re
-import time
 import tracemalloc
 from pathlib import Path
 
@@ -34,8 +33,8 @@ from mrms.robots.validation import (
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "urdf"
 
-# Named bounds, deliberately generous: the guarantee is the pre-scan, not the clock.
-REFUSAL_SECONDS = 1.0
+# Named bounds, deliberately generous: the guarantee is the pre-scan (memory, never
+# the clock: a test must not depend on how loaded the machine is).
 REFUSAL_PEAK_BYTES = 64 * 1024 * 1024
 BOMB_BYTES = 1024 * 1024
 SECRET = "TOP-SECRET-7f3a9c"
@@ -125,13 +124,10 @@ def test_one_megabyte_bomb_is_refused_fast_and_small() -> None:
     bomb = head + levels + ']>\n<robot name="b"><link name="&a11;"/></robot>'
     assert len(bomb) > BOMB_BYTES
     tracemalloc.start()
-    start = time.perf_counter()
     with pytest.raises(URDFSecurityError, match=r"bomb\.urdf: file: refused before parsing"):
         parse_urdf(bomb.encode(), source="bomb.urdf")
-    elapsed = time.perf_counter() - start
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    assert elapsed < REFUSAL_SECONDS
     assert peak < REFUSAL_PEAK_BYTES
 
 

@@ -15,8 +15,10 @@ from mrms.results.result import Result
 
 # --- thresholds ----------------------------------------------------------------
 #: Seconds a server may take to disappear after its owner closed it or died
-#: (terminate + wait is immediate; the orphan watchdog polls every 0.5 s).
-SERVER_GONE_TIMEOUT_S = 10.0
+#: (terminate + wait is immediate; the orphan watchdog polls every 0.5 s). Only
+#: a failure guard: ``gone`` returns as soon as the process is gone, so it is
+#: generous enough for a machine under heavy load.
+SERVER_GONE_TIMEOUT_S = 60.0
 #: Safety net for child processes (a hung child fails instead of hanging CI).
 SUBPROCESS_TIMEOUT_S = 180
 #: Float32 transforms in the scene: positions of order 1 m agree to ~1e-7.

@@ -97,36 +97,45 @@ def test_a_visualizer_fails_cleanly_once_its_server_is_gone():
 
 
 _CHILD = textwrap.dedent("""
-    import os, signal, sys, time
+    import os, sys
     from mrms.viz import ViewerServer
     server = ViewerServer()
     print(server.pid, flush=True)
+    sys.stdin.readline()     # blocks until the parent has seen the server running
     how = sys.argv[1]
     if how == "exit":
         sys.exit(0)          # atexit / finalizer path
     if how == "os-exit":
         os._exit(0)          # no atexit: PR_SET_PDEATHSIG and the watchdog
-    time.sleep(60)           # "kill": the parent SIGKILLs us
+    sys.stdin.readline()     # "kill": the parent SIGKILLs us while we wait here
 """)
 
 
 @pytest.mark.parametrize("how", ["exit", "os-exit", "kill"])
 def test_no_orphan_server_after_the_parent_process_ends(how):
-    child = subprocess.Popen([sys.executable, "-c", _CHILD, how], stdout=subprocess.PIPE,
-                             text=True, env=child_env())
+    # Events, not timing: the child holds its server until we have seen it
+    # running (a line on its stdin), then ends as ``how`` says; ``gone`` polls
+    # with a generous deadline only as a failure guard.
+    child = subprocess.Popen([sys.executable, "-c", _CHILD, how], stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True, env=child_env())
     try:
         line = child.stdout.readline()
         assert line.strip().isdigit(), line
         server_pid = int(line)
-        assert psutil.pid_exists(server_pid)
+        assert psutil.Process(server_pid).status() != psutil.STATUS_ZOMBIE
         if how == "kill":
             child.send_signal(signal.SIGKILL)
+        else:
+            child.stdin.write("go\n")
+            child.stdin.flush()
         child.wait(SUBPROCESS_TIMEOUT_S)
         assert gone(server_pid), f"meshcat server {server_pid} outlived its parent ({how})"
     finally:
         if child.poll() is None:
             child.kill()
             child.wait()
+        child.stdin.close()
+        child.stdout.close()
 
 
 def test_is_loopback_tells_private_from_exposed_hosts():
