@@ -1,0 +1,57 @@
+"""The bit-identity tool (benchmarks/bit_identity.py) digests results and sees differences."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "bit_identity.py"
+
+
+@pytest.fixture(scope="module")
+def tool():  # type: ignore[no-untyped-def]
+    spec = importlib.util.spec_from_file_location("bit_identity", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["bit_identity"] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_every_builtin_scenario_in_both_modes_and_integrators(tool) -> None:  # type: ignore[no-untyped-def]
+    from mrms.scenarios.builtin import scenario_names
+
+    labels = {c.label for c in tool.cases()}
+    for name in scenario_names():
+        for integrator in ("rk4", "euler"):
+            for mode in ("fast", "simple"):
+                assert f"{name}/{integrator}/{mode}" in labels
+    laws = {c.label.split("+")[1].split("/")[0] for c in tool.cases() if "+" in c.label}
+    assert {"pd", "oracle", "conventional", "distributed", "projection", "kinematic"} <= laws
+
+
+def test_digests_repeat_and_a_change_is_reported(tool, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    only = "paper-case1/euler/fast,paper-case1+inverse-rate/euler/simple"
+    first = tool.digest(0.01, only, quiet=True)
+    second = tool.digest(0.01, only, quiet=True)
+    assert len(first["cases"]) == 2
+    same, differ, one_sided = tool.compare(first, second)
+    assert (len(same), differ, one_sided) == (2, [], [])
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(json.dumps(first))
+    assert tool.main(["compare", str(a), str(a)]) == 0
+    assert capsys.readouterr().out.strip().endswith(
+        "bit-identical: 1 scenarios (2 cases: modes, integrators, laws and variants)")
+    # one flipped array digest: that case and that array are named, exit code 1
+    entry = second["cases"]["paper-case1/euler/fast"]
+    entry["arrays"]["tau"] = "0" * 64
+    entry["digest"] = tool._combined(entry["arrays"])
+    b.write_text(json.dumps(second))
+    assert tool.main(["compare", str(a), str(b)]) == 1
+    out = capsys.readouterr().out
+    assert "DIFFERENT paper-case1/euler/fast: tau" in out
+    assert "NOT bit-identical: 1 of 2 cases differ (1 identical)" in out
