@@ -9,8 +9,8 @@ The pipeline, in order (nothing reaches Pinocchio before it is validated):
 3. build the Pinocchio model from the validated text and check that
    Pinocchio did not silently zero any mass;
 4. lock the requested joints (``pinocchio.buildReducedModel``);
-5. choose a home pose: an SRDF group state if valid, else the registry's
-   default, else the middle of the limits.
+5. choose a home pose (:mod:`mrms.robots.home`): an SRDF group state if
+   valid, else the registry's default, else the middle of the limits.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import logging
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -27,9 +27,17 @@ from mrms.errors import ArmNotFoundError, ConfigError, URDFStructureError
 from mrms.robots import validation as _val
 from mrms.robots._erd import erd_robots_dir, erd_share_dir
 from mrms.robots.arm import Arm, JointInfo
+from mrms.robots.home import (
+    HOME_MARGIN,
+    apply_state,
+    choose_home,
+    finding,
+    kept_reference,
+    read_srdf_states,
+)
 from mrms.robots.registry import ARM_SPECS, ArmSpec, builtin_arm_names, repo_robots_dir
 
-__all__ = ["load_arm"]
+__all__ = ["HOME_MARGIN", "load_arm"]
 
 log = logging.getLogger(__name__)
 
@@ -37,16 +45,6 @@ _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevolute
 _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
                "JointModelRevoluteUnboundedUnaligned"}
 _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
-
-# A home pose must sit at least this fraction of the range inside the limits.
-HOME_MARGIN = 0.02
-
-
-def _finding(severity: Literal["warning", "info"], code: str, element: str,
-             message: str) -> _val.Finding:
-    return _val.Finding(severity=severity, code=code, element=element, message=message,
-                        error_type=None)
-
 
 def load_arm(
     name_or_path: str | Path,
@@ -184,14 +182,14 @@ def _load(
             raise ConfigError(f"gravity must be a finite magnitude >= 0 [m/s²], got {gravity}")
         full.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
 
-    srdf_states = _read_srdf_states(srdf_path) if srdf_path is not None else {}
+    srdf_states = read_srdf_states(srdf_path) if srdf_path is not None else {}
     q_ref = pin.neutral(full)
     srdf_used = ""
     for state in home_states or tuple(srdf_states):
         # A state is usable when it sets at least one joint of this model (an SRDF
         # may also hold states of a gripper or of another arm).
         if state in srdf_states and any(full.existJointName(j) for j in srdf_states[state]):
-            _apply_state(full, q_ref, srdf_states[state])
+            apply_state(full, q_ref, srdf_states[state])
             srdf_used = state
             break
     if not srdf_used and registry_home is not None:
@@ -203,7 +201,7 @@ def _load(
             raise ConfigError(f"{source}: the registry home has {len(registry_home)} values for "
                               f"the {len(movable)} joints {movable}")
         values = {n: [float(x)] for n, x in zip(movable, registry_home, strict=True)}
-        _apply_state(full, q_ref, values)
+        apply_state(full, q_ref, values)
 
     lock_ids: list[int] = []
     for joint in lock:
@@ -223,14 +221,14 @@ def _load(
     if not joints:
         raise URDFStructureError(f"{source}: no movable joint left after locking {list(lock)}")
 
-    kept_q = _kept_reference(full, model, q_ref)
+    kept_q = kept_reference(full, model, q_ref)
     if srdf_used:
         default_origin: str | None = f"SRDF state {srdf_used!r}"
     elif registry_home is not None:
         default_origin = "registry"
     else:
         default_origin = None
-    q_home, home_source = _choose_home(
+    q_home, home_source = choose_home(
         joints, model.nq, source=source, home=home,
         default_q=kept_q if default_origin else None, default_origin=default_origin or "",
         findings=findings,
@@ -295,7 +293,7 @@ def _joint_infos(model: Any, source: str, findings: list[Any]) -> tuple[JointInf
             lo = float(model.lowerPositionLimit[iq])
             hi = float(model.upperPositionLimit[iq])
             if lo == hi:
-                findings.append(_finding(
+                findings.append(finding(
                     "warning", "limits-missing", f"joint {jname!r}",
                     f"{source}: joint {jname!r}: no position limits given (lower = upper = {lo}); "
                     "treated as unbounded",
@@ -309,193 +307,15 @@ def _joint_infos(model: Any, source: str, findings: list[Any]) -> tuple[JointInf
         vel = float(model.velocityLimit[iv])
         eff = float(model.effortLimit[iv])
         if not vel > 0:
-            findings.append(_finding("warning", "velocity-limit-missing", f"joint {jname!r}",
+            findings.append(finding("warning", "velocity-limit-missing", f"joint {jname!r}",
                                      f"{source}: joint {jname!r}: no velocity limit; unbounded"))
             vel = math.inf
         if not eff > 0:
-            findings.append(_finding("warning", "effort-limit-missing", f"joint {jname!r}",
+            findings.append(finding("warning", "effort-limit-missing", f"joint {jname!r}",
                                      f"{source}: joint {jname!r}: no effort limit; unbounded"))
             eff = math.inf
         out.append(JointInfo(jname, kind, iq, iv, lo, hi, vel, eff))
     return tuple(out)
-
-
-def _read_srdf_states(path: Path) -> dict[str, dict[str, list[float]]]:
-    """Group states of an SRDF, parsed with the same safe parser as URDFs."""
-    if not path.is_file():
-        raise ArmNotFoundError(f"SRDF file {path} does not exist")
-    root = _val.parse_urdf(_val.read_urdf_bytes(path), source=str(path))
-    states: dict[str, dict[str, list[float]]] = {}
-    for gs in root.iter("group_state"):
-        values: dict[str, list[float]] = {}
-        for j in gs.iter("joint"):
-            try:
-                values[j.get("name", "")] = [float(x) for x in j.get("value", "").split()]
-            except ValueError:
-                continue
-        states.setdefault(gs.get("name", ""), values)
-    return states
-
-
-def _apply_state(model: Any, q: np.ndarray, values: dict[str, list[float]]) -> None:
-    for jname, vals in values.items():
-        if not model.existJointName(jname):
-            continue
-        joint = model.joints[model.getJointId(jname)]
-        if len(vals) == 1 and joint.nq == 2 and joint.nv == 1:  # continuous joint as angle
-            q[joint.idx_q:joint.idx_q + 2] = (math.cos(vals[0]), math.sin(vals[0]))
-        elif len(vals) == joint.nq:
-            q[joint.idx_q:joint.idx_q + joint.nq] = vals
-
-
-def _kept_reference(full: Any, model: Any, q_ref: np.ndarray) -> np.ndarray:
-    q = np.zeros(model.nq)
-    for jid in range(1, model.njoints):
-        fj = full.joints[full.getJointId(model.names[jid])]
-        mj = model.joints[jid]
-        q[mj.idx_q:mj.idx_q + mj.nq] = q_ref[fj.idx_q:fj.idx_q + fj.nq]
-    return q
-
-
-def _choose_home(
-    joints: tuple[JointInfo, ...],
-    nq: int,
-    *,
-    source: str,
-    home: Sequence[float] | Mapping[str, float] | None,
-    default_q: np.ndarray | None,
-    default_origin: str,
-    findings: list[Any],
-) -> tuple[np.ndarray, str]:
-    """The home configuration and where it came from.
-
-    Without ``home``, the default is ``default_q`` (an SRDF state or the
-    registry's home, applied before locking) with out-of-range angles wrapped
-    by whole turns or else moved to the middle of the limits, or the middle of
-    the limits. A ``home`` sequence replaces it; a mapping overrides the named
-    joints of the default.
-    """
-    nv = len(joints)
-    names = [j.name for j in joints]
-
-    if home is None:
-        s, origin = _default_home(joints, source, default_q, default_origin, findings)
-        return _q_of(joints, nq, s), origin
-
-    if isinstance(home, Mapping):
-        unknown = sorted(set(home) - set(names))
-        if unknown:
-            raise ConfigError(f"home: unknown joints {unknown}; the arm's joints are {names}")
-        scratch: list[Any] = []
-        s, _ = _default_home(joints, source, default_q, default_origin, scratch)
-        # Keep the default's findings only for the joints the mapping leaves alone.
-        findings.extend(f for f in scratch if f.element not in {f"joint {n!r}" for n in home})
-        for k, n in enumerate(names):
-            if n in home:
-                s[k] = _home_number(home[n], n)
-    else:
-        if isinstance(home, (str, bytes)) or not isinstance(home, Sequence | np.ndarray):
-            raise ConfigError(f"home must be {nv} numbers (one per joint {names}) or a mapping "
-                              f"joint name -> value, got {home!r}")
-        s = np.array([_home_number(x, names[k] if k < nv else str(k))
-                      for k, x in enumerate(home)], dtype=float)
-        if s.shape != (nv,):
-            raise ConfigError(f"home must have {nv} values (one per joint {names}), "
-                              f"got shape {s.shape}")
-    bad = [k for k in range(nv) if not _inside(joints[k], s[k], margin=0.0)]
-    if bad:
-        raise ConfigError(
-            f"home: joints {[names[k] for k in bad]} are outside their position limits "
-            f"{[(joints[k].lower, joints[k].upper) for k in bad]}, got {[float(s[k]) for k in bad]}"
-        )
-    return _q_of(joints, nq, s), "user"
-
-
-def _home_number(value: Any, joint: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ConfigError(f"home: the value for joint {joint!r} must be a number [rad or m], "
-                          f"got {value!r}")
-    return float(value)
-
-
-def _default_home(
-    joints: tuple[JointInfo, ...],
-    source: str,
-    default_q: np.ndarray | None,
-    origin: str,
-    findings: list[Any],
-) -> tuple[np.ndarray, str]:
-    if default_q is None:
-        return np.array([_midpoint(j) for j in joints]), "middle of the limits"
-    s = np.empty(len(joints))
-    for k, j in enumerate(joints):
-        if j.kind == "continuous":
-            s[k] = math.atan2(default_q[j.idx_q + 1], default_q[j.idx_q])
-        else:
-            s[k] = default_q[j.idx_q]
-    fixed = []
-    for k, j in enumerate(joints):
-        if _inside(j, s[k], HOME_MARGIN):
-            continue
-        wrapped = _wrap_into(j, s[k])
-        if wrapped is not None:
-            findings.append(_finding(
-                "info", "home-wrapped", f"joint {j.name!r}",
-                f"{source}: joint {j.name!r}: home value {s[k]:.6g} from {origin} is outside "
-                f"[{j.lower:.6g}, {j.upper:.6g}]; using the same angle {wrapped:.6g}",
-            ))
-            s[k] = wrapped
-        else:
-            mid = _midpoint(j)
-            findings.append(_finding(
-                "warning", "home-outside-limits", f"joint {j.name!r}",
-                f"{source}: joint {j.name!r}: home value {s[k]:.6g} from {origin} is not inside "
-                f"[{j.lower:.6g}, {j.upper:.6g}]; using the middle of the limits {mid:.6g}",
-            ))
-            s[k] = mid
-            fixed.append(j.name)
-    if fixed:
-        origin += f" (joints {fixed} moved to the middle of their limits)"
-    return s, origin
-
-
-def _inside(j: JointInfo, value: float, margin: float) -> bool:
-    if not math.isfinite(value):
-        return False
-    if not (math.isfinite(j.lower) and math.isfinite(j.upper)):
-        return j.lower <= value <= j.upper
-    pad = margin * (j.upper - j.lower)
-    return j.lower + pad <= value <= j.upper - pad
-
-
-def _wrap_into(j: JointInfo, value: float) -> float | None:
-    if j.kind != "revolute":
-        return None
-    for k in (-2, -1, 1, 2):
-        candidate = value + 2 * math.pi * k
-        if _inside(j, candidate, HOME_MARGIN):
-            return candidate
-    return None
-
-
-def _midpoint(j: JointInfo) -> float:
-    if math.isfinite(j.lower) and math.isfinite(j.upper):
-        return 0.5 * (j.lower + j.upper)
-    if math.isfinite(j.lower):
-        return j.lower + 1.0
-    if math.isfinite(j.upper):
-        return j.upper - 1.0
-    return 0.0
-
-
-def _q_of(joints: tuple[JointInfo, ...], nq: int, s: np.ndarray) -> np.ndarray:
-    q = np.zeros(nq)
-    for k, j in enumerate(joints):
-        if j.kind == "continuous":
-            q[j.idx_q], q[j.idx_q + 1] = math.cos(s[k]), math.sin(s[k])
-        else:
-            q[j.idx_q] = s[k]
-    return q
 
 
 def _tip_frame(model: Any) -> str:
