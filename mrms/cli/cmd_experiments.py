@@ -13,7 +13,7 @@ ORDER = 10
 def _experiment(target: str, overrides: list[str] | None) -> Any:
     """A built-in scenario or an experiment file, with ``--set`` overrides, validated."""
     from mrms.cli.cmd_core import _load_experiment
-    from mrms.scenarios.toml_io import validate_experiment
+    from mrms.scenarios.validate import validate_experiment
 
     exp = _load_experiment(target)  # files are fully validated as they load
     if overrides:
@@ -23,7 +23,7 @@ def _experiment(target: str, overrides: list[str] | None) -> Any:
 
 
 def _cmd_config_show(args: argparse.Namespace) -> int:
-    from mrms.scenarios.toml_io import dump_experiment, expand_defaults
+    from mrms.scenarios.toml_write import dump_experiment, expand_defaults
 
     exp = _experiment(args.target, args.set)
     if args.defaults:
@@ -33,7 +33,7 @@ def _cmd_config_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_config_check(args: argparse.Namespace) -> int:
-    from mrms.scenarios.toml_io import validate_experiment
+    from mrms.scenarios.validate import validate_experiment
 
     exp = _experiment(args.target, args.set)
     validate_experiment(exp)

@@ -3,7 +3,8 @@
 from mrms.scenarios.build import build_simulator, run_experiment
 from mrms.scenarios.builtin import SCENARIOS, get_scenario, scenario_names
 from mrms.scenarios.experiment import CONTROLLERS, Experiment
-from mrms.scenarios.toml_io import dump_experiment, load_experiment_file
+from mrms.scenarios.toml_io import load_experiment_file
+from mrms.scenarios.toml_write import dump_experiment
 
 __all__ = [
     "CONTROLLERS",

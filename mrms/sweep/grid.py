@@ -258,7 +258,7 @@ class Sweep:
 
         Every value of every axis, then every combination (up to
         :data:`MAX_CHECKED_POINTS` grid points), with the arm-free checks of
-        :func:`~mrms.scenarios.toml_io.check_experiment`; then the first run
+        :func:`~mrms.scenarios.validate.check_experiment`; then the first run
         is built (arms loaded, nothing run) to catch joint-count mismatches.
 
         Raises:
@@ -266,7 +266,7 @@ class Sweep:
                 keys ['kpp']``) or value (``--grid controller.kp=-1: controller.kp
                 must be > 0``), or a bad combination of values.
         """
-        from mrms.scenarios.toml_io import check_experiment
+        from mrms.scenarios.validate import check_experiment
 
         for axis in self.axes:  # one axis at a time first: names the key and value
             for value in axis.values:
@@ -276,7 +276,7 @@ class Sweep:
                     raise ConfigError(f"--grid {axis.key}={_show(value)}: {exc}") from exc
         if len(self.axes) >= 2 and self.n_points <= MAX_CHECKED_POINTS:
             self._check_combinations()
-        from mrms.scenarios.toml_io import validate_experiment
+        from mrms.scenarios.validate import validate_experiment
 
         first = SweepPoint(0, {a.key: a.values[0] for a in self.axes}, 0, *self.seeds_for(0, 0))
         try:  # load the arms and build the first run's simulator (nothing runs)
@@ -286,7 +286,7 @@ class Sweep:
             raise ConfigError(f"--grid {where}: {exc}" if where else str(exc)) from exc
 
     def _check_combinations(self) -> None:
-        from mrms.scenarios.toml_io import check_experiment
+        from mrms.scenarios.validate import check_experiment
 
         for combo in itertools.product(*(a.values for a in self.axes)):
             params = dict(zip(self.keys, combo, strict=True))

@@ -1,0 +1,123 @@
+"""Writing experiments as TOML: :func:`dump_experiment`, :func:`expand_defaults`.
+
+``load_experiment_text(dump_experiment(exp)) == exp``
+(:mod:`mrms.scenarios.toml_io` reads).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from mrms.errors import ConfigError
+from mrms.scenarios.experiment import Experiment
+
+__all__ = ["dump_experiment", "expand_defaults"]
+
+_TABLE_ORDER = ("topology", "controller", "trajectory", "sim", "leader", "initial")
+
+
+def _drop_none(value: Any, path: str) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _drop_none(v, f"{path}.{k}" if path else str(k))
+                for k, v in value.items() if v is not None}
+    if isinstance(value, (list, tuple)):
+        out = []
+        for k, v in enumerate(value):
+            if v is None:
+                raise ConfigError(f"{path}[{k}] is None, which TOML cannot hold")
+            out.append(_drop_none(v, f"{path}[{k}]"))
+        return out
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{path} must be finite to be written as TOML, got {value}")
+    if hasattr(value, "item") and callable(value.item):  # numpy scalar
+        return value.item()
+    return value
+
+
+def _flat(table: Any) -> bool:
+    return isinstance(table, Mapping) and not any(
+        isinstance(v, Mapping) or (isinstance(v, list) and v and isinstance(v[0], Mapping))
+        for v in table.values())
+
+
+def dump_experiment(exp: Experiment, *, header: bool = True) -> str:
+    """The experiment as TOML text that :func:`load_experiment_text` reads back equal.
+
+    ``None`` entries (library defaults) are left out. Floats are written
+    with ``repr``, so they come back bit-identical.
+
+    Args:
+        exp: The experiment.
+        header: Start with a comment naming the experiment and how to run it.
+
+    Raises:
+        ConfigError: A value TOML cannot hold (``None`` inside a list).
+    """
+    import tomli_w
+
+    data = _drop_none(exp.to_dict(), "")
+    top = {k: data[k] for k in ("name", "description", "seed") if k in data}
+    arms = data["arms"]
+    arm_blocks = all(isinstance(a, Mapping) and _flat(a) for a in arms)
+    if not arm_blocks:
+        top["arms"] = arms
+    if data.get("leader_arm") not in ("", None):
+        top["leader_arm"] = data["leader_arm"]
+    unc = data.get("uncertainty", [])
+    unc_blocks = bool(unc) and all(_flat(u) for u in unc)
+    if not unc_blocks:
+        top["uncertainty"] = unc
+    parts = []
+    if header:
+        parts.append(f"# mrms experiment {exp.name!r}; run it with: mrms run FILE.toml\n")
+    parts.append(tomli_w.dumps(top))
+    if arm_blocks:
+        parts.extend("\n[[arms]]\n" + tomli_w.dumps(a) for a in arms)
+    for key in _TABLE_ORDER:
+        if key == "sim" and unc_blocks:
+            parts.extend("\n[[uncertainty]]\n" + tomli_w.dumps(u) for u in unc)
+        table = data.get(key, {})
+        if table or key in ("topology", "controller", "trajectory"):
+            parts.append("\n" + tomli_w.dumps({key: table}))
+    return "".join(parts)
+
+
+def expand_defaults(exp: Experiment) -> Experiment:
+    """A copy with every default of ``sim``, ``leader``, ``initial`` and the controller written out.
+
+    The copy runs to the same result; it shows every setting there is.
+    """
+    from mrms.sim.config import InitialConditions, LeaderConfig, SimConfig
+
+    def defaults(cls: type) -> dict[str, Any]:
+        return {f.name: f.default for f in dataclasses.fields(cls)
+                if f.default is not dataclasses.MISSING and f.name != "progress"}
+
+    data = exp.to_dict()
+    data["sim"] = {**defaults(SimConfig), **data["sim"]}
+    data["leader"] = {**defaults(LeaderConfig), **data["leader"]}
+    data["initial"] = {**defaults(InitialConditions), **data["initial"]}
+    ctrl = dict(data["controller"])
+    name = ctrl.get("name")
+    if name == "neuro":
+        from mrms.control.neuro import NeuroSyncConfig
+
+        base = defaults(NeuroSyncConfig)
+    else:
+        from mrms.control.baselines import (
+            ConventionalController,
+            OracleController,
+            PDController,
+        )
+
+        cls = {"pd": PDController, "conventional": ConventionalController,
+               "oracle": OracleController}[str(name)]
+        base = {p.name: p.default for p in inspect.signature(cls).parameters.values()
+                if p.default is not inspect.Parameter.empty}
+    base = {k: v for k, v in base.items() if v is not None}
+    data["controller"] = {"name": name, **base, **{k: v for k, v in ctrl.items() if k != "name"}}
+    return Experiment.from_dict(data)
