@@ -164,7 +164,7 @@ class NominalDynamics:
              threads: int = 1) -> Any:
         """A function ``f()`` writing every follower's nominal RNEA of the current
         ``(q, v, a)`` into ``out`` (n, m), batched over followers that share a model."""
-        from mrms.plant.plant import RowDynamics
+        from mrms.plant.batch import RowDynamics
 
         return RowDynamics(self.models, "rnea", threads).bind(q, v, a, out)
 

@@ -25,7 +25,7 @@ One evaluation of the closed loop writes ``k`` for one stage buffer ``y``:
    (or, without a kernel, :meth:`Controller.compute` the torques);
 4. one batched nominal RNEA for the leader and every follower, then every arm's
    true acceleration (friction and disturbances as whole-team array operations, ABA
-   batched where plants share a model) through :class:`mrms.plant.plant.PlantBatch`.
+   batched where plants share a model) through :class:`mrms.plant.batch.PlantBatch`.
 
 Every buffer, view and bound Pinocchio call is built once per run, and every NumPy
 operand in the loop is contiguous (NumPy 2 runs ufuncs on strided or broadcast
@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mrms.control.base import TeamState
-from mrms.plant.plant import PlantBatch, RowDynamics
+from mrms.plant.batch import PlantBatch, RowDynamics
 
 __all__ = ["CHUNK", "FastLoop"]
 

@@ -26,7 +26,7 @@ from mrms.control.neuro import NeuroSyncController
 from mrms.control.rbf import RBFSpec
 from mrms.errors import DimensionError
 from mrms.plant import Disturbance, JointFriction, Plant, RandomInertial, TipPayload, Uncertainty
-from mrms.plant.plant import PlantBatch, RowDynamics
+from mrms.plant.batch import PlantBatch, RowDynamics
 from mrms.robots import load_arm
 from mrms.team import Team, Topology
 from tests._tolerances import SEED
