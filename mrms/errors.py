@@ -13,6 +13,7 @@ from typing import Any
 
 __all__ = [
     "ArmNotFoundError",
+    "ArmSourceError",
     "ConfigError",
     "DimensionError",
     "MeshNotFoundError",
@@ -75,6 +76,18 @@ class DimensionError(MrmsError, ValueError):
 
 class ResultFileError(MrmsError, ValueError):
     """A result file that is missing, corrupt, or holds forbidden content."""
+
+
+class ArmSourceError(ResultFileError):
+    """A run's recorded arm description is gone or has changed since the run.
+
+    Attributes:
+        origin: The recorded :class:`mrms.robots.origin.ArmOrigin`.
+    """
+
+    def __init__(self, message: str, *, origin: Any = None) -> None:
+        super().__init__(message)
+        self.origin = origin
 
 
 class ViewerError(MrmsError, RuntimeError):

@@ -111,9 +111,12 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 
 def _load_experiment(target: str) -> Any:
     from mrms.scenarios.builtin import SCENARIOS, get_scenario
+    from mrms.scenarios.from_result import experiment_from_result, is_run_path
 
     if target in SCENARIOS:
         return get_scenario(target)
+    if is_run_path(target):  # a saved run: the experiment that made it
+        return experiment_from_result(target)
     path = Path(target)
     if path.suffix == ".toml" or path.is_file():
         from mrms.scenarios.toml_io import load_experiment_file

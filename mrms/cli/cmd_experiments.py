@@ -28,8 +28,28 @@ def _cmd_config_show(args: argparse.Namespace) -> int:
     exp = _experiment(args.target, args.set)
     if args.defaults:
         exp = expand_defaults(exp)
-    sys.stdout.write(dump_experiment(exp))
+    sys.stdout.write(_run_header(args.target) + dump_experiment(exp))
     return 0
+
+
+def _run_header(target: str) -> str:
+    """Comment lines naming a saved run's arm descriptions and their hashes ('' otherwise)."""
+    from mrms.scenarios.from_result import is_run_path
+
+    if not is_run_path(target):
+        return ""
+    from mrms.results.provenance import distinct_sources, roles_text
+    from mrms.results.result import Result
+
+    md = Result.load(target).metadata
+    lines = [f"# written back from the saved run {target}"]
+    for idx, origin in distinct_sources(md):
+        lines.append(f"# {roles_text(idx)}: {origin.describe()}")
+    if md.get("git_commit") or md.get("versions"):
+        v = md.get("versions") or {}
+        lines.append("# made with " + ", ".join(f"{k} {v[k]}" for k in sorted(v))
+                     + (f", git {md['git_commit']}" if md.get("git_commit") else ""))
+    return "\n".join(lines) + "\n"
 
 
 def _cmd_config_check(args: argparse.Namespace) -> int:
@@ -86,7 +106,8 @@ def register(sub: Any) -> None:
     csub = cfg.add_subparsers(dest="config_command", required=True)
     show = csub.add_parser("show", help="print a scenario or experiment file as TOML "
                            "(runs back to the same result with `mrms run FILE.toml`)")
-    show.add_argument("target", help="built-in scenario name or .toml file")
+    show.add_argument("target", help="built-in scenario name, .toml file, or a saved run's folder "
+                      "(its experiment, re-runnable)")
     show.add_argument("--set", action="append", metavar="KEY=VALUE",
                       help="override a setting first, e.g. controller.kp=3")
     show.add_argument("--defaults", action="store_true",

@@ -153,3 +153,11 @@ class Controller(ABC):
     def describe(self) -> dict[str, Any]:
         """Parameters for the result metadata."""
         return {"name": self.name}
+
+    def to_config(self) -> dict[str, Any]:
+        """The ``controller`` table of an experiment file that builds this controller again.
+
+        Recorded as ``metadata["controller_config"]`` (``mrms config show DIR``).
+        The default is :meth:`describe`, whose keys are the constructor's.
+        """
+        return self.describe()

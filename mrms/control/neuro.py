@@ -307,6 +307,18 @@ class NeuroSyncController(Controller):
         phi = self.net_f.features(self._x)
         return self.net_f.output(adaptive["theta_f"], phi).copy()
 
+    def to_config(self) -> dict[str, Any]:
+        """``{"name": "neuro", **NeuroSyncConfig fields}`` (RBF specs as tables; None left out)."""
+
+        def plain(v: Any) -> Any:
+            if isinstance(v, dict):
+                return {k: plain(x) for k, x in v.items() if x is not None}
+            if isinstance(v, (list, tuple, np.ndarray)):
+                return [plain(x) for x in v]
+            return v.item() if isinstance(v, np.generic) else v
+
+        return {"name": self.name, **plain(asdict(self.config))}
+
     def describe(self) -> dict[str, Any]:
         """Parameters for the result metadata (learning-rate reading included)."""
         c = self.config

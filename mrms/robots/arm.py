@@ -78,6 +78,9 @@ class Arm:
         package_dirs: Roots meshes may be resolved from.
         findings: Non-fatal validation findings (warnings and notes).
         ee_frame: Name of the frame used as end effector (tip).
+        origin: How :func:`mrms.load_arm` loaded it (description file, its
+            SHA-256 and the keywords; :class:`mrms.robots.origin.ArmOrigin`),
+            recorded in results so that runs can be replayed and re-run.
     """
 
     name: str
@@ -91,6 +94,7 @@ class Arm:
     package_dirs: tuple[Path, ...]
     findings: tuple[Finding, ...] = ()
     ee_frame: str = ""
+    origin: Any = None
     _geometry_builder: Any = field(default=None, repr=False)
     _geometry_cache: dict[str, Any] = field(default_factory=dict, repr=False)
 

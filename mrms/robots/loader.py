@@ -35,6 +35,7 @@ from mrms.robots.home import (
     kept_reference,
     read_srdf_states,
 )
+from mrms.robots.origin import record_origin
 from mrms.robots.registry import ARM_SPECS, ArmSpec, builtin_arm_names, repo_robots_dir
 
 __all__ = ["HOME_MARGIN", "load_arm"]
@@ -46,6 +47,8 @@ _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
                "JointModelRevoluteUnboundedUnaligned"}
 _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 
+
+@record_origin  # arm.origin: the name/path, file hash and these keywords (mrms.robots.origin)
 def load_arm(
     name_or_path: str | Path,
     *,

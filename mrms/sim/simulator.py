@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from mrms.control.base import Controller, TeamState
 from mrms.errors import ConfigError, DimensionError, SimulationDiverged
+from mrms.results.provenance import arm_sources, run_provenance
 from mrms.results.result import Result
 from mrms.sim.config import InitialConditions, LeaderConfig, SimConfig
 from mrms.team.sync_error import SyncErrors
@@ -313,6 +314,7 @@ class Simulator:
         md: dict[str, Any] = {
             "scenario": "",
             "controller": self.controller.describe(),
+            "controller_config": self.controller.to_config(),
             "n_followers": team.n_followers,
             "dof": team.nv,
             "nq": team.nq,
@@ -329,7 +331,14 @@ class Simulator:
             "duration_s": self.sim.duration,
             "wall_time_s": wall,
             "diverged": diverged is not None,
+            # Where the arms came from and what ran them (mrms.results.provenance):
+            "arm_sources": arm_sources([team.leader, *team.followers]),
+            "sim": {k: v for k, v in self.sim.to_dict().items() if k != "progress"},
+            "leader_uncertainty": team.leader_plant.describe(),
+            **run_provenance(),
         }
+        if team.seed is not None:
+            md["team_seed"] = team.seed
         if diverged is not None:
             md["divergence"] = {"time_s": diverged.time, "arm": diverged.arm,
                                 "joint": diverged.joint, "message": str(diverged)}

@@ -37,6 +37,8 @@ class Team:
             (same nq, nv and joint kinds) so that their errors compare.
         plants: The followers' true plants, same order.
         topology: Who hears whom; ``topology.n_followers == len(followers)``.
+        seed: The root seed :meth:`build` drew the plants with (``None`` when
+            the team was assembled from ready plants).
     """
 
     leader: Arm
@@ -44,6 +46,7 @@ class Team:
     followers: tuple[Arm, ...]
     plants: tuple[Plant, ...]
     topology: Topology
+    seed: int | None = None
 
     def __post_init__(self) -> None:
         n = self.topology.n_followers
@@ -109,6 +112,7 @@ class Team:
             followers=followers,
             plants=plants,
             topology=topology,
+            seed=int(seed) if isinstance(seed, (int, np.integer)) else None,
         )
 
     @property

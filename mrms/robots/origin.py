@@ -1,0 +1,281 @@
+"""Where an arm came from: enough to load the same arm again, and to notice if it changed.
+
+:func:`mrms.load_arm` attaches an :class:`ArmOrigin` to every arm it returns
+(``arm.origin``): the name or path it was given, the resolved description
+file and the SHA-256 of its bytes, and every keyword it was called with
+(package folders, locked joints, SRDF, home, gravity, and any option added
+later), with relative paths made absolute. Results store one origin per arm
+(``metadata["arm_sources"]``), so a run can be replayed, plotted and re-run
+from its folder alone, and a description that moved or changed since the run
+is refused with its path and hashes instead of being drawn wrongly.
+
+:func:`record_origin` is the decorator that does the recording; it is
+generic over ``load_arm``'s keywords, so a new loading option is recorded
+without changes here (list it in :data:`PATH_OPTIONS` if it holds paths).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import inspect
+import logging
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, TypeVar
+
+from mrms.errors import ArmSourceError, ResultFileError
+
+__all__ = ["ORIGIN_KINDS", "PATH_OPTIONS", "ArmOrigin", "file_sha256", "record_origin"]
+
+log = logging.getLogger(__name__)
+
+#: ``ArmOrigin.kind`` values: a registry name, a generated ``chain-N``, or a file.
+ORIGIN_KINDS: tuple[str, ...] = ("builtin", "generated", "file")
+#: Keywords of ``load_arm`` holding paths: a path or a list of paths, made absolute.
+PATH_OPTIONS: frozenset[str] = frozenset({"package_dirs", "srdf"})
+#: Keywords that change how an arm is loaded, not which arm it is (not recorded).
+_NOT_RECORDED: frozenset[str] = frozenset({"geometry"})
+#: Keywords ``load_arm`` also takes as one string for a list of one.
+_LIST_OPTIONS: frozenset[str] = frozenset({"package_dirs", "lock_joints"})
+_HASH_CHUNK = 1 << 20
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def file_sha256(path: str | Path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(_HASH_CHUNK), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+@dataclass(frozen=True)
+class ArmOrigin:
+    """How an arm was loaded (see the module docstring).
+
+    Attributes:
+        kind: ``"builtin"``, ``"generated"`` (``chain-N``) or ``"file"``.
+        name: The name or path exactly as given to :func:`mrms.load_arm`.
+        path: Resolved absolute path of the description file (URDF, MJCF,
+            xacro); ``""`` for generated arms.
+        sha256: SHA-256 of the description file's bytes (``""`` if generated).
+        options: Every other keyword ``load_arm`` was called with (paths absolute).
+        srdf_sha256: SHA-256 of the SRDF file, if one was given.
+    """
+
+    kind: Literal["builtin", "generated", "file"]
+    name: str
+    path: str = ""
+    sha256: str = ""
+    options: dict[str, Any] = field(default_factory=dict)
+    srdf_sha256: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in ORIGIN_KINDS:
+            raise ResultFileError(f"arm origin kind must be one of {list(ORIGIN_KINDS)}, "
+                                  f"got {self.kind!r}")
+        if not isinstance(self.name, str) or not self.name:
+            raise ResultFileError(f"arm origin name must be a non-empty string, got {self.name!r}")
+        if not isinstance(self.options, Mapping):
+            raise ResultFileError(f"arm origin options must be a table, got {self.options!r}")
+        object.__setattr__(self, "options", dict(self.options))
+
+    # ------------------------------------------------------------ plain data
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly dictionary (what results store)."""
+        out: dict[str, Any] = {"kind": self.kind, "name": self.name, "path": self.path,
+                               "sha256": self.sha256, "options": dict(self.options)}
+        if self.srdf_sha256:
+            out["srdf_sha256"] = self.srdf_sha256
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ArmOrigin:
+        """Inverse of :meth:`to_dict`.
+
+        Raises:
+            ResultFileError: Not a table, or unknown / ill-typed keys.
+        """
+        if not isinstance(data, Mapping):
+            raise ResultFileError(f"an arm source must be a table, got {data!r}")
+        allowed = {"kind", "name", "path", "sha256", "options", "srdf_sha256"}
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise ResultFileError(f"arm source: unknown keys {unknown}; valid: {sorted(allowed)}")
+        for key in ("kind", "name", "path", "sha256", "srdf_sha256"):
+            if key in data and not isinstance(data[key], str):
+                raise ResultFileError(f"arm source: {key!r} must be a string, got {data[key]!r}")
+        return cls(**dict(data))
+
+    def arm_table(self) -> str | dict[str, Any]:
+        """The arm as an experiment-file entry (``arms = [...]``): a name or a table."""
+        target = self.path if self.kind == "file" else self.name
+        if not self.options:
+            return target
+        return {"urdf": target, **self.options}
+
+    def describe(self) -> str:
+        """One line: the description and its hash."""
+        if self.kind == "generated":
+            return f"generated arm {self.name!r}"
+        short = self.sha256[:12] if self.sha256 else "unknown"
+        what = f"built-in arm {self.name!r} from {self.path}" if self.kind == "builtin" \
+            else self.path
+        return f"{what} (sha256 {short}…)"
+
+    # -------------------------------------------------------------- loading
+    def check(self, who: str = "") -> None:
+        """Raise if the description file is gone or its bytes changed since the load.
+
+        Built-in arms are identified by their name: a different file (another
+        ``example-robot-data`` install) is logged, not refused.
+
+        Args:
+            who: Whose description it is, for the message (``"the leader"``).
+
+        Raises:
+            ArmSourceError: A file arm whose file is missing, unreadable or changed.
+        """
+        if self.kind == "generated" or not self.path:
+            return
+        path = Path(self.path)
+        of = f" of {who}" if who else ""
+        try:
+            now = file_sha256(path)
+        except OSError as exc:
+            if self.kind == "builtin":
+                return  # load_arm(name) finds the installed copy
+            raise ArmSourceError(
+                f"the arm description {self.path}{of} (sha256 {self.sha256}) "
+                f"cannot be read: {exc.strerror or exc}; it was moved or deleted",
+                origin=self) from exc
+        if self.sha256 and now != self.sha256:
+            if self.kind == "builtin":
+                log.warning("built-in arm %r: %s changed since the run (sha256 was %s, now %s)",
+                            self.name, self.path, self.sha256, now)
+                return
+            raise ArmSourceError(
+                f"the arm description {self.path}{of} has changed since the run: sha256 was "
+                f"{self.sha256}, now {now}", origin=self)
+        srdf = self.options.get("srdf")
+        if self.srdf_sha256 and isinstance(srdf, str) and self.kind == "file":
+            try:
+                srdf_now = file_sha256(srdf)
+            except OSError as exc:
+                raise ArmSourceError(f"the SRDF {srdf}{of} (sha256 {self.srdf_sha256}) "
+                                     f"cannot be read: {exc.strerror or exc}",
+                                     origin=self) from exc
+            if srdf_now != self.srdf_sha256:
+                raise ArmSourceError(f"the SRDF {srdf}{of} has changed since the run: sha256 was "
+                                     f"{self.srdf_sha256}, now {srdf_now}", origin=self)
+
+    def load(self, *, path: str | Path | None = None,
+             package_dirs: Sequence[str | Path] | None = None, verify: bool = True,
+             who: str = "", **overrides: Any) -> Any:
+        """Load the arm again with the recorded options.
+
+        Args:
+            path: Another description file to load instead (the recorded
+                options still apply; no hash check).
+            package_dirs: Replace the recorded ``package_dirs``.
+            verify: Check the recorded file first (:meth:`check`); ignored with ``path``.
+            who: Whose arm it is, for error messages.
+            **overrides: Other ``load_arm`` keywords to replace.
+
+        Raises:
+            ArmSourceError: The recorded file is missing or changed.
+            URDFError, ArmNotFoundError, ConfigError: As :func:`mrms.load_arm`.
+        """
+        from mrms.robots.loader import load_arm
+
+        options = dict(self.options)
+        if package_dirs is not None:
+            options["package_dirs"] = [str(p) for p in package_dirs]
+        options.update(overrides)
+        if path is not None:
+            return load_arm(path, **options)
+        if verify:
+            self.check(who)
+        target = self.path if self.kind == "file" else self.name
+        return load_arm(target, **options)
+
+
+# ------------------------------------------------------------------ recording
+def record_origin(load: F) -> F:
+    """Decorate ``load_arm`` so that the arm it returns carries its :class:`ArmOrigin`."""
+    signature = inspect.signature(load)
+
+    @functools.wraps(load)
+    def wrapper(name_or_path: Any, *args: Any, **kwargs: Any) -> Any:
+        arm = load(name_or_path, *args, **kwargs)
+        try:
+            bound = signature.bind(name_or_path, *args, **kwargs)
+        except TypeError:  # pragma: no cover - load() accepted the call
+            return arm
+        options = {k: v for k, v in bound.arguments.items()
+                   if k != next(iter(signature.parameters)) and k not in _NOT_RECORDED}
+        try:
+            origin = make_origin(name_or_path, arm, options)
+        except OSError as exc:  # the file was readable a moment ago
+            log.warning("cannot record where arm %s came from: %s", arm.name, exc)
+            return arm
+        object.__setattr__(arm, "origin", origin)
+        return arm
+
+    return wrapper  # type: ignore[return-value]
+
+
+def make_origin(name_or_path: Any, arm: Any, options: Mapping[str, Any]) -> ArmOrigin:
+    """The :class:`ArmOrigin` of ``arm``, loaded by ``load_arm(name_or_path, **options)``."""
+    from mrms.robots.registry import ARM_SPECS
+
+    key = str(name_or_path)
+    recorded = {k: _plain(k, v) for k, v in options.items() if not _is_default(v)}
+    srdf = recorded.get("srdf")
+    srdf_hash = file_sha256(srdf) if isinstance(srdf, str) and Path(srdf).is_file() else ""
+    source = str(getattr(arm, "source", ""))
+    if key in ARM_SPECS:
+        path = source if Path(source).is_file() else ""
+        return ArmOrigin("builtin", key, path, file_sha256(path) if path else "", recorded,
+                         srdf_hash)
+    if source.startswith("generated:"):
+        return ArmOrigin("generated", key, "", "", recorded, srdf_hash)
+    path = Path(key).expanduser().resolve()
+    return ArmOrigin("file", key, str(path), file_sha256(path), recorded, srdf_hash)
+
+
+def _is_default(value: Any) -> bool:
+    if value is None:
+        return True
+    try:
+        return len(value) == 0 and not isinstance(value, (int, float))
+    except TypeError:
+        return False
+
+
+def _plain(key: str, value: Any) -> Any:
+    """JSON/TOML-friendly copy; path options resolved to absolute strings."""
+    import numpy as np
+
+    if key in PATH_OPTIONS:
+        if isinstance(value, (str, Path)) and key not in _LIST_OPTIONS:
+            return str(Path(value).expanduser().resolve())
+        values = [value] if isinstance(value, (str, Path)) else value
+        return [str(Path(p).expanduser().resolve()) for p in values]
+    if key in _LIST_OPTIONS and isinstance(value, str):
+        return [value]
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Mapping):
+        return {str(k): _plain("", v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain("", v) for v in value]
+    return value
