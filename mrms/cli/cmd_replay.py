@@ -18,6 +18,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         "layout": args.layout, "spacing": args.spacing, "color_by": args.color_by,
         "trails": not args.no_trails, "speed": args.speed, "fps": args.fps,
         "geometry": args.geometry, "loop": not args.once,
+        "arm_files": args.arm, "package_dirs": args.package_dir,
     }
     if args.html:
         from pathlib import Path
@@ -58,12 +59,21 @@ def register(sub: Any) -> None:
     p.add_argument("run", metavar="DIR", help="folder holding result.npz (or the file itself)")
     p.add_argument("--html", metavar="OUT.html",
                    help="write one self-contained HTML file instead of serving")
+    p.add_argument("--arm", action="append", metavar="PATH",
+                   help="description file to use instead of the one the run recorded (moved "
+                   "or edited); once for every arm, or once per description the run used")
+    p.add_argument("--package-dir", action="append", metavar="DIR",
+                   help="folder for package:// meshes, replacing the recorded ones (repeatable)")
     p.add_argument("--fps", type=float, default=30, help="animation frames per second (30)")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed, 1 = real time")
-    p.add_argument("--geometry", choices=("visual", "collision"), default="visual",
-                   help="meshes to draw; collision ones are lighter (smaller HTML)")
-    p.add_argument("--color-by", choices=("index", "error"), default="index",
-                   help="follower colours: by index, or by current sync error (blue to red)")
+    p.add_argument("--geometry", choices=("light", "visual", "collision"), default="light",
+                   help="meshes to draw: light (default; visual meshes decimated to 20k "
+                   "triangles per arm), visual (full), collision")
+    p.add_argument("--full-visuals", action="store_const", const="visual", dest="geometry",
+                   help="draw the full visual meshes (same as --geometry visual)")
+    p.add_argument("--color-by", choices=("index", "error", "material"), default="index",
+                   help="colours: one per follower (default), by current sync error (blue to "
+                   "red), or the description's own materials")
     p.add_argument("--layout", choices=("row", "circle"), default="row", help="arm placement")
     p.add_argument("--spacing", type=float, help="distance between bases [m] (from the reach)")
     p.add_argument("--no-trails", action="store_true", help="do not draw end-effector paths")

@@ -6,11 +6,16 @@ transform places the arm's base (see :mod:`mrms.viz.layout`). The ``mrms``
 node itself is shifted so that the framed team is centred on meshcat's
 origin, which its camera always looks at.
 
-Colours. meshcat 0.3.2 ignores the material of DAE meshes that Pinocchio
-sends as files, so every mesh is re-sent as plain triangles: the geometry
-objects are copied with ``meshPath`` cleared, which makes Pinocchio send the
-vertices it already loaded (already scaled, hence ``meshScale`` is reset to
-one). Primitives (cylinders, boxes) are unaffected.
+Meshes. meshcat 0.3.2 ignores the material of DAE meshes that Pinocchio
+sends as files, and Coal's loaded triangles lose the parts' colours and the
+files' units, so mrms sends every mesh itself (:mod:`mrms.viz._meshes`): each
+file loaded with trimesh, all parts, in metres, scaled by the URDF, coloured
+by the team colour or by its materials (``color_by="material"``), and for the
+default ``"light"`` geometry decimated to a triangle budget per arm. Pinocchio
+builds the nodes (with a tiny placeholder box for each mesh) and the mesh
+replaces it at the same path. A file trimesh cannot read is sent as Coal's
+triangles (``meshPath`` cleared, ``meshScale`` reset: they are already
+scaled). Primitives (cylinders, boxes) are Pinocchio's.
 """
 
 from __future__ import annotations
@@ -22,42 +27,59 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mrms.errors import ConfigError
+from mrms.viz._meshes import (
+    LIGHT_TRIANGLES_PER_ARM,
+    MeshData,
+    PackedMeshGeometry,
+    _shape_base,
+    arm_meshes,
+    source_kind,
+)
 from mrms.viz.colors import rgb_to_int
 from mrms.viz.layout import base_placements, camera_pose, default_spacing, reach
 
-__all__ = ["GEOMETRY_KINDS", "PackedTrack", "TeamScene"]
+__all__ = ["GEOMETRY_KINDS", "LIGHT_TRIANGLES_PER_ARM", "PackedTrack", "TeamScene", "arm_meshes"]
 
 FloatArray = NDArray[np.float64]
 
-#: Accepted values of ``geometry``.
-GEOMETRY_KINDS: tuple[str, ...] = ("visual", "collision")
+#: Accepted values of ``geometry``: decimated visual meshes (default), full visual
+#: meshes, collision meshes.
+GEOMETRY_KINDS: tuple[str, ...] = ("light", "visual", "collision")
+
 _ROOT = "mrms"
 _MAX_TRAIL_POINTS = 2000
 
 
-def colored_geometry(geom_model: Any, rgb: Sequence[float]) -> Any:
-    """A copy of ``geom_model`` whose objects meshcat will draw in colour ``rgb``."""
+def colored_geometry(geom_model: Any, rgb: Sequence[float] | None,
+                     meshes: Sequence[MeshData | None] | None = None,
+                     opacity: float = 1.0) -> Any:
+    """A copy of ``geom_model`` whose objects meshcat will draw in colour ``rgb``.
+
+    ``rgb=None`` keeps each object's own colour (the URDF's material).
+    Objects with an entry in ``meshes`` get a tiny placeholder box (the scene
+    sends their triangles itself); other meshes lose ``meshPath`` so that
+    Pinocchio sends the vertices it loaded, which meshcat colours.
+    """
+    import coal
     import pinocchio as pin
 
     out = pin.GeometryModel()
-    for obj in geom_model.geometryObjects:
+    for k, obj in enumerate(geom_model.geometryObjects):
         c = obj.copy()
-        if c.meshPath and not isinstance(c.geometry, _shape_base()):
+        if meshes is not None and meshes[k] is not None:
+            c.geometry = coal.Box(1e-6, 1e-6, 1e-6)
+            c.meshPath = ""
+            c.meshScale = np.ones(3)
+        elif c.meshPath and not isinstance(c.geometry, _shape_base()):
             c.meshPath = ""  # send vertices, not the file: meshcat colours those
             c.meshScale = np.ones(3)  # the loaded vertices are already scaled
-        c.meshColor = np.array([*map(float, rgb[:3]), 1.0])
+        own = np.asarray(c.meshColor, dtype=float)[:3]
+        c.meshColor = np.array([*map(float, own if rgb is None else rgb[:3]), float(opacity)])
         c.overrideMaterial = False
         out.addGeometryObject(c)
     return out
 
 
-def _shape_base() -> type:
-    try:
-        import coal
-
-        return coal.ShapeBase  # type: ignore[no-any-return]
-    except ImportError:  # pragma: no cover - Pinocchio always ships coal here
-        return type(None)
 
 
 class TeamScene:
@@ -69,20 +91,25 @@ class TeamScene:
         colors: One RGB colour per arm, shape ``(n_arms, 3)``.
         layout: ``"row"`` or ``"circle"``.
         spacing: Distance between bases [m]; default from the arms' reach.
-        geometry: ``"visual"`` or ``"collision"`` meshes.
+        geometry: ``"light"`` (decimated visual meshes), ``"visual"`` or
+            ``"collision"`` meshes.
+        material_colors: Draw meshes in their own material colours (the
+            team colours then only tint primitives and trails).
     """
 
     def __init__(self, vis: Any, arms: Sequence[Any], colors: FloatArray, *,
                  layout: str = "row", spacing: float | None = None,
-                 geometry: str = "visual") -> None:
+                 geometry: str = "light", material_colors: bool = False) -> None:
         if geometry not in GEOMETRY_KINDS:
             raise ConfigError(f"geometry must be one of {list(GEOMETRY_KINDS)}, got {geometry!r}")
         from pinocchio.visualize import MeshcatVisualizer
 
         self.vis = vis
         self.arms = list(arms)
-        self.reach = max(reach(a, geometry) for a in self.arms)
-        self.spacing = default_spacing(self.arms, geometry) if spacing is None else spacing
+        self.geometry = geometry
+        kind = source_kind(geometry)
+        self.reach = max(reach(a, kind) for a in self.arms)
+        self.spacing = default_spacing(self.arms, kind) if spacing is None else spacing
         self.bases = base_placements(len(self.arms), layout, self.spacing)
         self.roots: list[str] = []
         self.vizs: list[Any] = []
@@ -92,10 +119,13 @@ class TeamScene:
         for k, (arm, rgb) in enumerate(zip(self.arms, colors, strict=True)):
             role = "leader" if k == 0 else f"follower{k}"
             root = f"{_ROOT}/{k:02d}_{role}_{_node_safe(arm.name)}"
-            gm = colored_geometry(arm.geometry(geometry), rgb)
+            meshes = arm_meshes(arm, geometry)
+            gm = colored_geometry(arm.geometry(kind), None if material_colors else rgb, meshes)
             viz = MeshcatVisualizer(arm.model, None, gm)
             viz.initViewer(viewer=vis, loadModel=False)
-            viz.loadViewerModel(rootNodeName=root, visual_color=[*map(float, rgb), 1.0])
+            viz.loadViewerModel(rootNodeName=root, visual_color=None if material_colors
+                                else [*map(float, rgb), 1.0])
+            self._send_meshes(viz, gm, meshes, material_colors)
             vis[root].set_transform(self.bases[k])
             self.roots.append(root)
             self.vizs.append(viz)
@@ -106,6 +136,28 @@ class TeamScene:
         self._style()
 
     # ----------------------------------------------------------- scene setup
+    def _send_meshes(self, viz: Any, gm: Any, meshes: Sequence[MeshData | None],
+                     material_colors: bool) -> None:
+        """Replace each mesh's placeholder by its triangles (see the module docstring).
+
+        The colour is the object's ``meshColor`` (the team colour, or the URDF's
+        material), or the file's own materials with ``material_colors``.
+        """
+        import meshcat.geometry as mg
+
+        for obj, mesh in zip(gm.geometryObjects, meshes, strict=True):
+            if mesh is None:
+                continue
+            own = material_colors and mesh.colors is not None
+            rgba = np.asarray(obj.meshColor, dtype=float)
+            material = mg.MeshPhongMaterial(color=0xFFFFFF if own else rgb_to_int(rgba[:3]),
+                                            vertexColors=own)
+            if rgba[3] < 1.0:
+                material.transparent = True
+                material.opacity = float(rgba[3])
+            self.vis[viz.getViewerNodeName(obj, _visual())].set_object(
+                PackedMeshGeometry(mesh, vertex_colors=own), material)
+
     def _style(self) -> None:
         """Plain white background (arms stand out), no axes, camera on every arm's reach."""
         # meshcat 0.3.2 garbles re-set gradient colours (a 3-byte-row texture): hide it,

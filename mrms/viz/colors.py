@@ -20,8 +20,9 @@ FloatArray = NDArray[np.float64]
 
 #: The leader's colour (gold).
 LEADER_COLOR: tuple[float, float, float] = (1.0, 0.72, 0.0)
-#: Accepted values of ``color_by``.
-COLOR_MODES: tuple[str, ...] = ("index", "error")
+#: Accepted values of ``color_by``: one colour per follower, the current sync
+#: error, or the description's own materials (mesh files and URDF colours).
+COLOR_MODES: tuple[str, ...] = ("index", "error", "material")
 
 _HUE_RANGE = (0.50, 0.88)  # cyan -> blue -> violet -> magenta; gold (0.13) is excluded
 _ERROR_STOPS = np.array([

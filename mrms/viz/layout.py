@@ -33,7 +33,7 @@ def reach(arm: Any, geometry: str | None = None) -> float:
     The first joint sits at a fixed offset from the base, of which only the
     horizontal part counts; every later joint offset can point anywhere, so
     lengths add up along the chain. The bound covers the end-effector frame
-    and, if ``geometry`` (``"visual"`` or ``"collision"``) is given, every
+    and, if ``geometry`` (``"light"``, ``"visual"`` or ``"collision"``) is given, every
     geometry object's bounding sphere: no point of the arm gets farther from
     the base's vertical axis, whatever the configuration.
     """
@@ -48,11 +48,20 @@ def reach(arm: Any, geometry: str | None = None) -> float:
         f = model.frames[model.getFrameId(arm.ee_frame)]
         total = max(total, to_joint[f.parentJoint] + float(np.linalg.norm(f.placement.translation)))
     if geometry is not None:
-        for obj in arm.geometry(geometry).geometryObjects:
-            geo = obj.geometry
-            geo.computeLocalAABB()
+        from mrms.viz._meshes import arm_meshes, source_kind
+
+        kind = source_kind(geometry)
+        meshes = arm_meshes(arm, kind)  # what the scene draws: files' units honoured
+        for obj, mesh in zip(arm.geometry(kind).geometryObjects, meshes, strict=True):
+            if mesh is not None and mesh.n_triangles:
+                lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
+                center, radius = 0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo))
+            else:
+                geo = obj.geometry
+                geo.computeLocalAABB()
+                center, radius = geo.aabb_center, float(geo.aabb_radius)
             extent = (float(np.linalg.norm(obj.placement.translation))
-                      + float(np.linalg.norm(geo.aabb_center)) + float(geo.aabb_radius))
+                      + float(np.linalg.norm(center)) + radius)
             total = max(total, to_joint[obj.parentJoint] + extent)
     return max(total, _MIN_REACH)
 

@@ -44,7 +44,7 @@ class LiveView:
         spacing: Distance between bases [m]; default from the arms' reach.
         trails: Draw the recent end-effector paths.
         fps: Largest number of frames drawn per wall-clock second.
-        geometry: ``"visual"`` or ``"collision"`` meshes.
+        geometry: ``"light"`` (decimated visual), ``"visual"`` or ``"collision"`` meshes.
         host: Interface the viewer listens on (loopback by default).
         port: Web port; default the first free one from 7000.
         open_browser: Open the viewer in the default browser.
@@ -62,7 +62,7 @@ class LiveView:
     """
 
     def __init__(self, arms: Sequence[Any], *, layout: str = "row", spacing: float | None = None,
-                 trails: bool = True, fps: float = 30, geometry: str = "visual",
+                 trails: bool = True, fps: float = 30, geometry: str = "light",
                  host: str = DEFAULT_HOST, port: int | None = None,
                  open_browser: bool = False) -> None:
         if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not (

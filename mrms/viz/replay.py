@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mrms.errors import ConfigError, DimensionError, ResultFileError
+from mrms.errors import ConfigError, ResultFileError
 from mrms.viz.colors import COLOR_MODES, LEADER_COLOR, error_colors, follower_colors
 from mrms.viz.server import DEFAULT_HOST
 
@@ -98,13 +98,15 @@ def replay(
     trails: bool = True,
     speed: float = 1.0,
     fps: float = 30,
-    geometry: str = "visual",
+    geometry: str = "light",
     host: str = DEFAULT_HOST,
     port: int | None = None,
     open_browser: bool = False,
     serve: bool = True,
     loop: bool = True,
     arms: Sequence[Any] | None = None,
+    arm_files: Sequence[str | os.PathLike[str]] | None = None,
+    package_dirs: Sequence[str | os.PathLike[str]] | None = None,
 ) -> Replay:
     """Build a Meshcat scene of every arm of a run and animate it.
 
@@ -112,21 +114,29 @@ def replay(
         result: A :class:`mrms.Result` or the folder / ``result.npz`` of one.
         layout: ``"row"`` (bases on the x axis) or ``"circle"``.
         spacing: Distance between bases [m]; default 2.2 x the largest reach.
-        color_by: ``"index"`` (each follower its own colour) or ``"error"``
+        color_by: ``"index"`` (each follower its own colour), ``"error"``
             (each follower coloured by its current ‖[e_p, e_v]‖, blue = 0 to
-            red = the run's maximum). The leader is gold either way.
+            red = the run's maximum; the leader gold either way) or
+            ``"material"`` (every arm in its description's own colours: mesh
+            materials and URDF colours; trails keep the team colours).
         trails: Draw each end effector's path as a line.
         speed: Playback speed; 1 is real time.
         fps: Animation frames per second of playback (decimation).
-        geometry: ``"visual"`` meshes, or the lighter ``"collision"`` ones.
+        geometry: ``"light"`` (default: visual meshes decimated to
+            20 000 triangles per arm, small HTML), ``"visual"`` (full visual
+            meshes) or ``"collision"``.
         host: Interface the viewer listens on (loopback by default).
         port: Web port; default the first free one from 7000.
         open_browser: Open the viewer in the default browser.
         serve: Start a viewer server; ``False`` only builds the scene (for
             :meth:`Replay.save_html`).
         loop: Repeat the animation (otherwise it plays once).
-        arms: Leader then followers (``Arm`` objects or names) when the
-            result's ``metadata["arms"]`` cannot be loaded.
+        arms: Leader then followers (``Arm`` objects or names), instead of
+            the arms the result records.
+        arm_files: Description files replacing the recorded ones (one for
+            every arm, or one per distinct description, leader's first); the
+            recorded loading options (locked joints, home, ...) still apply.
+        package_dirs: Mesh folders replacing the recorded ``package_dirs``.
 
     Returns:
         A :class:`Replay`; close it (or use it as a context manager) to stop
@@ -134,6 +144,8 @@ def replay(
 
     Raises:
         ConfigError: Invalid option values (the message lists valid ones).
+        ArmSourceError: An arm's recorded description moved or changed since
+            the run (its path and SHA-256 are named; pass ``arm_files``).
         ResultFileError: The result names no arms, or an arm cannot be loaded.
         DimensionError: The arms do not match the recorded configurations.
         ViewerError: The server could not start.
@@ -148,7 +160,8 @@ def replay(
         result = Result.load(result)
     _check_options(color_by=color_by, speed=speed, fps=fps, trails=trails, layout=layout,
                    geometry=geometry)
-    team = load_team_arms(result, arms)
+    team = load_team_arms(result, arms, arm_files=arm_files, package_dirs=package_dirs)
+    _load_geometry(team, geometry)  # after _check_options: geometry is valid
     idx = frame_samples(result.t, speed=speed, fps=fps)
     colors = team_colors(len(team))
     frame_colors = None
@@ -171,7 +184,7 @@ def replay(
         vis = meshcat.Visualizer(window=recorder)
         start_colors = colors if frame_colors is None else frame_colors[0]
         scene = TeamScene(vis, team, start_colors, layout=layout, spacing=spacing,
-                          geometry=geometry)
+                          geometry=geometry, material_colors=color_by == "material")
         paths = scene.tip_paths(result.q)
         scene.frame_motion(paths)
         if trails:
@@ -250,46 +263,35 @@ def team_colors(n_arms: int) -> FloatArray:
     return np.vstack([np.array(LEADER_COLOR)[None], follower_colors(n_arms - 1)])
 
 
-def load_team_arms(result: Any, arms: Sequence[Any] | None = None) -> list[Any]:
-    """The arms of a run, leader first, loaded from ``metadata["arms"]`` (or ``arms``).
+def load_team_arms(result: Any, arms: Sequence[Any] | None = None, *,
+                   arm_files: Sequence[str | os.PathLike[str]] | None = None,
+                   package_dirs: Sequence[str | os.PathLike[str]] | None = None) -> list[Any]:
+    """The arms of a run, leader first (see :func:`mrms.results.provenance.load_run_arms`).
 
     Raises:
-        ResultFileError: No arm names, or a name that cannot be loaded.
+        ArmSourceError: A recorded description moved or changed (path and hashes named).
+        ResultFileError: No arm information, or an arm that cannot be loaded.
         DimensionError: Wrong number of arms, or an arm whose ``nq`` differs
             from the recorded configurations.
     """
-    from mrms.errors import MrmsError
-    from mrms.robots.loader import load_arm
+    from mrms.results.provenance import load_run_arms
 
-    n_arms = result.q.shape[1]
-    names = list(arms) if arms is not None else result.metadata.get("arms")
-    if not names:
-        raise ResultFileError("the result's metadata has no 'arms' list (leader first); pass "
-                              "arms=[leader, follower1, ...] to replay()")
-    if len(names) != n_arms:
-        raise DimensionError(f"the result holds {n_arms} arms (leader + {n_arms - 1} followers) "
-                             f"but {len(names)} arm names were given: {names}")
-    cache: dict[str, Any] = {}
-    out = []
-    for k, item in enumerate(names):
-        if not isinstance(item, str):
-            out.append(item)
-            continue
-        if item not in cache:
-            try:
-                cache[item] = load_arm(item)
-            except MrmsError as exc:
-                role = "leader" if k == 0 else f"follower {k}"
-                raise ResultFileError(f"cannot load the {role}'s arm {item!r} named in the result "
-                                      f"({exc}); pass arms=[...] to replay()") from exc
-        out.append(cache[item])
-    nq = result.q.shape[2]
-    for k, arm in enumerate(out):
-        if arm.nq != nq:
-            role = "leader" if k == 0 else f"follower {k}"
-            raise DimensionError(f"the {role}'s arm {arm.name} has nq={arm.nq} but the result's "
-                                 f"configurations have nq={nq}")
-    return out
+    return load_run_arms(result, arms, arm_files=arm_files, package_dirs=package_dirs)
+
+
+def _load_geometry(team: Sequence[Any], kind: str) -> None:
+    """Load every distinct arm's meshes now, so a missing mesh says how to point at it."""
+    from mrms.errors import MeshNotFoundError
+    from mrms.viz._meshes import source_kind
+
+    for arm in {id(a): a for a in team}.values():
+        try:
+            arm.geometry(source_kind(kind))
+        except MeshNotFoundError as exc:
+            raise MeshNotFoundError(
+                f"{exc}; if the meshes moved since the run, replay with --package-dir DIR "
+                "(Python: package_dirs=[DIR]), and --arm PATH [--package-dir DIR] for a moved "
+                "description") from exc
 
 
 def _check_options(*, color_by: str, speed: float, fps: float, trails: bool, layout: str,

@@ -216,9 +216,9 @@ def test_html_size_scales_with_frames_not_with_samples(paper_run):
 # -------------------------------------------------------------------- errors
 def test_bad_options_name_the_valid_choices(paper_run):
     cases = [
-        ({"color_by": "speed"}, r"color_by must be one of \['index', 'error'\]"),
+        ({"color_by": "speed"}, r"color_by must be one of \['index', 'error', 'material'\]"),
         ({"layout": "grid"}, r"layout must be one of \['row', 'circle'\]"),
-        ({"geometry": "mesh"}, r"geometry must be one of \['visual', 'collision'\]"),
+        ({"geometry": "mesh"}, r"geometry must be one of \['light', 'visual', 'collision'\]"),
         ({"speed": 0}, r"speed must be a positive number"),
         ({"speed": float("inf")}, r"speed must be a positive number"),
         ({"fps": 0}, r"fps must be a number in \(0, 240\]"),
