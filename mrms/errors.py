@@ -27,6 +27,7 @@ __all__ = [
     "URDFStructureError",
     "URDFSyntaxError",
     "ViewerError",
+    "XacroError",
 ]
 
 
@@ -60,6 +61,10 @@ class URDFPhysicsError(URDFError):
 
 class MeshNotFoundError(URDFError, FileNotFoundError):
     """A mesh the URDF references does not exist under the package roots."""
+
+
+class XacroError(URDFError):
+    """A xacro file could not be expanded (or the ``xacro`` package is not installed)."""
 
 
 class TopologyError(MrmsError, ValueError):

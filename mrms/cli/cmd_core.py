@@ -9,6 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mrms.cli._arm_options import add_arm_options, arm_kwargs
+
 ORDER = 0
 
 
@@ -84,8 +86,7 @@ def _arm_report(arm: Any) -> dict[str, Any]:
 def _cmd_inspect(args: argparse.Namespace) -> int:
     from mrms.robots.loader import load_arm
 
-    arm = load_arm(args.arm, package_dirs=args.package_dir or None,
-                   lock_joints=args.lock or (), geometry=args.meshes)
+    arm = load_arm(args.arm, geometry=args.meshes, **arm_kwargs(args))
     rep = _arm_report(arm)
     if args.json:
         _print_json(rep)
@@ -189,9 +190,8 @@ def register(sub: Any) -> None:
     r.set_defaults(func=_cmd_robots)
 
     i = sub.add_parser("inspect", help="joints, masses and validation findings of an arm")
-    i.add_argument("arm", help="built-in name, chain-N, or a URDF path")
-    i.add_argument("--package-dir", action="append", help="folder for package:// meshes")
-    i.add_argument("--lock", action="append", help="joint to lock (repeatable)")
+    i.add_argument("arm", help="built-in name, chain-N, or a URDF, xacro or MJCF path")
+    add_arm_options(i)
     i.add_argument("--meshes", action="store_true", help="also load and check the meshes")
     i.add_argument("--json", action="store_true", help="machine-readable output")
     i.set_defaults(func=_cmd_inspect)

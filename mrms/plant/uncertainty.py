@@ -137,7 +137,13 @@ def _from_pseudo_inertia(J: FloatArray) -> tuple[float, FloatArray, FloatArray]:
     com = J[:3, 3] / mass
     sigma = J[:3, :3] - mass * np.outer(com, com)
     inertia_c = np.trace(sigma) * np.eye(3) - sigma
-    return mass, com, 0.5 * (inertia_c + inertia_c.T)
+    inertia_c = 0.5 * (inertia_c + inertia_c.T)
+    moments, axes = np.linalg.eigh(inertia_c)
+    if moments[0] < 0.0:
+        # A point mass (zero tensor, e.g. rtb-data's al5d) has a rank-1 J; the congruence keeps
+        # it rank 1 and rounding leaves moments of about -1e-19: clip them to the point mass.
+        inertia_c = axes @ np.diag(np.maximum(moments, 0.0)) @ axes.T
+    return mass, com, inertia_c
 
 
 #: Smallest link size [m] used by ``RandomInertial(link_relative=True)`` (point masses).

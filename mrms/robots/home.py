@@ -26,8 +26,10 @@ __all__ = [
     "HOME_MARGIN",
     "apply_state",
     "choose_home",
+    "coordinates_of_q",
     "finding",
     "kept_reference",
+    "q_of_coordinates",
     "read_srdf_states",
 ]
 
@@ -102,7 +104,7 @@ def choose_home(
 
     if home is None:
         s, origin = _default_home(joints, source, default_q, default_origin, findings)
-        return _q_of(joints, nq, s), origin
+        return q_of_coordinates(joints, nq, s), origin
 
     if isinstance(home, Mapping):
         unknown = sorted(set(home) - set(names))
@@ -130,7 +132,7 @@ def choose_home(
             f"home: joints {[names[k] for k in bad]} are outside their position limits "
             f"{[(joints[k].lower, joints[k].upper) for k in bad]}, got {[float(s[k]) for k in bad]}"
         )
-    return _q_of(joints, nq, s), "user"
+    return q_of_coordinates(joints, nq, s), "user"
 
 
 def _home_number(value: Any, joint: str) -> float:
@@ -210,7 +212,8 @@ def _midpoint(j: JointInfo) -> float:
     return 0.0
 
 
-def _q_of(joints: tuple[JointInfo, ...], nq: int, s: np.ndarray) -> np.ndarray:
+def q_of_coordinates(joints: Sequence[JointInfo], nq: int, s: np.ndarray) -> np.ndarray:
+    """Joint coordinates ``s`` (one per DOF) -> a Pinocchio configuration of size ``nq``."""
     q = np.zeros(nq)
     for k, j in enumerate(joints):
         if j.kind == "continuous":
@@ -218,3 +221,9 @@ def _q_of(joints: tuple[JointInfo, ...], nq: int, s: np.ndarray) -> np.ndarray:
         else:
             q[j.idx_q] = s[k]
     return q
+
+
+def coordinates_of_q(joints: Sequence[JointInfo], q: np.ndarray) -> np.ndarray:
+    """A Pinocchio configuration -> joint coordinates (continuous joints as angles)."""
+    return np.array([math.atan2(q[j.idx_q + 1], q[j.idx_q]) if j.kind == "continuous"
+                     else q[j.idx_q] for j in joints])

@@ -1,16 +1,22 @@
-"""Loading arms: :func:`load_arm` for registry names and custom URDF files.
+"""Loading arms: :func:`load_arm` for registry names, URDF, xacro and MJCF files.
 
 The pipeline, in order (nothing reaches Pinocchio before it is validated):
 
 1. read the file (size cap, binary check) and parse it with a safe XML
-   parser that refuses DTDs, entities and XInclude;
-2. validate structure, physics and mesh paths
-   (:mod:`mrms.robots.validation`), raising the first error;
-3. build the Pinocchio model from the validated text and check that
-   Pinocchio did not silently zero any mass;
-4. lock the requested joints (``pinocchio.buildReducedModel``);
-5. choose a home pose (:mod:`mrms.robots.home`): an SRDF group state if
-   valid, else the registry's default, else the middle of the limits.
+   parser that refuses DTDs, entities and XInclude; a ``<mujoco>`` root goes
+   to Pinocchio's MJCF parser (:mod:`mrms.robots._mjcf`), xacro content is
+   expanded first (:mod:`mrms.robots._xacro`);
+2. rewrite mapped ``package://`` names and ``file://`` relative URIs
+   (:mod:`mrms.robots._conventions`), then validate structure, physics and
+   mesh paths (:mod:`mrms.robots.validation`), raising the first error;
+3. apply the vendor conventions (mass-0 links are massless, optional inertia
+   repair), build the Pinocchio model and check that Pinocchio did not
+   silently zero any mass;
+4. make frame names unique and lock the requested joints and every mimic
+   group (:mod:`mrms.robots._frames`, ``pinocchio.buildReducedModel``);
+5. set the armature, choose a home pose (:mod:`mrms.robots.home`) and check
+   the mass matrix there and at seeded poses (:mod:`mrms.robots._dynamics`);
+6. choose the end-effector frame.
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from mrms.errors import ArmNotFoundError, ConfigError, URDFStructureError
+from mrms.errors import ArmNotFoundError, ConfigError, URDFStructureError, XacroError
 from mrms.robots import validation as _val
 from mrms.robots._erd import erd_robots_dir, erd_share_dir
 from mrms.robots.arm import Arm, JointInfo
@@ -31,8 +37,10 @@ from mrms.robots.home import (
     HOME_MARGIN,
     apply_state,
     choose_home,
+    coordinates_of_q,
     finding,
     kept_reference,
+    q_of_coordinates,
     read_srdf_states,
 )
 from mrms.robots.origin import record_origin
@@ -59,18 +67,28 @@ def load_arm(
     gravity: float | None = None,
     name: str | None = None,
     geometry: bool = False,
+    armature: float | Sequence[float] | Mapping[str, float] | None = None,
+    ee_frame: str | None = None,
+    xacro_args: Mapping[str, Any] | Sequence[str] | None = None,
+    repair_inertia: bool = False,
 ) -> Arm:
-    """Load a built-in arm or a URDF file.
+    """Load a built-in arm, a URDF or xacro file, or a MuJoCo MJCF file.
 
     Args:
         name_or_path: A built-in name (see ``mrms robots``), ``chain-N`` /
-            ``chain-N-planar`` for N in 1..64, or a path to a URDF file.
-        package_dirs: Folder(s) in which ``package://`` mesh URIs are resolved
-            (custom URDFs; built-ins know theirs). The URDF's own folder is
-            always allowed.
+            ``chain-N-planar`` for N in 1..64, or a path to a URDF, a
+            ``.xacro`` file (or a URDF whose content is xacro) or an MJCF
+            file (root element ``<mujoco>``).
+        package_dirs: Folder(s) in which ``package://`` mesh URIs (and xacro's
+            ``$(find PKG)``) are resolved; an entry ``"NAME=DIR"`` maps the
+            package ``NAME`` to the folder ``DIR`` (for a package whose
+            folder has another name). The description's own folder is always
+            allowed.
         lock_joints: Name(s) of joints to fix (e.g. gripper fingers), added to
             the registry's own list for built-ins. Locked joints keep their
-            SRDF / registry home value, else their neutral value.
+            SRDF / registry home value, else their neutral value. Locking a
+            joint of a mimic group locks the whole group; mimic groups are
+            always locked (Pinocchio's ABA cannot simulate them).
         srdf: SRDF file whose first valid ``group_state`` gives the home pose.
         home: Home pose in joint coordinates (``nv`` values after locking, or
             a mapping joint name -> value). Overrides SRDF and registry.
@@ -79,14 +97,30 @@ def load_arm(
         name: Name for the arm (default: registry name or file stem).
         geometry: Load and check visual and collision meshes now (otherwise
             they load on first use of :meth:`Arm.geometry`).
+        armature: Rotor inertia [kg m² or kg] added to the joint-space mass
+            matrix (Pinocchio's ``model.armature``): one value for every
+            joint, one per joint (after locking), or a mapping joint ->
+            value. Real actuators have it; it is the physical cure for tiny
+            wrist inertias. Default: none (an MJCF file's own ``armature``).
+        ee_frame: Frame used as the end effector (tip payloads, trails).
+            Default: the registry's, else the deepest frame on the last joint
+            of the actuated chain (never a finger).
+        xacro_args: Arguments of a xacro file, ``{"name": "value"}`` or
+            ``["name:=value"]``.
+        repair_inertia: Replace inertias that break the triangle inequality
+            by the nearest physical ones (a warning either way).
 
     Returns:
         The validated :class:`Arm`.
 
     Raises:
         ArmNotFoundError: Unknown name and no such file.
-        URDFError: Any validation failure (subclass says which kind).
-        ConfigError: Bad chain size, locked joint or home pose.
+        URDFError: Any validation failure (subclass says which kind), including
+            a mass matrix that is singular at home or at a check pose.
+        XacroError: A xacro file that cannot be expanded, or no ``xacro``
+            package installed.
+        ConfigError: Bad chain size, locked joint, home pose, armature or
+            end-effector frame.
     """
     key = str(name_or_path)
     spec: ArmSpec | None = ARM_SPECS.get(key)
@@ -95,11 +129,17 @@ def load_arm(
         package_dirs = [package_dirs]
     if isinstance(lock_joints, str):
         lock_joints = (lock_joints,)
-    extra_pkg = [Path(p).expanduser() for p in (package_dirs or ())]
+    if ee_frame is not None and not isinstance(ee_frame, str):
+        raise ConfigError(f"ee_frame must be a frame name (a string), got {ee_frame!r}")
+    if not isinstance(repair_inertia, bool):
+        raise ConfigError(f"repair_inertia must be true or false, got {repair_inertia!r}")
+    extra_pkg = [p if isinstance(p, Path) else str(p) for p in (package_dirs or ())]
+    options = dict(armature=armature, repair_inertia=repair_inertia, xacro_args=xacro_args,
+                   user_ee=bool(ee_frame))
     if spec is not None:
         base = repo_robots_dir() if spec.source == "mrms" else erd_robots_dir()
         urdf_path = base / spec.urdf
-        pkg = [erd_share_dir()] if spec.source == "example-robot-data" else []
+        pkg: list[str | Path] = [erd_share_dir()] if spec.source == "example-robot-data" else []
         srdf_path = Path(srdf) if srdf is not None else (base / spec.srdf if spec.srdf else None)
         return _load(
             urdf_path.read_bytes() if urdf_path.is_file() else _missing_builtin(key, urdf_path),
@@ -108,7 +148,8 @@ def load_arm(
             home_states=spec.home_states if srdf is None else (),
             registry_home=spec.home, registry_lock=spec.lock_joints, home=home,
             gravity=gravity if gravity is not None else spec.gravity,
-            name=name or spec.name, ee_frame=spec.ee_frame, geometry=geometry,
+            name=name or spec.name, ee_frame=ee_frame or spec.ee_frame, geometry=geometry,
+            path=urdf_path, **options,
         )
     from mrms.robots.chain import chain_urdf, parse_chain_name
 
@@ -125,21 +166,27 @@ def load_arm(
             text.encode(), source=f"generated:{key}", base_dir=None, package_dirs=extra_pkg,
             lock=tuple(lock_joints), srdf_path=Path(srdf) if srdf else None, home_states=(),
             registry_home=None, home=home, gravity=gravity, name=name or key,
-            ee_frame="tool0", geometry=geometry,
+            ee_frame=ee_frame or "tool0", geometry=geometry, path=None, **options,
         )
     path = Path(key).expanduser()
     if not path.is_file():
         if path.exists():
-            raise ArmNotFoundError(f"{key}: is not a file (expected a URDF file)")
+            raise ArmNotFoundError(f"{key}: is not a file (expected a URDF, xacro or MJCF file)")
         raise ArmNotFoundError(
             f"unknown arm {key!r}: not a built-in name and no such file. Built-in arms: "
             f"{', '.join(builtin_arm_names())}, chain-N and chain-N-planar (N = 1..64)"
         )
+    stem = path.name
+    for suffix in (".xacro", ".urdf", ".xml"):
+        stem = stem[:-len(suffix)] if stem.lower().endswith(suffix) else stem
+    if stem == "robot" and path.parent.name:  # robosuite's robots/<name>/robot.xml
+        stem = path.parent.name
     return _load(
         _val.read_urdf_bytes(path), source=str(path), base_dir=path.resolve().parent,
         package_dirs=extra_pkg, lock=tuple(lock_joints),
         srdf_path=Path(srdf) if srdf else None, home_states=(), registry_home=None, home=home,
-        gravity=gravity, name=name or path.stem, ee_frame="", geometry=geometry,
+        gravity=gravity, name=name or stem, ee_frame=ee_frame or "", geometry=geometry,
+        path=path, **options,
     )
 
 
@@ -147,12 +194,71 @@ def _missing_builtin(key: str, path: Path) -> bytes:
     raise ArmNotFoundError(f"built-in arm {key!r}: its URDF {path} is missing from the install")
 
 
+def _describe(
+    data: bytes, *, source: str, base_dir: Path | None, path: Path | None,
+    plain: list[Path], mapped: dict[str, Path], geometry: bool, repair_inertia: bool,
+    xacro_args: Any,
+) -> tuple[Any, Any, str, list[_val.Finding], dict[str, list[str]], dict[str, float]]:
+    """Parse, expand, normalize and validate; build the full Pinocchio model.
+
+    Returns ``(full, root, text, findings, mimic groups, effort limits)``;
+    ``text`` is the URDF the model was built from ("" for MJCF).
+    """
+    import xml.etree.ElementTree as ET
+
+    import pinocchio as pin
+
+    from mrms.robots import _conventions, _mjcf, _xacro
+
+    root = _val.parse_urdf(data, source=source, root_tags=("robot", "mujoco"))
+    findings: list[_val.Finding] = []
+    if _mjcf.is_mjcf(root):
+        if path is None:
+            raise URDFStructureError(f"{source}: an MJCF model must be loaded from a file")
+        full = _mjcf.build_mjcf_model(path, source=source)
+        findings += _mjcf.check_model_inertias(full, source=source, repair=repair_inertia)
+        return (full, root, "", findings, _mjcf.mjcf_mimic_groups(root),
+                _mjcf.mjcf_effort_limits(root))
+    if _xacro.uses_xacro(path, root):
+        if path is None:
+            raise XacroError(f"{source}: xacro content can only be expanded from a file")
+        text = _xacro.expand_xacro(path, args=_xacro.parse_xacro_args(xacro_args),
+                                   package_dirs=plain, package_map=mapped,
+                                   max_bytes=_val.MAX_URDF_BYTES)
+        findings.append(finding("info", "xacro-expanded", "file",
+                                 f"{source}: expanded with xacro (arguments "
+                                 f"{_xacro.parse_xacro_args(xacro_args) or 'none'})"))
+        root = _val.parse_urdf(text.encode("utf-8"), source=source)
+    elif xacro_args:
+        raise ConfigError(f"{source}: xacro_args given, but the file does not use xacro")
+    rewrites = _conventions.rewrite_mesh_uris(root, source=source, base_dir=base_dir,
+                                              package_map=mapped)
+    checked = _val.validate_urdf_tree(
+        root, source=source, base_dir=base_dir, package_dirs=plain + list(mapped.values()),
+        check_meshes=geometry,
+    )
+    _val.raise_for_errors(checked)
+    rewrites += _conventions.apply_inertial_conventions(root, source=source,
+                                                        repair_inertia=repair_inertia)
+    findings = checked + findings + rewrites
+    text = ET.tostring(root, encoding="unicode")
+    try:
+        full = pin.buildModelFromXML(text)
+    except Exception as exc:  # Pinocchio's parser errors are RuntimeError/ValueError
+        raise URDFStructureError(f"{source}: Pinocchio could not build a model: {exc}") from exc
+    mass_findings = _val.check_model_masses(full, root, source=source)
+    _val.raise_for_errors(mass_findings)
+    from mrms.robots._frames import mimic_groups
+
+    return full, root, text, findings + list(mass_findings), mimic_groups(root), {}
+
+
 def _load(
     data: bytes,
     *,
     source: str,
     base_dir: Path | None,
-    package_dirs: list[Path],
+    package_dirs: Sequence[str | Path],
     lock: tuple[str, ...],
     srdf_path: Path | None,
     home_states: tuple[str, ...],
@@ -163,27 +269,30 @@ def _load(
     ee_frame: str,
     geometry: bool,
     registry_lock: tuple[str, ...] = (),
+    path: Path | None = None,
+    armature: Any = None,
+    repair_inertia: bool = False,
+    xacro_args: Any = None,
+    user_ee: bool = False,
 ) -> Arm:
     import pinocchio as pin
 
-    root = _val.parse_urdf(data, source=source)
-    findings = _val.validate_urdf_tree(
-        root, source=source, base_dir=base_dir, package_dirs=package_dirs, check_meshes=geometry
+    from mrms.robots import _dynamics, _frames
+    from mrms.robots._conventions import split_package_dirs
+
+    plain, mapped = split_package_dirs(package_dirs)
+    full, root, text, findings, groups, efforts = _describe(
+        data, source=source, base_dir=base_dir, path=path, plain=plain, mapped=mapped,
+        geometry=geometry, repair_inertia=repair_inertia, xacro_args=xacro_args,
     )
-    _val.raise_for_errors(findings)
-    text = data.decode("utf-8")
-    try:
-        full = pin.buildModelFromXML(text)
-    except Exception as exc:  # Pinocchio's parser errors are RuntimeError/ValueError
-        raise URDFStructureError(f"{source}: Pinocchio could not build a model: {exc}") from exc
-    mass_findings = _val.check_model_masses(full, root, source=source)
-    _val.raise_for_errors(mass_findings)
-    findings = list(findings) + list(mass_findings)
+    is_mjcf = not text
+    named = pin.Model(full)
+    findings += _frames.unique_frame_names(named, source=source)
 
     if gravity is not None:
         if not (math.isfinite(gravity) and gravity >= 0):
             raise ConfigError(f"gravity must be a finite magnitude >= 0 [m/s²], got {gravity}")
-        full.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+        named.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
 
     srdf_states = read_srdf_states(srdf_path) if srdf_path is not None else {}
     q_ref = pin.neutral(full)
@@ -206,23 +315,42 @@ def _load(
         values = {n: [float(x)] for n, x in zip(movable, registry_home, strict=True)}
         apply_state(full, q_ref, values)
 
-    lock_ids: list[int] = []
     for joint in lock:
         if not full.existJointName(joint):
             movable = [full.names[i] for i in range(1, full.njoints)]
             raise ConfigError(
                 f"{source}: cannot lock joint {joint!r}: no such joint; joints are {movable}"
+                + _suggest(joint, movable)
             )
+    groups = {d: [f for f in fs if full.existJointName(f)] for d, fs in groups.items()}
+    groups = {d: fs for d, fs in groups.items() if fs}
+    for driver in list(groups):
+        if driver and not full.existJointName(driver):
+            groups[""] = groups.pop(driver)  # mimics an unknown joint: lock the followers
+    lock, mimic_findings = _frames.lock_with_mimic(lock, groups, source=source)
+    findings += mimic_findings
+    lock_ids: list[int] = []
+    for joint in lock:
         jid = full.getJointId(joint)
         if jid not in lock_ids:  # naming a joint twice (e.g. one the registry locks) is harmless
             lock_ids.append(jid)
-    model = _reduce(full, lock_ids, q_ref) if lock_ids else full
+    model = pin.buildReducedModel(named, lock_ids, q_ref) if lock_ids else pin.Model(named)
     if gravity is not None:
-        model.gravity.linear = full.gravity.linear.copy()
+        model.gravity.linear = named.gravity.linear.copy()
+    for jname, effort in efforts.items():
+        if model.existJointName(jname):
+            model.effortLimit[model.joints[model.getJointId(jname)].idx_v] = effort
 
     joints = _joint_infos(model, source, findings)
     if not joints:
         raise URDFStructureError(f"{source}: no movable joint left after locking {list(lock)}")
+    joint_names = [j.name for j in joints]
+    if armature is not None:
+        values = _dynamics.parse_armature(armature, joint_names)
+        chosen = [j for j in joints if not isinstance(armature, Mapping) or j.name in armature]
+        if values is not None:
+            _dynamics.apply_armature(model, chosen,
+                                     values[[joint_names.index(j.name) for j in chosen]])
 
     kept_q = kept_reference(full, model, q_ref)
     if srdf_used:
@@ -236,26 +364,40 @@ def _load(
         default_q=kept_q if default_origin else None, default_origin=default_origin or "",
         findings=findings,
     )
+    findings += _dynamics.check_mass_matrix(
+        model, joints, coordinates_of_q(joints, q_home),
+        lambda s: q_of_coordinates(joints, model.nq, s), source=source,
+    )
 
-    if not ee_frame or not model.existFrame(ee_frame):
-        ee_frame = _tip_frame(model)
+    if ee_frame and not model.existFrame(ee_frame):
+        if user_ee:
+            frames = [f.name for f in model.frames]
+            raise ConfigError(f"{source}: ee_frame {ee_frame!r} is not a frame of the arm; "
+                              f"frames are {frames}" + _suggest(ee_frame, frames))
+        ee_frame = ""
+    if not ee_frame:
+        ee_frame = _frames.tip_frame(named, model, lock)
 
     def build_geometry(kind: str) -> Any:
         gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
-        _val.raise_for_errors(_val.validate_urdf_tree(
-            root, source=source, base_dir=base_dir, package_dirs=package_dirs, check_meshes=True
-        ))
-        dirs = [str(p) for p in package_dirs] + ([str(base_dir)] if base_dir else [])
-        geom = pin.buildGeomFromUrdfString(full, text, gtype, package_dirs=dirs)
+        if is_mjcf:
+            geom = pin.buildGeomFromMJCF(full, str(path), gtype)
+        else:
+            _val.raise_for_errors(_val.validate_urdf_tree(
+                root, source=source, base_dir=base_dir,
+                package_dirs=plain + list(mapped.values()), check_meshes=True,
+            ))
+            dirs = [str(p) for p in plain] + ([str(base_dir)] if base_dir else [])
+            geom = pin.buildGeomFromUrdfString(full, text, gtype, package_dirs=dirs)
         if lock_ids:
-            _, geom = _reduce(full, lock_ids, q_ref, geom)
+            _, geom = pin.buildReducedModel(named, geom, lock_ids, q_ref)
         return geom
 
     arm = Arm(
         name=name, model=model, data=model.createData(), source=source, joints=joints,
         q_home=q_home, home_source=home_source, urdf_text=text,
-        package_dirs=tuple(package_dirs), findings=tuple(findings), ee_frame=ee_frame,
-        _geometry_builder=build_geometry,
+        package_dirs=tuple(plain) + tuple(mapped.values()), findings=tuple(findings),
+        ee_frame=ee_frame, _geometry_builder=build_geometry,
     )
     if geometry:
         arm.geometry("visual")
@@ -263,23 +405,11 @@ def _load(
     return arm
 
 
-def _reduce(full: Any, lock_ids: list[int], q_ref: np.ndarray, geom: Any = None) -> Any:
-    """``pinocchio.buildReducedModel`` on a copy whose frame names are unambiguous.
+def _suggest(name: str, choices: Sequence[str]) -> str:
+    import difflib
 
-    Pinocchio refuses to lock a joint whose name is also a link's name (the
-    SO-ARM100's ``gripper``); the copy renames such link frames
-    ``<name>_link`` (geometry refers to frames by index, so it is unaffected).
-    """
-    import pinocchio as pin
-
-    model = pin.Model(full)
-    locked = {full.names[j] for j in lock_ids}
-    for k, frame in enumerate(model.frames):
-        if frame.name in locked and frame.type != pin.FrameType.JOINT:
-            model.frames[k].name = f"{frame.name}_link"
-    if geom is None:
-        return pin.buildReducedModel(model, lock_ids, q_ref)
-    return pin.buildReducedModel(model, geom, lock_ids, q_ref)
+    close = difflib.get_close_matches(name, list(choices), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def _joint_infos(model: Any, source: str, findings: list[Any]) -> tuple[JointInfo, ...]:
@@ -319,12 +449,3 @@ def _joint_infos(model: Any, source: str, findings: list[Any]) -> tuple[JointInf
             eff = math.inf
         out.append(JointInfo(jname, kind, iq, iv, lo, hi, vel, eff))
     return tuple(out)
-
-
-def _tip_frame(model: Any) -> str:
-    """The last frame attached to the last joint (the chain's tip)."""
-    last = model.njoints - 1
-    for frame in reversed(list(model.frames)):
-        if frame.parentJoint == last:
-            return str(frame.name)
-    return str(model.frames[len(model.frames) - 1].name)

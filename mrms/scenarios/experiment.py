@@ -24,7 +24,7 @@ __all__ = ["ARM_KEYS", "CONTROLLERS", "Experiment", "apply_override", "parse_val
 CONTROLLERS: tuple[str, ...] = ("neuro", "pd", "conventional", "oracle")
 #: Keys of an arm table in ``arms`` / ``leader_arm`` (arguments of :func:`mrms.load_arm`).
 ARM_KEYS: tuple[str, ...] = ("urdf", "package_dirs", "lock_joints", "srdf", "home", "gravity",
-                             "name")
+                             "name", "armature", "ee_frame", "xacro_args", "repair_inertia")
 
 
 @dataclass(frozen=True)
@@ -212,12 +212,33 @@ def _check_arm(arm: Any, key: str) -> Any:
         if isinstance(v, str) or not isinstance(v, Sequence) or not all(
                 isinstance(x, str) for x in v):
             raise ConfigError(f"{key}.{k} must be a list of strings, got {v!r}")
-    for k in ("srdf", "name"):
+    for k in ("srdf", "name", "ee_frame"):
         if k in arm and not isinstance(arm[k], str):
             raise ConfigError(f"{key}.{k} must be a string, got {arm[k]!r}")
     if "gravity" in arm and (isinstance(arm["gravity"], bool)
                              or not isinstance(arm["gravity"], (int, float))):
         raise ConfigError(f"{key}.gravity must be a number [m/s²], got {arm['gravity']!r}")
+    if "repair_inertia" in arm and not isinstance(arm["repair_inertia"], bool):
+        raise ConfigError(f"{key}.repair_inertia must be true or false, got "
+                          f"{arm['repair_inertia']!r}")
+    if "armature" in arm:
+        value = arm["armature"]
+        values = (list(value.values()) if isinstance(value, Mapping)
+                  else list(value) if isinstance(value, Sequence) and not isinstance(value, str)
+                  else [value])
+        if not values or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                             for v in values):
+            raise ConfigError(f"{key}.armature must be a number [kg m² or kg], a list of "
+                              f"numbers (one per joint) or a table joint -> number, got {value!r}")
+    if "xacro_args" in arm:
+        value = arm["xacro_args"]
+        ok = (isinstance(value, Mapping)
+              and all(isinstance(v, (str, int, float, bool)) for v in value.values())) or (
+            isinstance(value, Sequence) and not isinstance(value, str)
+            and all(isinstance(v, str) and ":=" in v for v in value))
+        if not ok:
+            raise ConfigError(f"{key}.xacro_args must be a table name -> value or a list of "
+                              f"'name:=value', got {value!r}")
     if "home" in arm and not isinstance(arm["home"], (Sequence, Mapping)):
         raise ConfigError(f"{key}.home must be a list of joint values or a table "
                           f"joint -> value, got {arm['home']!r}")

@@ -206,8 +206,14 @@ def _resolve_paths(data: dict[str, Any], base: Path) -> dict[str, Any]:
 
     def resolve_arm(p: Any) -> Any:  # only what looks like a path: names stay names
         if (not isinstance(p, str) or _is_registry_name(p)
-                or not ("/" in p or p.lower().endswith((".urdf", ".xml")))):
+                or not ("/" in p or p.lower().endswith((".urdf", ".xml", ".xacro")))):
             return p
+        return resolve(p)
+
+    def resolve_package_dir(p: Any) -> Any:  # "NAME=DIR" maps a package: resolve DIR only
+        if isinstance(p, str) and "=" in p and "/" not in p.split("=", 1)[0]:
+            name, folder = p.split("=", 1)
+            return f"{name}={resolve(folder)}"
         return resolve(p)
 
     def arm(a: Any) -> Any:
@@ -220,7 +226,7 @@ def _resolve_paths(data: dict[str, Any], base: Path) -> dict[str, Any]:
             if "srdf" in a:
                 a["srdf"] = resolve(a["srdf"])
             if isinstance(a.get("package_dirs"), list):
-                a["package_dirs"] = [resolve(p) for p in a["package_dirs"]]
+                a["package_dirs"] = [resolve_package_dir(p) for p in a["package_dirs"]]
         return a
 
     data = dict(data)

@@ -19,7 +19,11 @@ from mrms.robots import builtin_arm_names, chain_urdf, load_arm
 from tests._tolerances import MASS_ATOL, MASS_SUM_ATOL
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "urdf"
-BAD_URDFS = sorted(p for p in DATA.glob("*.urdf") if not p.name.startswith("valid")) \
+#: Files of tests/data/urdf that load with a warning (issue 13: breaking the triangle inequality
+#: leaves the dynamics well defined).
+LOAD_WITH_WARNING = {"inertia_triangle.urdf"}
+BAD_URDFS = sorted(p for p in DATA.glob("*.urdf")
+                   if not p.name.startswith("valid") and p.name not in LOAD_WITH_WARNING) \
     if DATA.is_dir() else []
 SUBPROCESS_TIMEOUT = 120  # [s] a safety net against a hung child, not a performance bound
 
@@ -166,6 +170,14 @@ def test_inspect_missing_file(capsys: pytest.CaptureFixture[str], tmp_path: Path
     code, _, err = _run(capsys, "inspect", str(missing))
     assert code == 2
     _assert_one_error_line(err, str(missing))
+
+
+def test_inspect_shows_the_triangle_warning_and_loads(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = _run(capsys, "inspect", str(DATA / "inertia_triangle.urdf"))
+    assert code == 0
+    assert "[warning] inertia-triangle" in out and "--repair-inertia" in out
+    code, out, _ = _run(capsys, "inspect", str(DATA / "inertia_triangle.urdf"), "--repair-inertia")
+    assert code == 0 and "[warning] inertia-repaired" in out
 
 
 @pytest.mark.skipif(not BAD_URDFS, reason="tests/data/urdf/ holds no invalid URDFs yet")

@@ -376,12 +376,11 @@ def test_all_problems_are_reported_not_just_the_first() -> None:
     findings = _tree(_arm(elbow=elbow, link2=link2, links='<link name="orphan"/>'))
     assert _codes(findings) == {
         "mass-nonpositive",
-        "inertia-triangle",
         "axis-zero",
         "limit-inverted",
         "several-roots",
     }
-    with pytest.raises(URDFStructureError, match=r"\[4 more error\(s\): "):
+    with pytest.raises(URDFStructureError, match=r"\[3 more error\(s\): "):
         raise_for_errors(findings)
 
 
@@ -427,19 +426,13 @@ def test_movable_joint_moving_only_massless_links_is_a_warning() -> None:
     [
         (
             "negative_mass.urdf",
-            r"negative_mass\.urdf: link 'link2': mass must be > 0 and finite, got -1\.0",
+            r"negative_mass\.urdf: link 'link2': mass must be >= 0 and finite, got -1\.0",
         ),
-        ("nan_mass.urdf", r"nan_mass\.urdf: link 'link2': mass must be > 0 and finite, got nan"),
-        ("zero_mass.urdf", r"zero_mass\.urdf: link 'link2': mass must be > 0 and finite, got 0\.0"),
+        ("nan_mass.urdf", r"nan_mass\.urdf: link 'link2': mass must be >= 0 and finite, got nan"),
         (
             "inertia_not_pd.urdf",
             r"inertia_not_pd\.urdf: link 'link2': the inertia tensor must be positive definite, "
             r"got principal moments \(-0\.01, 0\.01, 0\.01\)",
-        ),
-        (
-            "inertia_triangle.urdf",
-            r"inertia_triangle\.urdf: link 'link2': the principal moments of inertia "
-            r"\(0\.01, 0\.01, 0\.03\) break the triangle inequality",
         ),
     ],
 )
@@ -455,7 +448,7 @@ def test_physics_errors(name: str, match: str) -> None:
             '<inertial><mass value="abc"/>'
             '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>',
             "mass-malformed",
-            r"mass must be > 0 and finite, got 'abc'",
+            r"mass must be >= 0 and finite, got 'abc'",
         ),
         (
             '<inertial><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>',
@@ -498,6 +491,21 @@ def test_inertial_errors(inertial: str, code: str, match: str) -> None:
     assert code in _codes(findings)
     with pytest.raises(URDFPhysicsError, match=r"inline\.urdf: link 'link2': " + match):
         raise_for_errors([f for f in findings if f.code == code])
+
+
+def test_triangle_inequality_is_a_warning_with_the_repair_option_named() -> None:
+    (finding,) = [f for f in _validate("inertia_triangle.urdf") if f.code == "inertia-triangle"]
+    assert finding.severity == "warning"
+    assert re.search(r"inertia_triangle\.urdf: link 'link2': the principal moments of inertia "
+                     r"\(0\.01, 0\.01, 0\.03\) break the triangle inequality.*--repair-inertia",
+                     finding.message)
+
+
+def test_zero_mass_on_a_moving_link_is_a_warning_at_the_tree_level() -> None:
+    # Whether the dynamics survive is the load-time mass-matrix check's call (test_dynamics).
+    findings = _validate("zero_mass.urdf")
+    assert _codes(findings) == set()
+    assert "massless-link" in _codes(findings, "warning")
 
 
 def test_zero_mass_with_zero_tensor_is_a_massless_frame() -> None:

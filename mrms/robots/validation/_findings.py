@@ -123,5 +123,10 @@ class _Report:
             Finding("warning", code, element, f"{self.source}: {element}: {what}", None)
         )
 
+    def info(self, code: str, element: str, what: str) -> None:
+        self.findings.append(
+            Finding("info", code, element, f"{self.source}: {element}: {what}", None)
+        )
+
     def has(self, *codes: str) -> bool:
         return any(f.code in codes for f in self.findings)

@@ -11,6 +11,9 @@ from mrms.robots.validation._findings import Finding, _link, _names, _q, _Report
 
 __all__ = ["resolve_mesh_path"]
 
+_HINT_LEVELS = 3  # how far above the URDF's folder a hint may look
+_HINT_MAX_DIRS = 4000  # folders visited at most when looking for a misnamed package
+
 
 def _allowed_roots(base_dir: Path | None, package_dirs: Sequence[Path]) -> list[Path]:
     roots: list[Path] = []
@@ -101,8 +104,54 @@ def _mesh_candidates(
             raise URDFSecurityError(
                 f"{source}: {element}: mesh path {_q(filename)} leaves the allowed package roots "
                 f"{_names([str(r) for r in roots], 300)}"
+                + (_climb_hint(resolved, base_dir) if not scheme and not Path(rest).is_absolute()
+                   else "")
             )
     return candidates, roots
+
+
+def _climb_hint(target: Path, base_dir: Path | None) -> str:
+    """For a relative path that climbs out of the URDF's folder to an existing file."""
+    if base_dir is None or not target.is_file():
+        return ""
+    base = Path(base_dir).resolve()
+    for level, ancestor in enumerate(base.parents, start=1):
+        if level > _HINT_LEVELS:
+            return ""
+        if target.is_relative_to(ancestor):
+            return (f"; the file is {target}: if you trust that folder, pass --package-dir "
+                    f"{ancestor} (package_dirs=[{str(ancestor)!r}])")
+    return ""
+
+
+def _package_hint(filename: str, base_dir: Path | None, package_dirs: Sequence[Path]) -> str:
+    """For ``package://NAME/inner`` not found: a folder that holds ``inner``, as NAME=DIR."""
+    scheme, _, rest = filename.partition("://")
+    name, _, inner = rest.lstrip("/").partition("/")
+    if scheme.lower() != "package" or not name or not inner or _climbs_out(inner):
+        return ""
+    starts: list[Path] = []
+    if base_dir is not None:
+        base = Path(base_dir).resolve()
+        starts += [base, *list(base.parents)[:_HINT_LEVELS]]
+    starts += [Path(d).resolve() for d in package_dirs]
+    seen: set[Path] = set()
+    queue = [(d, 0) for d in starts]
+    while queue and len(seen) < _HINT_MAX_DIRS:
+        folder, depth = queue.pop(0)
+        if folder in seen or not folder.is_dir():
+            continue
+        seen.add(folder)
+        if (folder / inner).is_file():
+            return (f"; the file exists as {folder / inner}: package {name!r} is the folder "
+                    f"{folder.name!r}, so pass --package-dir {name}={folder} "
+                    f"(package_dirs=['{name}={folder}'])")
+        if depth < 2:
+            try:
+                queue += [(c, depth + 1) for c in sorted(folder.iterdir()) if c.is_dir()]
+            except OSError:
+                continue
+    return ""
 
 
 def resolve_mesh_path(
@@ -154,6 +203,7 @@ def resolve_mesh_path(
     raise MeshNotFoundError(
         f"{source}: {element}: mesh {_q(filename)} not found; searched {searched} under the "
         f"roots {_names([str(r) for r in roots], 300)}"
+        + _package_hint(filename, base_dir, package_dirs)
     )
 
 

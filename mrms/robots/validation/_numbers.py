@@ -5,6 +5,15 @@ from __future__ import annotations
 import math
 import re
 
+# Magnitudes no real arm has; beyond them a number is a typo or an attack, and the
+# floating-point arithmetic downstream (normalizing an axis, composing placements, the
+# mass matrix) loses all precision. Refused up front with the value and the bound.
+ABSURD_LENGTH = 1e4  # [m] |origin xyz| component (an arm 10 km long)
+ABSURD_ANGLE = 1e4  # [rad] |origin rpy| component (1e300 rad has no meaningful sine)
+ABSURD_MASS = 1e6  # [kg] link mass (industrial arms weigh < 5e3 kg in all)
+ABSURD_INERTIA = 1e6  # [kg m^2] inertia tensor entry
+AXIS_NORM_RANGE = (1e-6, 1e6)  # largest |component| of a joint axis before normalization
+
 _FLOAT_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 _NONFINITE_RE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
 

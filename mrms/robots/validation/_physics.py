@@ -8,15 +8,23 @@ import numpy as np
 
 from mrms.errors import URDFPhysicsError
 from mrms.robots.validation._findings import _link, _q, _Report
-from mrms.robots.validation._numbers import _parse_float
+from mrms.robots.validation._numbers import ABSURD_INERTIA, ABSURD_MASS, _parse_float
 from mrms.robots.validation._structure import _check_origin
 
 _TRIANGLE_RTOL = 1e-9  # relative tolerance of the triangle inequality on principal moments
 _PD_RTOL = 1e-12  # smallest principal moment must exceed this fraction of the largest
 
 
-def _check_inertial(link_el: ET.Element, report: _Report) -> None:
-    """Check one link's ``<inertial>``: its origin, mass and inertia tensor."""
+def _check_inertial(link_el: ET.Element, report: _Report, parent_type: str | None = "") -> None:
+    """Check one link's ``<inertial>``: its origin, mass and inertia tensor.
+
+    ``parent_type`` is the type of the joint whose child the link is (``None``
+    for the root link, ``""`` if unknown). A mass of exactly 0 is a massless
+    link: on the root link pybullet's "static base" (the fixed base carries no
+    dynamics), on a fixed joint a frame, on a movable joint a link whose
+    joint's inertia the load-time mass-matrix check judges. The loader drops
+    such an ``<inertial>`` (a tensor without mass is no rigid body).
+    """
     element = _link(link_el.get("name") or "?")
     inertials = link_el.findall("inertial")
     if len(inertials) > 1:
@@ -29,24 +37,47 @@ def _check_inertial(link_el: ET.Element, report: _Report) -> None:
     text = mass_el.get("value") if mass_el is not None else None
     mass, status = _parse_float(text)
     zero_tensor = _is_zero_inertia(inertial.find("inertia"))
-    if mass == 0.0 and status == "ok" and zero_tensor:
-        return  # mass 0 and a zero tensor: an explicitly massless frame (e.g. UR's tool0)
+    if mass == 0.0 and status == "ok":
+        _massless(report, element, parent_type, zero_tensor)
+        return
     if status == "missing":
         report.physics("mass-missing", element,
                        "the <inertial> has no <mass value=...> (Pinocchio would silently make "
                        "the link massless)")
     elif status == "malformed":
-        report.physics("mass-malformed", element, f"mass must be > 0 and finite, got {_q(text)}")
+        report.physics("mass-malformed", element, f"mass must be >= 0 and finite, got {_q(text)}")
     elif status == "nonfinite":
-        report.physics("mass-nonfinite", element, f"mass must be > 0 and finite, got {mass!r}")
-    elif mass is not None and mass <= 0.0:
-        report.physics("mass-nonpositive", element, f"mass must be > 0 and finite, got {mass!r}")
+        report.physics("mass-nonfinite", element, f"mass must be >= 0 and finite, got {mass!r}")
+    elif mass is not None and mass < 0.0:
+        report.physics("mass-nonpositive", element, f"mass must be >= 0 and finite, got {mass!r}")
+    elif mass is not None and mass > ABSURD_MASS:
+        report.physics("mass-absurd", element,
+                       f"mass {mass!r} kg is beyond {ABSURD_MASS:g} kg; no arm link weighs that "
+                       "(a typo or a unit error?)")
     if zero_tensor and status == "ok" and mass is not None and mass > 0.0:
         report.warn("inertia-point-mass", element,
                     f"the inertia tensor is zero, so the link is a point mass ({mass!r} kg); "
                     "Pinocchio accepts this, but check that it is intended")
         return
     _check_inertia(inertial.find("inertia"), element, report)
+
+
+def _massless(report: _Report, element: str, parent_type: str | None, zero_tensor: bool) -> None:
+    tensor = ("" if zero_tensor else
+              " and a non-zero inertia tensor, which no massless body can have; the tensor is "
+              "ignored")
+    if parent_type is None:
+        report.info("static-base", element,
+                    f"the root link has mass 0{tensor}: pybullet's static base. A fixed base "
+                    "carries no dynamics, so the arm is unaffected")
+    elif parent_type == "fixed" or parent_type == "":
+        if not zero_tensor:  # mass 0 and a zero tensor is a plain tool frame (UR's tool0): silent
+            report.info("massless-frame", element,
+                        f"mass 0{tensor}; treated as a massless frame on its fixed joint")
+    else:
+        report.warn("massless-link", element,
+                    f"mass 0{tensor}; the link is massless. The load-time mass-matrix check "
+                    "refuses the arm if a joint is left with no inertia")
 
 
 def _is_zero_inertia(inertia_el: ET.Element | None) -> bool:
@@ -82,6 +113,12 @@ def _check_inertia(inertia_el: ET.Element | None, element: str, report: _Report)
                        f"inertia entries must be finite, got {', '.join(nonfinite)}")
     if malformed or nonfinite:
         return
+    big = [f"{a}={v!r}" for a, v in values.items() if abs(v) > ABSURD_INERTIA]
+    if big:
+        report.physics("inertia-absurd", element,
+                       f"inertia entries beyond {ABSURD_INERTIA:g} kg m^2: {', '.join(big)} (a "
+                       "typo or a unit error?)")
+        return
     ixx, ixy, ixz, iyy, iyz, izz = (values[k] for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))
     matrix = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
     scale = float(np.max(np.abs(matrix)))
@@ -95,6 +132,8 @@ def _check_inertia(inertia_el: ET.Element | None, element: str, report: _Report)
         return
     small, middle, large = (float(m) for m in moments)
     if large > small + middle + _TRIANGLE_RTOL * (small + middle + large):
-        report.physics("inertia-triangle", element,
-                       f"the principal moments of inertia {shown} break the triangle inequality "
-                       f"({large:.6g} > {small:.6g} + {middle:.6g}); no rigid body has them")
+        report.warn("inertia-triangle", element,
+                    f"the principal moments of inertia {shown} break the triangle inequality "
+                    f"({large:.6g} > {small:.6g} + {middle:.6g}); no rigid body has them. The "
+                    "mass matrix stays positive definite, so it loads as given; "
+                    "repair_inertia=True (--repair-inertia) uses the nearest physical inertia")

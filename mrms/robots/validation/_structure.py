@@ -8,7 +8,13 @@ from dataclasses import dataclass
 
 from mrms.errors import URDFError, URDFStructureError
 from mrms.robots.validation._findings import _joint, _link, _names, _q, _Report
-from mrms.robots.validation._numbers import _parse_float, _parse_vector
+from mrms.robots.validation._numbers import (
+    ABSURD_ANGLE,
+    ABSURD_LENGTH,
+    AXIS_NORM_RANGE,
+    _parse_float,
+    _parse_vector,
+)
 
 _MOVABLE = frozenset({"revolute", "continuous", "prismatic"})
 _LIMITED = frozenset({"revolute", "prismatic"})
@@ -104,13 +110,18 @@ def _check_origin(
         text = origin_el.get(attr)
         if text is None:
             continue
-        _, status = _parse_vector(text)
+        values, status = _parse_vector(text)
+        bound, unit = (ABSURD_LENGTH, "m") if attr == "xyz" else (ABSURD_ANGLE, "rad")
         if status == "malformed":
             report.error(cls, "origin-malformed", element,
                          f"{where}origin {attr} must be three numbers, got {_q(text, 60)}")
         elif status == "nonfinite":
             report.error(cls, "origin-nonfinite", element,
                          f"{where}origin {attr} must be finite, got {_q(text, 60)}")
+        elif values is not None and max(abs(v) for v in values) > bound:
+            report.error(cls, "origin-absurd", element,
+                         f"{where}origin {attr} {_q(text, 60)} is beyond {bound:g} {unit}; no "
+                         "real arm has such an offset (a typo?)")
 
 
 def _check_axis(joint_el: ET.Element, jtype: str, element: str, report: _Report) -> None:
@@ -131,6 +142,14 @@ def _check_axis(joint_el: ET.Element, jtype: str, element: str, report: _Report)
         report.structure("axis-nonfinite", element, f"axis xyz must be finite, got {_q(text, 60)}")
     elif values is not None and jtype in _MOVABLE and not any(values):
         report.structure("axis-zero", element, f"the joint axis must be non-zero, got {_q(text)}")
+    elif values is not None and jtype in _MOVABLE:
+        size = max(abs(v) for v in values)  # not the 2-norm: squaring 1e-300 underflows to 0
+        low, high = AXIS_NORM_RANGE
+        if not low <= size <= high:
+            report.structure("axis-absurd", element,
+                             f"the joint axis {_q(text)} has components of size {size:.3g}, "
+                             f"outside [{low:g}, {high:g}]; normalizing it is not reliable "
+                             "(write a unit vector)")
 
 
 def _check_limits(joint_el: ET.Element, jtype: str, element: str, report: _Report) -> None:

@@ -55,9 +55,13 @@ def validate_urdf_tree(
         links = _check_links(root, report)
         joints = _check_joints(root, links, report)
         _check_graph(links, joints, report)
+        parent_type: dict[str, str] = {}
+        for joint in joints:
+            if joint.child is not None:
+                parent_type.setdefault(joint.child, joint.type)
         for link_el in root.findall("link"):
             _check_shapes(link_el, report)
-            _check_inertial(link_el, report)
+            _check_inertial(link_el, report, parent_type.get(link_el.get("name") or "", None))
         _check_subtrees(root, links, joints, report)
         _check_meshes(root, base_dir, package_dirs, check_meshes, report)
     except Exception as exc:  # a crash here is a bug: report it as an error, never pass the URDF

@@ -135,7 +135,9 @@ class _Refused(Exception):
     """Raised from an expat handler to abort parsing a hostile document."""
 
 
-def parse_urdf(data: bytes | str, *, source: str) -> ET.Element:
+def parse_urdf(
+    data: bytes | str, *, source: str, root_tags: tuple[str, ...] = ("robot",)
+) -> ET.Element:
     """Parse URDF text safely into an element tree.
 
     No DTD is processed, no entity is declared or expanded, and nothing is
@@ -145,9 +147,11 @@ def parse_urdf(data: bytes | str, *, source: str) -> ET.Element:
     Args:
         data: The URDF document, as bytes (must be UTF-8) or as a string.
         source: The name of the file (or another label) used in messages.
+        root_tags: Accepted root elements (the loader also accepts MJCF's
+            ``<mujoco>``).
 
     Returns:
-        The ``<robot>`` root element.
+        The root element.
 
     Raises:
         URDFSecurityError: On DOCTYPE, entity, external DTD or XInclude
@@ -173,9 +177,12 @@ def parse_urdf(data: bytes | str, *, source: str) -> ET.Element:
     _check_size(len(raw), source)
     _prescan(_decode_text(raw, source=source), source=source)
     root = _expat_parse(raw, source=source)
-    if root.tag != "robot":
+    if root.tag not in root_tags:
+        expected = " or ".join(f"<{t}>" for t in root_tags)
+        what = "a URDF" if root_tags == ("robot",) else "a URDF or MJCF file"
         raise URDFSyntaxError(
-            f"{source}: file: the root element is <{root.tag[:80]}>, expected <robot>; not a URDF"
+            f"{source}: file: the root element is <{root.tag[:80]}>, expected {expected}; "
+            f"not {what}"
         )
     return root
 

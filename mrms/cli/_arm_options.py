@@ -1,0 +1,73 @@
+"""The command-line options that say how to load a user's arm (shared by every command
+that takes an arm: ``mrms inspect``, ``mrms replay --arm``)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from mrms.errors import ConfigError
+
+__all__ = ["add_arm_options", "arm_kwargs"]
+
+
+def add_arm_options(parser: argparse.ArgumentParser) -> None:
+    """``--package-dir``, ``--lock``, ``--armature``, ``--ee-frame``, ``--xacro-arg``,
+    ``--repair-inertia`` and ``--srdf``."""
+    parser.add_argument("--package-dir", action="append", metavar="DIR|NAME=DIR",
+                        help="folder for package:// meshes and $(find); NAME=DIR maps the "
+                             "package NAME to the folder DIR (repeatable)")
+    parser.add_argument("--lock", action="append", metavar="JOINT",
+                        help="joint to lock, e.g. a gripper finger (repeatable)")
+    parser.add_argument("--armature", action="append", metavar="VALUE|JOINT=VALUE",
+                        help="rotor inertia [kg m² or kg]: one value for every joint, or "
+                             "JOINT=VALUE (repeatable)")
+    parser.add_argument("--ee-frame", metavar="FRAME",
+                        help="end-effector frame (default: tip of the actuated chain)")
+    parser.add_argument("--xacro-arg", action="append", metavar="NAME:=VALUE",
+                        help="argument of a xacro file (repeatable)")
+    parser.add_argument("--repair-inertia", action="store_true",
+                        help="replace inertias that break the triangle inequality by the "
+                             "nearest physical ones")
+    parser.add_argument("--srdf", metavar="FILE", help="SRDF whose group state gives the home")
+
+
+def _armature(values: list[str] | None) -> Any:
+    if not values:
+        return None
+    named: dict[str, float] = {}
+    single: list[float] = []
+    for text in values:
+        joint, sep, number = text.rpartition("=")
+        try:
+            value = float(number)
+        except ValueError as exc:
+            raise ConfigError(f"--armature {text!r}: expected VALUE or JOINT=VALUE with a "
+                              "number [kg m² or kg]") from exc
+        if not math.isfinite(value):
+            raise ConfigError(f"--armature {text!r}: the value must be finite")
+        if sep:
+            named[joint] = value
+        else:
+            single.append(value)
+    if single and (named or len(single) > 1):
+        raise ConfigError("--armature: give one VALUE for every joint, or JOINT=VALUE entries, "
+                          f"not both; got {values}")
+    return single[0] if single else named
+
+
+def arm_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """``load_arm`` keyword arguments from the options of :func:`add_arm_options`."""
+    kwargs: dict[str, Any] = {
+        "package_dirs": args.package_dir or None,
+        "lock_joints": tuple(args.lock or ()),
+        "armature": _armature(args.armature),
+        "xacro_args": list(args.xacro_arg or ()) or None,
+        "repair_inertia": bool(args.repair_inertia),
+    }
+    if args.ee_frame:
+        kwargs["ee_frame"] = args.ee_frame
+    if args.srdf:
+        kwargs["srdf"] = args.srdf
+    return kwargs
