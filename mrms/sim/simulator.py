@@ -69,6 +69,12 @@ class Simulator:
             modify ``q``.
         mode: ``"fast"`` (default) or ``"simple"`` (the reference
             transcription; same trajectories to rounding).
+        compiled: Fast mode only: run the closed loop in the compiled extension
+            (:mod:`mrms.sim._native`) when it covers the run (None, default), never
+            (False; also with the environment variable ``MRMS_COMPILED=0``) or
+            always (True: :class:`ConfigError` with the reason when it cannot).
+            After :meth:`run`, :attr:`engine` says which ran (``"compiled"``,
+            ``"python"`` or ``"simple"``) and :attr:`engine_reason` why not compiled.
         threads: OpenMP threads of the batched Pinocchio calls in fast mode
             (default: the environment variable ``MRMS_THREADS``, else 1). Two
             threads gave 1.1-1.4x on an idle 2-core machine and were 3-8x
@@ -89,6 +95,7 @@ class Simulator:
         observer: Any = None,
         mode: str = "fast",
         threads: int | None = None,
+        compiled: bool | None = None,
     ) -> None:
         if mode not in MODES:
             raise ConfigError(f"Simulator mode must be one of {list(MODES)}, got {mode!r}")
@@ -100,8 +107,15 @@ class Simulator:
                 raise ConfigError(f"MRMS_THREADS must be an integer >= 1, got {raw!r}") from None
         if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
             raise ConfigError(f"Simulator threads must be an integer >= 1, got {threads!r}")
+        if compiled not in (None, True, False):
+            raise ConfigError(f"Simulator compiled must be None, True or False, got {compiled!r}")
         self.mode = mode
         self.threads = threads
+        self.compiled = compiled
+        #: which loop the last :meth:`run` used: "compiled", "python" or "simple"
+        self.engine = ""
+        #: why the last fast-mode run did not use the compiled loop ("" if it did)
+        self.engine_reason = ""
         self.team = team
         self.observer = observer
         self.controller = controller
@@ -215,10 +229,10 @@ class Simulator:
         self._t = 0.0
         try:
             if self.mode == "fast":
-                from mrms.sim._fast import FastLoop
-
-                self._t, diverged = FastLoop(self, self.threads).run(ql, vl, Q, V, ad, rec, bar)
+                loop = self._fast_loop()
+                self._t, diverged = loop.run(ql, vl, Q, V, ad, rec, bar)
             else:
+                self.engine, self.engine_reason = "simple", ""
                 self._t, diverged = self._run_simple(ql, vl, Q, V, ad, rec, bar)
         except FloatingPointError as exc:  # pragma: no cover - numpy errstate not raised by default
             diverged = self._diverged(self._t, (0, "?", str(exc)))
@@ -232,6 +246,31 @@ class Simulator:
             diverged.result = result
             raise diverged
         return result
+
+    def _fast_loop(self) -> Any:
+        """The compiled loop when it covers this run (and is wanted), else the Python one."""
+        from mrms.sim import _native
+
+        reason = "compiled=False" if self.compiled is False else ""
+        if not reason:
+            chosen = _native.plan(self, self.threads)
+            reason = chosen.reason
+            if not reason:
+                try:
+                    loop: Any = _native.NativeLoop(self, self.threads)
+                except _native.Unsupported as exc:  # pragma: no cover - plan() checked it
+                    reason = str(exc)
+                else:
+                    self.engine, self.engine_reason = "compiled", ""
+                    log.info("fast mode: compiled closed loop")
+                    return loop
+        if self.compiled is True:
+            raise ConfigError(f"Simulator(compiled=True) cannot run this compiled: {reason}")
+        from mrms.sim._fast import FastLoop
+
+        self.engine, self.engine_reason = "python", reason
+        log.info("fast mode: Python closed loop (%s)", reason)
+        return FastLoop(self, self.threads)
 
     def _run_simple(self, ql, vl, Q, V, ad, rec, bar):  # type: ignore[no-untyped-def]
         """The reference loop: every stage and arm transcribed directly."""

@@ -1,12 +1,14 @@
 """The simulator's fast mode computes the same closed loop as the simple mode.
 
-Two independent transcriptions of one closed loop must give the same
+Three independent transcriptions of one closed loop must give the same
 trajectories: ``Simulator(mode="simple")`` (arm by arm, stage by stage,
-``pinocchio.rnea``/``aba`` per arm, the laws' ``compute``) and the default
-``mode="fast"`` (flat buffers, batched ``rneaInParallel``/``abaInParallel``,
-the laws' kernels, batched friction). They differ only by rounding
-(summation order, Pinocchio's world- vs local-frame ABA), so every recorded
-array agrees to :data:`TRAJ_ATOL` over the short runs below.
+``pinocchio.rnea``/``aba`` per arm, the laws' ``compute``), the Python fast mode
+(``compiled=False``: flat buffers, batched ``rneaInParallel``/``abaInParallel``,
+the laws' kernels, batched friction) and the compiled loop (the default where it
+covers the run: its own C++ RNEA/ABA, laws and integrators). They differ only by
+rounding (summation order, world- vs local-frame ABA), so every recorded array
+agrees to :data:`TRAJ_ATOL` over the short runs below; each test also asserts
+which loop ran.
 
 Covered: both integrators; the paper arm (identical plants: one batched ABA),
 Panda teams with per-follower perturbed plants (distinct models: per-arm
@@ -34,6 +36,7 @@ from mrms.scenarios.high_dof import (
     HIGH_DOF_TRAJECTORY,
     high_dof_uncertainty,
 )
+from mrms.sim._native import available
 
 #: Trajectories q, q̇ [rad, rad/s] and synchronization errors of the two modes, absolute
 #: up to magnitudes of 1 and relative to the array's largest magnitude above (chain-16's
@@ -65,33 +68,54 @@ def _experiment(name: str, *, duration: float = 0.2, integrator: str = "rk4",
     return dataclasses.replace(exp, **fields)
 
 
-def _run(exp: Experiment, mode: str, threads: int = 1):  # type: ignore[no-untyped-def]
+#: The compiled extension is built (else its comparisons skip, with the reason).
+COMPILED, NOT_COMPILED_WHY = available()
+
+
+def _run(exp: Experiment, mode: str, threads: int = 1,  # type: ignore[no-untyped-def]
+         compiled: bool | None = False, engine: str | None = None):
+    """Run ``exp``; ``engine``: the loop that must have run ("compiled", "python", "simple")."""
     sim = build_simulator(exp, progress=False)
-    sim.mode, sim.threads = mode, threads
-    return sim.run()
+    sim.mode, sim.threads, sim.compiled = mode, threads, compiled
+    result = sim.run()
+    if engine is not None:
+        assert sim.engine == engine, sim.engine_reason
+    return result
 
 
-def _assert_same(fast, simple) -> None:  # type: ignore[no-untyped-def]
+def _assert_same(fast, simple, pair: float = 1.0) -> None:  # type: ignore[no-untyped-def]
+    """``pair``: 2 for two loops that each agree with the reference to the tolerances."""
     np.testing.assert_array_equal(fast.t, simple.t)
     for key in ARRAYS_ATOL:
         b = getattr(simple, key)
         scale = max(float(np.abs(b).max(initial=0.0)), 1.0)
-        np.testing.assert_allclose(getattr(fast, key), b, rtol=0, atol=TRAJ_ATOL * scale,
-                                   err_msg=key)
+        np.testing.assert_allclose(getattr(fast, key), b, rtol=0,
+                                   atol=pair * TRAJ_ATOL * scale, err_msg=key)
     for key in ARRAYS_RTOL:
         a, b = getattr(fast, key), getattr(simple, key)
         finite = np.isfinite(b)
         np.testing.assert_array_equal(np.isfinite(a), finite, err_msg=key)
         scale = max(float(np.abs(b[finite]).max(initial=0.0)), 1.0)
-        np.testing.assert_allclose(a[finite], b[finite], rtol=0, atol=VALUE_RTOL * scale,
-                                   err_msg=key)
+        np.testing.assert_allclose(a[finite], b[finite], rtol=0,
+                                   atol=pair * VALUE_RTOL * scale, err_msg=key)
     md_f = {k: v for k, v in fast.metadata.items() if k != "wall_time_s"}
     md_s = {k: v for k, v in simple.metadata.items() if k != "wall_time_s"}
     assert md_f == md_s
 
 
-def _check(exp: Experiment, threads: int = 1) -> None:
-    _assert_same(_run(exp, "fast", threads), _run(exp, "simple"))
+def _check(exp: Experiment, threads: int = 1, compiled: bool = True) -> None:
+    """Python fast == simple, and compiled == both when ``compiled`` (the run is covered)."""
+    simple = _run(exp, "simple", engine="simple")
+    python = _run(exp, "fast", threads, compiled=False, engine="python")
+    _assert_same(python, simple)
+    if not COMPILED:
+        pytest.skip(f"Python fast == simple checked; compiled not built: {NOT_COMPILED_WHY}")
+    native = _run(exp, "fast", threads, compiled=None,
+                  engine="compiled" if compiled else "python")
+    _assert_same(native, simple)
+    # both within the tolerances of the reference, so of each other within twice them:
+    # measured 3e-14 relative except chain-16's stiff tip joint (Euler), 1.07e-12
+    _assert_same(native, python, pair=2.0)
 
 
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])
@@ -123,7 +147,9 @@ def test_many_joints_chain(integrator: str) -> None:
     {"name": "conventional", "kp": 400.0, "kv": 40.0},
 ])
 def test_baseline_laws(law: dict, integrator: str) -> None:
-    _check(_experiment("mixed6", integrator=integrator, controller=law))
+    # oracle and conventional have no compiled kernel: the default mode runs them in Python
+    _check(_experiment("mixed6", integrator=integrator, controller=law),
+           compiled=law["name"] == "pd")
 
 
 @pytest.mark.parametrize("change", [
@@ -139,7 +165,9 @@ def test_baseline_laws(law: dict, integrator: str) -> None:
         "per-joint-gains", "per-joint-grid", "per-joint-leader", "projection-active"])
 def test_neuro_variants(change: dict) -> None:
     exp = get_scenario("panda9")
-    _check(_experiment("panda9", controller={**exp.controller, **change}))
+    # a per-joint leader estimator has no kernel in either fast loop (it runs compute())
+    _check(_experiment("panda9", controller={**exp.controller, **change}),
+           compiled="rbf_l" not in change)
 
 
 def test_grid_layout_on_the_paper_arm() -> None:
@@ -157,12 +185,14 @@ def test_projection_variant_really_projects() -> None:
     # whirl around the tiny sphere and rounding differences grow 1e4-fold in 16 steps,
     # in either mode; that is a property of the loop, not of either transcription.)
     exp = get_scenario("panda9")
-    r = _run(_experiment("panda9", controller={**exp.controller, "m_theta_f": 35.0,
-                                               "m_theta_l": 35.0}), "fast")
-    peak = r.theta_f_norm.max(axis=0)
-    assert peak.max() == pytest.approx(35.0, rel=1e-9)
-    assert peak.min() < 34.0
-    assert r.theta_l_norm.max() == pytest.approx(35.0, rel=1e-9)
+    for compiled in (False, True) if COMPILED else (False,):
+        r = _run(_experiment("panda9", controller={**exp.controller, "m_theta_f": 35.0,
+                                                   "m_theta_l": 35.0}), "fast",
+                 compiled=compiled)
+        peak = r.theta_f_norm.max(axis=0)
+        assert peak.max() == pytest.approx(35.0, rel=1e-9)
+        assert peak.min() < 34.0
+        assert r.theta_l_norm.max() == pytest.approx(35.0, rel=1e-9)
 
 
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])
@@ -203,17 +233,21 @@ def test_divergence_at_the_same_step() -> None:
     diverging = dataclasses.replace(exp, sim={**exp.sim, "duration": 1.0, "dt": 0.05,
                                               "integrator": "euler", "record_every": 1})
     caught = {}
-    for mode in ("fast", "simple"):
+    for label, mode, compiled in (("python", "fast", False), ("compiled", "fast", True),
+                                  ("simple", "simple", None)):
+        if label == "compiled" and not COMPILED:
+            continue
         with pytest.raises(SimulationDiverged) as info:
-            _run(diverging, mode)
-        caught[mode] = info.value
-    fast, simple = caught["fast"], caught["simple"]
-    assert (fast.time, fast.arm, fast.joint) == (simple.time, simple.arm, simple.joint)
-    assert fast.result.t.shape == simple.result.t.shape
-    for key in ("q", "dq", "tau"):
-        # up to the sample before the bound was crossed (the last one holds 1e5 N·m torques)
-        a, b = getattr(fast.result, key)[:-1], getattr(simple.result, key)[:-1]
-        np.testing.assert_allclose(a, b, rtol=DIVERGED_RTOL, atol=TRAJ_ATOL, err_msg=key)
+            _run(diverging, mode, compiled=compiled)
+        caught[label] = info.value
+    simple = caught.pop("simple")
+    for fast in caught.values():
+        assert (fast.time, fast.arm, fast.joint) == (simple.time, simple.arm, simple.joint)
+        assert fast.result.t.shape == simple.result.t.shape
+        for key in ("q", "dq", "tau"):
+            # up to the sample before the bound was crossed (the last one holds 1e5 N·m)
+            a, b = getattr(fast.result, key)[:-1], getattr(simple.result, key)[:-1]
+            np.testing.assert_allclose(a, b, rtol=DIVERGED_RTOL, atol=TRAJ_ATOL, err_msg=key)
 
 
 def test_unknown_mode_and_threads_are_refused() -> None:
@@ -239,10 +273,15 @@ def test_threads_from_the_environment(monkeypatch) -> None:
     assert Simulator(sim.team, sim.controller, sim.trajectory).threads == 1
 
 
+@pytest.mark.parametrize("compiled", [False, True], ids=["python", "compiled"])
 @pytest.mark.parametrize("name", ["panda9", "mixed6"])
-def test_two_threads_are_bitwise_one_thread(name: str) -> None:
+def test_two_threads_are_bitwise_one_thread(name: str, compiled: bool) -> None:
     # each element is computed by exactly one thread with the same code
+    if compiled and not COMPILED:
+        pytest.skip(NOT_COMPILED_WHY)
     exp = _experiment(name, integrator="euler")
-    one, two = _run(exp, "fast", 1), _run(exp, "fast", 2)
-    for key in ("q", "dq", "tau"):
+    engine = "compiled" if compiled else "python"
+    one = _run(exp, "fast", 1, compiled=compiled, engine=engine)
+    two = _run(exp, "fast", 2, compiled=compiled, engine=engine)
+    for key in ("q", "dq", "tau", "e_p", "e_v", "theta_f_norm"):
         np.testing.assert_array_equal(getattr(one, key), getattr(two, key))

@@ -28,6 +28,7 @@ from mrms.scenarios.high_dof import (
     HIGH_DOF_TRAJECTORY,
     high_dof_uncertainty,
 )
+from mrms.sim._native import available
 
 N_FOLLOWERS = 64
 #: One team-sized float64 array (65 arms × 7 joints) [bytes].
@@ -37,7 +38,7 @@ TEAM_ARRAY_BYTES = (N_FOLLOWERS + 1) * 7 * 8
 SLACK_BYTES = 2048
 
 
-def _largest_temporaries(mode: str, integrator: str) -> list[int]:
+def _largest_temporaries(mode: str, integrator: str, compiled: bool | None = None) -> list[int]:
     exp = Experiment(
         name="panda64", arms=("panda",),
         topology={"generator": "random-tree", "n": N_FOLLOWERS, "seed": 0},
@@ -45,7 +46,7 @@ def _largest_temporaries(mode: str, integrator: str) -> list[int]:
         uncertainty=high_dof_uncertainty(0.35), initial=dict(HIGH_DOF_INITIAL),
         sim={**HIGH_DOF_SIM, "duration": 0.2, "integrator": integrator, "record_every": 10})
     sim = build_simulator(dataclasses.replace(exp), progress=False)
-    sim.mode = mode
+    sim.mode, sim.compiled = mode, compiled
     seen: list[int] = []
 
     def probe(t: float, q: object) -> None:
@@ -62,9 +63,15 @@ def _largest_temporaries(mode: str, integrator: str) -> list[int]:
     return seen[2:]  # the first windows include the set-up
 
 
+@pytest.mark.parametrize("compiled", [False, True], ids=["python", "compiled"])
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])
-def test_fast_loop_allocates_no_arrays(integrator: str) -> None:
-    largest = max(_largest_temporaries("fast", integrator))
+def test_fast_loop_allocates_no_arrays(integrator: str, compiled: bool) -> None:
+    # compiled: the C++ loop sizes every work array when the engine is built (Engine::setup)
+    # and allocates nothing per step; this probe sees the Python side between its calls
+    # (one per recorded sample while an observer is set)
+    if compiled and not available()[0]:
+        pytest.skip(available()[1])
+    largest = max(_largest_temporaries("fast", integrator, compiled))
     assert largest < SLACK_BYTES < TEAM_ARRAY_BYTES
 
 

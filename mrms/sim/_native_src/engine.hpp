@@ -1,0 +1,565 @@
+// The closed loop of a leader-follower team, one compiled evaluation per stage.
+//
+// Same equations as mrms/sim/_fast.py (the Python fast mode) and the simple mode
+// of mrms/sim/simulator.py; the layout of every buffer is written in
+// mrms/sim/_native.py, which packs the specification (models, torque models,
+// topology, law) and allocates every array this code reads or writes.
+#pragma once
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+#include "dynamics.hpp"
+
+namespace mrms {
+
+enum Law : int { LAW_PD = 1, LAW_NEURO = 2 };
+enum Input : int { INPUT_ERROR = 0, INPUT_STATE = 1, INPUT_BOTH = 2 };
+
+struct TorqueTerm {
+    int kind = 0;      // 0 joint friction, 1 disturbance (sum of K sinusoids per joint)
+    int K = 0;
+    double smoothing = 1.0;
+    std::vector<double> b, c;              // friction (m)
+    std::vector<double> w, phase, amp;     // disturbance (m * K), joint-major
+};
+
+struct ArmRow {
+    int nominal = 0, plant = 0;
+    std::vector<TorqueTerm> terms;
+};
+
+struct Sparse {  // nonzero entries (row, col, value) of an (n, n) matrix
+    std::vector<int> r, c;
+    std::vector<double> v;
+};
+
+struct Engine {
+    // sizes and settings
+    int n = 0, m = 0, nq = 0, integrator = 0, kinematic = 0, law = 0, threads = 1;
+    int received = 0;  // 1: errors from the bound received-state buffer
+    double dt = 1e-3, lkp = 0, lkd = 0, bound = 1e6;
+    std::vector<int> cont_q, cont_v;  // continuous joints: index of cos in q, index in v
+    std::vector<Model> models;
+    std::vector<ArmRow> arms;         // n + 1 rows, leader first
+    std::vector<Work> work;           // one per arm row
+    // topology
+    std::vector<double> bgain;        // (n) leader gains b_i
+    std::vector<int> e_send, e_recv;  // edges j -> i (send -1: the leader)
+    std::vector<double> e_w;
+    Sparse Hinv, H;
+    // consensus (distributed mode: Jacobi sweeps, eq. (46))
+    int distributed = 0, sweeps = 0;
+    Sparse adj;                       // Ā
+    std::vector<double> inv_diag, t3; // (n), warm start (n, m)
+    // law parameters
+    std::vector<double> kp, kv, p12, p22;  // (n, m)
+    int input = INPUT_ERROR, per_joint = 0, wrap = 0;
+    int nf = 0, df = 0, nl = 0;        // features per joint (per-joint) or in total; input dims
+    double rate_f = 0, rate_l = 0, rad_f = 0, rad_l = 0;
+    std::vector<double> f_center, f_inv_w, f_zc;  // dense: zc (nf, df); per-joint: zc (2, m, nf)
+    std::vector<double> l_center, l_inv_w, l_zc;  // leader estimator, dense (nl, 2m)
+    std::vector<double> s_home, q_home;
+    // layout
+    int arm_y = 0, arm_k = 0, n_ad = 0, ly = 0, lk = 0, th_f = 0, th_l = 0;
+    // bound buffers (owned by Python)
+    double* Y[4] = {nullptr, nullptr, nullptr, nullptr};
+    double* K[4] = {nullptr, nullptr, nullptr, nullptr};
+    double* acc = nullptr;             // (lk) RK4 combination
+    double *E = nullptr, *tau_all = nullptr, *a_cmd = nullptr, *al_est = nullptr;
+    double *tab_q = nullptr, *tab_v = nullptr, *tab_a = nullptr;  // (3, chunk, nq | m)
+    int chunk = 0;
+    double* recv_buf = nullptr;        // (n_edges, nq + m)
+    // recorder
+    double *r_t = nullptr, *r_q = nullptr, *r_dq = nullptr, *r_tau = nullptr, *r_ep = nullptr,
+           *r_ev = nullptr, *r_qd = nullptr, *r_la = nullptr, *r_lae = nullptr, *r_tfn = nullptr,
+           *r_tln = nullptr;
+    int n_rec = 0;
+    // work arrays
+    std::vector<double> xf, phi_f, phi_l, xl, h, rhs, t3buf, S, grad, extra, qd_tmp, diff;
+
+    void setup();
+    void evaluate(int stage, double t, int which, int row, bool base);
+    void errors(const double* y);
+    void law_eval(const double* y, double* k, bool base);
+    void extra_torque(const ArmRow& a, double t, const double* v, double* out) const;
+    void clip(double* y);
+    void step(double t, int row);
+    void record(int rk, double t, int row);
+    bool diverged(const double* y) const;
+    // state helpers
+    void difference(const double* q0, const double* q1, double* out) const;  // q1 ⊖ q0
+    void integrate(const double* q, const double* v, double c, double* out) const;
+    void axpy(const double* y, double c, const double* k, double* out) const;
+    void coords(const double* q, double* s) const;  // s_home + (q ⊖ q_home) or q
+    // the Python callable that fills recv_buf (issue 18's network layer), may be null
+    void* received_callback = nullptr;
+    int (*call_received)(void* cb, double t, int stage) = nullptr;
+};
+
+inline void Engine::setup() {
+    arm_y = (n + 1) * (nq + m);
+    arm_k = (n + 1) * 2 * m;
+    if (law == LAW_NEURO) {
+        th_f = n * m * nf;  // per follower (m, nf): per-joint diagonal blocks or dense rows
+        th_l = m * nl;
+    } else {
+        th_f = th_l = 0;
+    }
+    n_ad = th_f + th_l;
+    ly = arm_y + n_ad;
+    lk = arm_k + n_ad;
+    work.resize(n + 1);
+    for (int i = 0; i <= n; ++i) work[i].resize(static_cast<int>(models[arms[i].plant].joints.size()) + 1);
+    xf.assign(static_cast<size_t>(n) * (df > 0 ? df : 1), 0.0);
+    phi_f.assign(static_cast<size_t>(n) * (per_joint ? m * nf : nf) + 1, 0.0);
+    phi_l.assign(nl + 1, 0.0);
+    xl.assign(2 * m, 0.0);
+    h.assign(n * m, 0.0);
+    rhs.assign(n * m, 0.0);
+    t3.assign(n * m, 0.0);
+    t3buf.assign(n * m, 0.0);
+    S.assign(n * m, 0.0);
+    grad.assign((n + 1) * m, 0.0);
+    extra.assign((n + 1) * m, 0.0);
+    qd_tmp.assign((n + 1) * m, 0.0);
+    diff.assign(m, 0.0);
+}
+
+inline void Engine::difference(const double* q0, const double* q1, double* out) const {
+    if (cont_q.empty()) {
+        for (int j = 0; j < m; ++j) out[j] = q1[j] - q0[j];
+        return;
+    }
+    // 1-DoF joints: q and v indices differ only by the continuous joints before them
+    int c = 0, iq = 0;
+    for (int j = 0; j < m; ++j) {
+        if (c < static_cast<int>(cont_v.size()) && cont_v[c] == j) {
+            const int k = cont_q[c];
+            const double c0 = q0[k], s0 = q0[k + 1], c1 = q1[k], s1 = q1[k + 1];
+            out[j] = std::atan2(c0 * s1 - s0 * c1, c0 * c1 + s0 * s1);
+            ++c;
+            iq = k + 2;
+        } else {
+            out[j] = q1[iq] - q0[iq];
+            ++iq;
+        }
+    }
+}
+
+inline void Engine::integrate(const double* q, const double* v, double cf, double* out) const {
+    // out = q ⊕ cf v (out may alias q)
+    if (cont_q.empty()) {
+        for (int j = 0; j < m; ++j) out[j] = q[j] + cf * v[j];
+        return;
+    }
+    int c = 0, iq = 0;
+    for (int j = 0; j < m; ++j) {
+        const double dv = cf * v[j];
+        if (c < static_cast<int>(cont_v.size()) && cont_v[c] == j) {
+            const int k = cont_q[c];
+            const double co = q[k], si = q[k + 1];
+            const double dc = std::cos(dv), ds = std::sin(dv);
+            const double nc = co * dc - si * ds, ns = si * dc + co * ds;
+            const double norm = std::hypot(nc, ns);
+            out[k] = nc / norm;
+            out[k + 1] = ns / norm;
+            ++c;
+            iq = k + 2;
+        } else {
+            out[iq] = q[iq] + dv;
+            ++iq;
+        }
+    }
+}
+
+inline void Engine::coords(const double* q, double* s) const {
+    if (!wrap) {
+        for (int j = 0; j < m; ++j) s[j] = q[j];
+        return;
+    }
+    difference(q_home.data(), q, s);
+    for (int j = 0; j < m; ++j) s[j] = s_home[j] + s[j];
+}
+
+inline void Engine::axpy(const double* y, double c, const double* k, double* out) const {
+    // out = y ⊕ c k over the whole state (arm configurations on the manifold)
+    const int rq = nq + m, rk = 2 * m;
+    if (cont_q.empty()) {
+        for (int i = 0; i <= n; ++i) {
+            const double* yi = y + i * rq;
+            const double* ki = k + i * rk;
+            double* oi = out + i * rq;
+            for (int j = 0; j < 2 * m; ++j) oi[j] = yi[j] + c * ki[j];
+        }
+    } else {
+        for (int i = 0; i <= n; ++i) {
+            const double* yi = y + i * rq;
+            const double* ki = k + i * rk;
+            double* oi = out + i * rq;
+            integrate(yi, ki, c, oi);
+            for (int j = 0; j < m; ++j) oi[nq + j] = yi[nq + j] + c * ki[m + j];
+        }
+    }
+    for (int j = 0; j < n_ad; ++j) out[arm_y + j] = y[arm_y + j] + c * k[arm_k + j];
+}
+
+inline void Engine::extra_torque(const ArmRow& a, double t, const double* v, double* out) const {
+    for (int j = 0; j < m; ++j) out[j] = 0.0;
+    for (const TorqueTerm& term : a.terms) {
+        if (term.kind == 0) {
+            for (int j = 0; j < m; ++j)
+                out[j] -= term.b[j] * v[j] + term.c[j] * std::tanh(v[j] / term.smoothing);
+        } else {
+            for (int j = 0; j < m; ++j) {
+                double s = 0;
+                for (int r = 0; r < term.K; ++r) {
+                    const int idx = j * term.K + r;
+                    s += term.amp[idx] * std::sin(term.w[idx] * t + term.phase[idx]);
+                }
+                out[j] += s;
+            }
+        }
+    }
+}
+
+inline void Engine::errors(const double* y) {
+    // E = [E_p, E_v], (n, 2m): e_i = Σ_{edges j -> i} w (x_i ⊖ x_j) (11)
+    const int rq = nq + m, w2 = 2 * m;
+    for (int i = 0; i < n * w2; ++i) E[i] = 0.0;
+    const int ne = static_cast<int>(e_w.size());
+    double* d = diff.data();
+    for (int e = 0; e < ne; ++e) {
+        const int i = e_recv[e], j = e_send[e];
+        const double* xi = y + (i + 1) * rq;
+        const double* xj = received ? recv_buf + e * rq : y + (j + 1) * rq;
+        const double w = e_w[e];
+        double* Ei = E + i * w2;
+        difference(xj, xi, d);
+        for (int k = 0; k < m; ++k) Ei[k] += w * d[k];
+        for (int k = 0; k < m; ++k) Ei[m + k] += w * (xi[nq + k] - xj[nq + k]);
+    }
+}
+
+inline void sparse_apply(const Sparse& A, const double* x, double* out, int n, int m) {
+    // out (n, m) = A x for x (n, m)
+    for (int i = 0; i < n * m; ++i) out[i] = 0.0;
+    const int nz = static_cast<int>(A.v.size());
+    for (int z = 0; z < nz; ++z) {
+        const double a = A.v[z];
+        const double* xr = x + A.c[z] * m;
+        double* o = out + A.r[z] * m;
+        for (int k = 0; k < m; ++k) o[k] += a * xr[k];
+    }
+}
+
+inline void Engine::clip(double* y) {
+    // NeuroSyncController.project: every weight matrix outside its ball back onto it
+    if (law != LAW_NEURO) return;
+    double* th = y + arm_y;
+    const int per = th_f / n;
+    const double rf2 = rad_f * rad_f, rl2 = rad_l * rad_l;
+    for (int i = 0; i < n; ++i) {
+        double* t = th + i * per;
+        double sq = 0;
+        for (int k = 0; k < per; ++k) sq += t[k] * t[k];
+        if (sq > rf2) {
+            const double s = std::sqrt(rf2 / sq);
+            for (int k = 0; k < per; ++k) t[k] *= s;
+        }
+    }
+    double* tl = th + th_f;
+    double sq = 0;
+    for (int k = 0; k < th_l; ++k) sq += tl[k] * tl[k];
+    if (sq > rl2) {
+        const double s = std::sqrt(rl2 / sq);
+        for (int k = 0; k < th_l; ++k) tl[k] *= s;
+    }
+}
+
+// projected_update for one weight block: the outward radial part removed on the ball
+inline void project_block(const double* th, double* d, int size, double radius) {
+    double sq = 0;
+    for (int k = 0; k < size; ++k) sq += th[k] * th[k];
+    const double r = radius * (1.0 - 1e-9);
+    if (!(sq >= r * r)) return;
+    double ip = 0;
+    for (int k = 0; k < size; ++k) ip += th[k] * d[k];
+    if (!(ip > 0.0)) return;
+    const double f = ip / sq;
+    for (int k = 0; k < size; ++k) d[k] -= f * th[k];
+}
+
+inline void Engine::law_eval(const double* y, double* k, bool base) {
+    // commanded accelerations a_cmd (n, m) and, for the neuro law, the weight derivatives
+    const int w2 = 2 * m, rq = nq + m;
+    double* r = rhs.data();
+    if (law == LAW_NEURO) {
+        const double* th = y + arm_y;
+        const double* tl = th + th_f;
+        // leader estimator (32): x_l = [s_l, q̇_l]
+        const double* yl = y;
+        coords(yl, xl.data());
+        for (int j = 0; j < m; ++j) xl[m + j] = yl[nq + j];
+        for (int f = 0; f < nl; ++f) {
+            double s = 0;
+            const double* zc = &l_zc[f * w2];
+            for (int d = 0; d < w2; ++d) {
+                const double z = (xl[d] - l_center[d]) * l_inv_w[d] - zc[d];
+                s += z * z;
+            }
+            phi_l[f] = std::exp(-s);
+        }
+        for (int j = 0; j < m; ++j) {
+            double s = 0;
+            const double* t = tl + j * nl;
+            for (int f = 0; f < nl; ++f) s += t[f] * phi_l[f];
+            al_est[j] = s;
+        }
+        // follower inputs and features (23), outputs (25)
+        const int pf = per_joint ? m * nf : nf;
+        for (int i = 0; i < n; ++i) {
+            const double* Ei = E + i * w2;
+            double* x = &xf[i * df];
+            if (input == INPUT_ERROR) {
+                for (int d = 0; d < w2; ++d) x[d] = Ei[d];
+            } else {
+                const double* yi = y + (i + 1) * rq;
+                double* xs = input == INPUT_STATE ? x : x + w2;
+                if (input == INPUT_BOTH)
+                    for (int d = 0; d < w2; ++d) x[d] = Ei[d];
+                coords(yi, xs);
+                for (int j = 0; j < m; ++j) xs[m + j] = yi[nq + j];
+            }
+            double* ph = &phi_f[i * pf];
+            const double* ti = th + i * m * nf;
+            double* hi = &h[i * m];
+            if (per_joint) {
+                const double* zca = f_zc.data();
+                const double* zcb = zca + m * nf;
+                for (int j = 0; j < m; ++j) {
+                    const double za = (x[j] - f_center[j]) * f_inv_w[j];
+                    const double zb = (x[m + j] - f_center[m + j]) * f_inv_w[m + j];
+                    double s = 0;
+                    for (int f = 0; f < nf; ++f) {
+                        const double a = za - zca[j * nf + f], b = zb - zcb[j * nf + f];
+                        const double p = std::exp(-(a * a + b * b));
+                        ph[j * nf + f] = p;
+                        s += ti[j * nf + f] * p;
+                    }
+                    hi[j] = s;
+                }
+            } else {
+                for (int f = 0; f < nf; ++f) {
+                    double s = 0;
+                    const double* zc = &f_zc[f * df];
+                    for (int d = 0; d < df; ++d) {
+                        const double z = (x[d] - f_center[d]) * f_inv_w[d] - zc[d];
+                        s += z * z;
+                    }
+                    ph[f] = std::exp(-s);
+                }
+                for (int j = 0; j < m; ++j) {
+                    double s = 0;
+                    const double* t = ti + j * nf;
+                    for (int f = 0; f < nf; ++f) s += t[f] * ph[f];
+                    hi[j] = s;
+                }
+            }
+        }
+        // (37)-(39): H τ3 = b ⊗ â_l − Kp E_p − Kv E_v
+        for (int i = 0; i < n; ++i) {
+            const double* Ei = E + i * w2;
+            for (int j = 0; j < m; ++j)
+                r[i * m + j] = bgain[i] * al_est[j] - kp[i * m + j] * Ei[j] - kv[i * m + j] * Ei[m + j];
+        }
+    } else {
+        for (int i = 0; i < n; ++i) {
+            const double* Ei = E + i * w2;
+            for (int j = 0; j < m; ++j)
+                r[i * m + j] = -kp[i * m + j] * Ei[j] - kv[i * m + j] * Ei[m + j];
+        }
+    }
+    if (!distributed) {
+        sparse_apply(Hinv, r, a_cmd, n, m);
+    } else {
+        double* t = t3.data();
+        double* tb = t3buf.data();
+        for (int s = 0; s < sweeps; ++s) {
+            sparse_apply(adj, t, tb, n, m);
+            for (int i = 0; i < n; ++i)
+                for (int j = 0; j < m; ++j) t[i * m + j] = (tb[i * m + j] + r[i * m + j]) * inv_diag[i];
+        }
+        for (int i = 0; i < n * m; ++i) a_cmd[i] = t[i];
+    }
+    if (law != LAW_NEURO) return;
+    for (int i = 0; i < n * m; ++i) a_cmd[i] -= h[i];  // (29): τ3 − ĥ
+    // adaptive laws (42), (44): S = P21 E_p + P22 E_v; rates r_f Hᵀ S and −r_l bᵀ S
+    const double* th = y + arm_y;
+    const double* tl = th + th_f;
+    double* dth = k + arm_k;
+    double* dtl = dth + th_f;
+    for (int i = 0; i < n; ++i) {
+        const double* Ei = E + i * w2;
+        for (int j = 0; j < m; ++j) S[i * m + j] = p12[i * m + j] * Ei[j] + p22[i * m + j] * Ei[m + j];
+    }
+    double* g = grad.data();
+    for (int i = 0; i < n * m; ++i) g[i] = 0.0;
+    const int nz = static_cast<int>(H.v.size());
+    for (int z = 0; z < nz; ++z) {  // (Hᵀ S)_c += H_rc S_r
+        const double a = H.v[z];
+        const double* sr = &S[H.r[z] * m];
+        double* o = g + H.c[z] * m;
+        for (int j = 0; j < m; ++j) o[j] += a * sr[j];
+    }
+    for (int i = 0; i < n * m; ++i) g[i] *= rate_f;
+    double* gl = g + n * m;
+    for (int j = 0; j < m; ++j) gl[j] = 0.0;
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < m; ++j) gl[j] += bgain[i] * S[i * m + j];
+    for (int j = 0; j < m; ++j) gl[j] *= -rate_l;
+    const int pf = per_joint ? m * nf : nf;
+    const int per = m * nf;
+    for (int i = 0; i < n; ++i) {
+        const double* ph = &phi_f[i * pf];
+        double* d = dth + i * per;
+        for (int j = 0; j < m; ++j) {
+            const double gij = g[i * m + j];
+            const double* pj = per_joint ? ph + j * nf : ph;
+            for (int f = 0; f < nf; ++f) d[j * nf + f] = gij * pj[f];
+        }
+    }
+    for (int j = 0; j < m; ++j)
+        for (int f = 0; f < nl; ++f) dtl[j * nl + f] = gl[j] * phi_l[f];
+    for (int i = 0; i < n; ++i) project_block(th + i * per, dth + i * per, per, rad_f);  // (43)
+    project_block(tl, dtl, th_l, rad_l);                                                // (45)
+    (void)base;
+}
+
+inline void Engine::evaluate(int stage, double t, int which, int row, bool base) {
+    double* y = Y[stage];
+    double* k = K[stage];
+    if (base) clip(y);
+    const int rq = nq + m, w2 = 2 * m;
+    const size_t tr = static_cast<size_t>(which) * chunk + row;
+    const double* qd = tab_q + tr * nq;
+    const double* vd = tab_v + tr * m;
+    const double* ad = tab_a + tr * m;
+    double* ql = y;
+    double* vl = y + nq;
+    double* tl = tau_all;
+    const ArmRow& L = arms[0];
+    if (kinematic) {
+        for (int j = 0; j < nq; ++j) ql[j] = qd[j];
+        for (int j = 0; j < m; ++j) vl[j] = vd[j];
+        for (int j = 0; j < m; ++j) k[m + j] = ad[j];
+        rnea(models[L.plant], work[0], ql, vl, ad, tl);
+        extra_torque(L, t, vl, &extra[0]);
+        for (int j = 0; j < m; ++j) tl[j] -= extra[j];
+    } else {
+        double* ac = &qd_tmp[0];
+        difference(ql, qd, ac);
+        for (int j = 0; j < m; ++j) ac[j] = ad[j] + lkp * ac[j] + lkd * (vd[j] - vl[j]);
+        rnea(models[L.nominal], work[0], ql, vl, ac, tl);
+        extra_torque(L, t, vl, &extra[0]);
+        for (int j = 0; j < m; ++j) extra[j] += tl[j];
+        aba(models[L.plant], work[0], ql, vl, &extra[0], k + m);
+    }
+    for (int j = 0; j < m; ++j) k[j] = vl[j];
+    if (received && call_received != nullptr) {
+        if (call_received(received_callback, t, stage) != 0) throw std::runtime_error("callback");
+    }
+    errors(y);
+    law_eval(y, k, base);
+    // every follower: τ = RNEA0(q, q̇, a_cmd) (29), q̈ = ABA_true(q, q̇, τ + τ_extra)
+#if defined(_OPENMP)
+#pragma omp parallel for num_threads(threads) if (threads > 1) schedule(static)
+#endif
+    for (int i = 1; i <= n; ++i) {
+        const ArmRow& A = arms[i];
+        const double* qi = y + i * rq;
+        const double* vi = qi + nq;
+        double* ti = tau_all + i * m;
+        double* ki = k + i * w2;
+        rnea(models[A.nominal], work[i], qi, vi, a_cmd + (i - 1) * m, ti);
+        double* ex = &extra[i * m];
+        extra_torque(A, t, vi, ex);
+        for (int j = 0; j < m; ++j) ex[j] += ti[j];
+        aba(models[A.plant], work[i], qi, vi, ex, ki + m);
+        for (int j = 0; j < m; ++j) ki[j] = vi[j];
+    }
+}
+
+inline bool Engine::diverged(const double* y) const {
+    for (int i = 0; i < arm_y; ++i)
+        if (!(std::fabs(y[i]) <= bound)) return true;
+    return false;
+}
+
+inline void Engine::record(int rk, double t, int row) {
+    const int rq = nq + m;
+    const double* y = Y[0];
+    const double* k = K[0];
+    r_t[rk] = t;
+    for (int i = 0; i <= n; ++i) {
+        for (int j = 0; j < nq; ++j) r_q[(static_cast<size_t>(rk) * (n + 1) + i) * nq + j] = y[i * rq + j];
+        for (int j = 0; j < m; ++j) {
+            r_dq[(static_cast<size_t>(rk) * (n + 1) + i) * m + j] = y[i * rq + nq + j];
+            r_tau[(static_cast<size_t>(rk) * (n + 1) + i) * m + j] = tau_all[i * m + j];
+        }
+    }
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < m; ++j) {
+            r_ep[(static_cast<size_t>(rk) * n + i) * m + j] = E[i * 2 * m + j];
+            r_ev[(static_cast<size_t>(rk) * n + i) * m + j] = E[i * 2 * m + m + j];
+        }
+    const double* qd = tab_q + static_cast<size_t>(row) * nq;
+    for (int j = 0; j < nq; ++j) r_qd[static_cast<size_t>(rk) * nq + j] = qd[j];
+    for (int j = 0; j < m; ++j) {
+        r_la[static_cast<size_t>(rk) * m + j] = k[m + j];
+        r_lae[static_cast<size_t>(rk) * m + j] =
+            law == LAW_NEURO ? al_est[j] : std::numeric_limits<double>::quiet_NaN();
+    }
+    if (law == LAW_NEURO) {
+        const double* th = y + arm_y;
+        const int per = th_f / n;
+        for (int i = 0; i < n; ++i) {
+            double sq = 0;
+            for (int q = 0; q < per; ++q) sq += th[i * per + q] * th[i * per + q];
+            r_tfn[static_cast<size_t>(rk) * n + i] = std::sqrt(sq);
+        }
+        double sq = 0;
+        for (int q = 0; q < th_l; ++q) sq += th[th_f + q] * th[th_f + q];
+        r_tln[rk] = std::sqrt(sq);
+    }
+}
+
+inline void Engine::step(double t, int row) {
+    double* y = Y[0];
+    if (integrator == 0) {
+        // semi-implicit Euler: q̇ += dt q̈, θ += dt θ̇, then q ⊕= dt q̇
+        const double* k = K[0];
+        const int rq = nq + m, rk = 2 * m;
+        for (int i = 0; i <= n; ++i) {
+            double* yi = y + i * rq;
+            const double* ki = k + i * rk;
+            for (int j = 0; j < m; ++j) yi[nq + j] += dt * ki[m + j];
+            integrate(yi, yi + nq, dt, yi);
+        }
+        for (int j = 0; j < n_ad; ++j) y[arm_y + j] += dt * k[arm_k + j];
+        return;
+    }
+    const double hh = 0.5 * dt;
+    axpy(y, hh, K[0], Y[1]);
+    evaluate(1, t + hh, 1, row, false);
+    axpy(y, hh, K[1], Y[2]);
+    evaluate(2, t + hh, 1, row, false);
+    axpy(y, dt, K[2], Y[3]);
+    evaluate(3, t + dt, 2, row, false);
+    for (int j = 0; j < lk; ++j) acc[j] = K[0][j] + 2.0 * K[1][j] + 2.0 * K[2][j] + K[3][j];
+    axpy(y, dt / 6.0, acc, y);
+}
+
+}  // namespace mrms
