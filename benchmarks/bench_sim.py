@@ -6,7 +6,9 @@ For each case (``paper-case1``, ``panda9``, a 32-follower Panda team, a team of
 ``chain-32`` arms, and Panda teams of 4..64 followers for the scaling) and each
 integrator it measures, interleaved in one process and repeated:
 
-* ``fast``: :class:`mrms.Simulator` in its default mode (also with 2 threads);
+* ``fast``: :class:`mrms.Simulator` in its default mode (also with 2 threads): the
+  compiled loop where the extension covers the case (column ``engine``);
+* ``python``: the default mode with ``compiled=False`` (the Python fast mode);
 * ``simple``: the simulator's reference mode (the library's previous hot path);
 * ``per-arm``: the straightforward loop of ``benchmarks/_per_arm_loop.py``;
 * ``bare``: the Pinocchio calls the simulation needs and nothing else: one
@@ -164,7 +166,8 @@ def bench_case(label: str, exp: Experiment, integrator: str, refs: bool, reps: i
     rows: dict[str, list[float]] = {k: [] for k in (
         "fast", "fast_wall", "fast2_wall", "simple", "per_arm", "bare", "native",
         "ratio_bare", "ratio_native", "speedup_loop", "speedup_simple", "speedup_threads",
-        "setup_ms")}
+        "setup_ms", "python", "speedup_python")}
+    engines: set[str] = set()
     agree = None
     one_step = dataclasses.replace(e_fast, sim={**e_fast.sim, "duration": 1e-3})
     for _ in range(reps):
@@ -174,8 +177,15 @@ def bench_case(label: str, exp: Experiment, integrator: str, refs: bool, reps: i
         sim = build_simulator(e_fast, progress=False)
         arms_steps = sim.sim.n_steps * (n + 1)
         w, c, res = _timed(sim.run)
+        engines.add(sim.engine)
         fast = c / arms_steps
         rows["fast"].append(fast * 1e6)
+        # the Python fast mode (the fallback without the compiled extension)
+        py = build_simulator(e_fast, progress=False)
+        py.compiled = False
+        _, cp, _ = _timed(py.run)
+        rows["python"].append(cp / arms_steps * 1e6)
+        rows["speedup_python"].append(cp / c)
         rows["fast_wall"].append(w / arms_steps * 1e6)
         n_calls = sim.sim.n_steps * _stages(integrator) * (n + 1)
         bare, native = _floor_calls(sim, res, n_calls)
@@ -216,7 +226,8 @@ def bench_case(label: str, exp: Experiment, integrator: str, refs: bool, reps: i
                rtf_cpu=1e3 / ((n + 1) * med["fast"]),
                peak_mb=peak / 2**20,
                maxrss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-               loop_agrees=agree, reps=reps, fast_duration_s=d_fast, ref_duration_s=d_ref)
+               loop_agrees=agree, reps=reps, fast_duration_s=d_fast, ref_duration_s=d_ref,
+               engine="/".join(sorted(engines)))
     return med
 
 
@@ -244,16 +255,18 @@ def machine() -> dict[str, str]:
 
 def report(results: list[dict[str, Any]]) -> str:
     """Markdown tables of the medians."""
-    lines = ["| case | int. | n | dof | fast µs/arm-step | wall | RTF | bare | native "
-             "| fast/bare | fast/native | per-arm loop | ×loop | simple | ×simple "
-             "| 2 thr wall | ×thr | setup ms | peak MB |",
-             "|" + "---|" * 19]
+    lines = ["| case | int. | n | dof | engine | fast µs/arm-step | wall | RTF | bare | native "
+             "| fast/bare | fast/native | Python fast | ×py | per-arm loop | ×loop | simple "
+             "| ×simple | 2 thr wall | ×thr | setup ms | peak MB |",
+             "|" + "---|" * 22]
     for r in results:
         lines.append(
-            f"| {r['label']} | {r['integrator']} | {r['n']} | {r['dof']} | {_f(r['fast'], '.2f')} "
+            f"| {r['label']} | {r['integrator']} | {r['n']} | {r['dof']} | {r['engine']} "
+            f"| {_f(r['fast'], '.2f')} "
             f"| {_f(r['fast_wall'], '.2f')} | {_f(r['rtf'], '.1f')} | {_f(r['bare'], '.2f')} "
             f"| {_f(r['native'], '.2f')} | {_f(r['ratio_bare'], '.2f')} "
-            f"| {_f(r['ratio_native'], '.2f')} | {_f(r['per_arm'], '.1f')} "
+            f"| {_f(r['ratio_native'], '.2f')} | {_f(r['python'], '.2f')} "
+            f"| {_f(r['speedup_python'], '.1f')} | {_f(r['per_arm'], '.1f')} "
             f"| {_f(r['speedup_loop'], '.1f')} | {_f(r['simple'], '.1f')} "
             f"| {_f(r['speedup_simple'], '.1f')} | {_f(r['fast2_wall'], '.2f')} "
             f"| {_f(r['speedup_threads'], '.2f')} | {_f(r['setup_ms'], '.1f')} "
@@ -296,7 +309,8 @@ def main(argv: list[str] | None = None) -> int:
         for integ in args.integrators.split(","):
             r = bench_case(label, exp, integ, refs, reps, args.quick)
             results.append(r)
-            print(f"  {label:12s} {integ:5s} fast {r['fast']:.2f} µs/arm-step, "
+            print(f"  {label:12s} {integ:5s} {r['engine']} {r['fast']:.2f} µs/arm-step, "
+                  f"Python fast {r['python']:.2f}, "
                   f"fast/bare {r['ratio_bare']:.2f}, fast/native {r['ratio_native']:.2f}, "
                   f"×loop {_f(r['speedup_loop'])}", flush=True)
     import os

@@ -34,7 +34,7 @@ COMPILED, WHY = _native.available()
 pytestmark = pytest.mark.skipif(not COMPILED, reason=f"compiled extension: {WHY}")
 
 #: Extension vs Pinocchio RNEA/ABA, relative to the largest entry: the same recursions
-#: summed in another order (measured 8e-16 on these arms).
+#: summed in another order (measured 8e-16 local frame, 4e-14 world frame, on these arms).
 DYNAMICS_RTOL = 1e-12
 
 #: A tree with every joint kind the extension models; link3 branches off link1.
@@ -80,8 +80,12 @@ def _models() -> dict[str, pin.Model]:
     return out
 
 
+@pytest.mark.parametrize("frame", ["local", "world"])
 @pytest.mark.parametrize("name", ["paper-2link", "panda", "ur5", "kinova", "tree"])
-def test_rnea_and_aba_equal_pinocchios(name: str) -> None:
+def test_rnea_and_aba_equal_pinocchios(name: str, frame: str) -> None:
+    # local: the textbook recursions; world: the engine's (shared kinematics, no 6x6
+    # transforms), measured 4e-14 relative on the Panda (its light wrist: M⁻¹ ~ 1e3)
+    rnea, aba = (0, 1) if frame == "local" else (2, 3)
     model = _models()[name]
     ints, floats = _native.model_parameters(model)
     spec = np.array(ints, dtype=np.int64), np.array(floats)
@@ -92,12 +96,12 @@ def test_rnea_and_aba_equal_pinocchios(name: str) -> None:
         q = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
         v, x = rng.normal(0, 2, model.nv), rng.normal(0, 5, model.nv)
         out = np.zeros(model.nv)
-        ext.model_dynamics(*spec, 0, q, v, x, out)
+        ext.model_dynamics(*spec, rnea, q, v, x, out)
         _close(out, pin.rnea(model, data, q, v, x))
-        ext.model_dynamics(*spec, 1, q, v, x, out)
+        ext.model_dynamics(*spec, aba, q, v, x, out)
         _close(out, pin.aba(model, data, q, v, x))
         back = np.zeros(model.nv)
-        ext.model_dynamics(*spec, 0, q, v, out.copy(), back)    # RNEA(ABA(τ)) = τ
+        ext.model_dynamics(*spec, rnea, q, v, out.copy(), back)   # RNEA(ABA(τ)) = τ
         _close(back, x)
 
 

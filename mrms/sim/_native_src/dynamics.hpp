@@ -279,9 +279,26 @@ inline void inertia_to_parent_add(const double* R, const double* p, const double
         }
 }
 
-// q̈ = ABA(q, q̇, τ): forward dynamics.
+// True when a and b have the same kinematics (joints, axes, placements, gravity): then
+// the joint transforms of one serve the other at the same q (inertias may differ).
+inline bool same_kinematics(const Model& a, const Model& b) {
+    if (a.joints.size() != b.joints.size()) return false;
+    for (int d = 0; d < 3; ++d)
+        if (a.gravity[d] != b.gravity[d]) return false;
+    for (size_t i = 0; i < a.joints.size(); ++i) {
+        const Joint &x = a.joints[i], &y = b.joints[i];
+        if (x.kind != y.kind || x.parent != y.parent || x.iq != y.iq || x.iv != y.iv) return false;
+        if (std::memcmp(x.axis, y.axis, sizeof x.axis) != 0 || std::memcmp(x.R, y.R, sizeof x.R) != 0 ||
+            std::memcmp(x.p, y.p, sizeof x.p) != 0)
+            return false;
+    }
+    return true;
+}
+
+// q̈ = ABA(q, q̇, τ): forward dynamics. ``transforms_ready``: W.R and W.p already hold
+// this q's joint transforms (an RNEA of a model with the same kinematics just ran).
 inline void aba(const Model& M, Work& W, const double* q, const double* v, const double* tau,
-                double* qdd) {
+                double* qdd, bool transforms_ready = false) {
     const int nj = static_cast<int>(M.joints.size());
     const double root_a[6] = {-M.gravity[0], -M.gravity[1], -M.gravity[2], 0, 0, 0};
     const double zero[6] = {0, 0, 0, 0, 0, 0};
@@ -289,7 +306,7 @@ inline void aba(const Model& M, Work& W, const double* q, const double* v, const
         const Joint& j = M.joints[i];
         double* R = &W.R[9 * i];
         double* p = &W.p[3 * i];
-        joint_transform(j, q, R, p);
+        if (!transforms_ready) joint_transform(j, q, R, p);
         const double* vp = j.parent < 0 ? zero : &W.v[6 * j.parent];
         double* vi = &W.v[6 * i];
         double vj[6];
@@ -347,6 +364,213 @@ inline void aba(const Model& M, Work& W, const double* q, const double* v, const
         qdd[j.iv] = x;
         const int o = j.kind == PRISMATIC ? 0 : 3;
         ai[o] += j.axis[0] * x; ai[o + 1] += j.axis[1] * x; ai[o + 2] += j.axis[2] * x;
+    }
+}
+
+
+// ------------------------------------------------------- world-frame variants
+// The same algorithms with every spatial quantity in the world frame at the world
+// origin (the convention of Pinocchio's batched ABA): the articulated inertias and
+// forces pass to the parent body by a plain sum, with no 6x6 transform per joint, and
+// the joint kinematics (oMi and S) are computed once per configuration and shared by
+// every model with the same kinematics (an arm's nominal model and its true plant).
+
+struct WorldKin {  // per joint: oR (9), op (3), S (6)
+    std::vector<double> oR, op, S;
+    void resize(int nj) { oR.assign(9 * nj, 0); op.assign(3 * nj, 0); S.assign(6 * nj, 0); }
+};
+
+inline void world_kinematics(const Model& M, WorldKin& K, const double* q) {
+    const int nj = static_cast<int>(M.joints.size());
+    double R[9], p[3];
+    for (int i = 0; i < nj; ++i) {
+        const Joint& j = M.joints[i];
+        joint_transform(j, q, R, p);
+        double* oR = &K.oR[9 * i];
+        double* op = &K.op[3 * i];
+        if (j.parent < 0) {
+            std::memcpy(oR, R, sizeof R);
+            op[0] = p[0]; op[1] = p[1]; op[2] = p[2];
+        } else {
+            const double* PR = &K.oR[9 * j.parent];
+            const double* pp = &K.op[3 * j.parent];
+            for (int r = 0; r < 3; ++r)
+                for (int c = 0; c < 3; ++c)
+                    oR[3 * r + c] = PR[3 * r] * R[c] + PR[3 * r + 1] * R[3 + c] + PR[3 * r + 2] * R[6 + c];
+            double t[3];
+            matvec(PR, p, t);
+            op[0] = pp[0] + t[0]; op[1] = pp[1] + t[1]; op[2] = pp[2] + t[2];
+        }
+        double aw[3];
+        matvec(oR, j.axis, aw);
+        double* S = &K.S[6 * i];
+        if (j.kind == PRISMATIC) {
+            S[0] = aw[0]; S[1] = aw[1]; S[2] = aw[2]; S[3] = S[4] = S[5] = 0.0;
+        } else {
+            cross(op, aw, S);  // velocity of the point at the world origin
+            S[3] = aw[0]; S[4] = aw[1]; S[5] = aw[2];
+        }
+    }
+}
+
+struct WorldBody {  // a body inertia in world axes: mass, centre of mass, inertia about it
+    double m, c[3], I[9];
+};
+
+inline void world_inertia(const Joint& j, const double* oR, const double* op, WorldBody& b) {
+    b.m = j.mass;
+    double t[3];
+    matvec(oR, j.com, t);
+    b.c[0] = op[0] + t[0]; b.c[1] = op[1] + t[1]; b.c[2] = op[2] + t[2];
+    double T[9];  // Ic oRᵀ
+    for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c)
+            T[3 * r + c] = j.Ic[3 * r] * oR[3 * c] + j.Ic[3 * r + 1] * oR[3 * c + 1] + j.Ic[3 * r + 2] * oR[3 * c + 2];
+    for (int r = 0; r < 3; ++r)
+        for (int c = r; c < 3; ++c) {
+            const double x = oR[3 * r] * T[c] + oR[3 * r + 1] * T[3 + c] + oR[3 * r + 2] * T[6 + c];
+            b.I[3 * r + c] = x;
+            b.I[3 * c + r] = x;
+        }
+}
+
+inline void body_mul(const WorldBody& b, const double* mv, double* out) {
+    double wc[3];
+    cross(mv + 3, b.c, wc);
+    const double f[3] = {b.m * (mv[0] + wc[0]), b.m * (mv[1] + wc[1]), b.m * (mv[2] + wc[2])};
+    double Iw[3], cf[3];
+    matvec(b.I, mv + 3, Iw);
+    cross(b.c, f, cf);
+    out[0] = f[0]; out[1] = f[1]; out[2] = f[2];
+    out[3] = Iw[0] + cf[0]; out[4] = Iw[1] + cf[1]; out[5] = Iw[2] + cf[2];
+}
+
+inline void body_matrix(const WorldBody& b, double* I6) {  // 6x6 (lin, ang), row-major
+    const double m = b.m, cx = b.c[0], cy = b.c[1], cz = b.c[2];
+    const double C[9] = {0, -cz, cy, cz, 0, -cx, -cy, cx, 0};
+    for (int r = 0; r < 3; ++r)
+        for (int k = 0; k < 3; ++k) {
+            I6[6 * r + k] = r == k ? m : 0.0;
+            I6[6 * r + 3 + k] = -m * C[3 * r + k];
+            I6[6 * (3 + r) + k] = m * C[3 * r + k];
+            const double cc = C[3 * r] * C[k] + C[3 * r + 1] * C[3 + k] + C[3 * r + 2] * C[6 + k];
+            I6[6 * (3 + r) + 3 + k] = b.I[3 * r + k] - m * cc;
+        }
+}
+
+inline double dot6(const double* a, const double* b) {
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5];
+}
+
+// τ = RNEA(q, q̇, q̈) on the world kinematics K of q (world_kinematics).
+inline void rnea_world(const Model& M, const WorldKin& K, Work& W, const double* v,
+                       const double* a, double* tau) {
+    const int nj = static_cast<int>(M.joints.size());
+    const double root_a[6] = {-M.gravity[0], -M.gravity[1], -M.gravity[2], 0, 0, 0};
+    for (int i = 0; i < nj; ++i) {
+        const Joint& j = M.joints[i];
+        const double* S = &K.S[6 * i];
+        double* vi = &W.v[6 * i];
+        double* ai = &W.a[6 * i];
+        const double qd = v[j.iv], qdd = a[j.iv];
+        double vj[6], c[6];
+        for (int k = 0; k < 6; ++k) vj[k] = S[k] * qd;
+        if (j.parent < 0) {
+            for (int k = 0; k < 6; ++k) { vi[k] = vj[k]; ai[k] = root_a[k] + S[k] * qdd; }
+        } else {
+            const double* vp = &W.v[6 * j.parent];
+            const double* ap = &W.a[6 * j.parent];
+            for (int k = 0; k < 6; ++k) { vi[k] = vp[k] + vj[k]; ai[k] = ap[k] + S[k] * qdd; }
+        }
+        motion_cross(vi, vj, c);
+        for (int k = 0; k < 6; ++k) ai[k] += c[k];
+        WorldBody b;
+        world_inertia(j, &K.oR[9 * i], &K.op[3 * i], b);
+        double* fi = &W.f[6 * i];
+        body_mul(b, ai, fi);
+        double Iv[6];
+        body_mul(b, vi, Iv);
+        force_cross_add(vi, Iv, fi);
+    }
+    for (int i = nj - 1; i >= 0; --i) {
+        const Joint& j = M.joints[i];
+        const double* fi = &W.f[6 * i];
+        tau[j.iv] = dot6(&K.S[6 * i], fi) + j.armature * a[j.iv];
+        if (j.parent >= 0) {
+            double* fp = &W.f[6 * j.parent];
+            for (int k = 0; k < 6; ++k) fp[k] += fi[k];
+        }
+    }
+}
+
+// q̈ = ABA(q, q̇, τ) on the world kinematics K of q.
+inline void aba_world(const Model& M, const WorldKin& K, Work& W, const double* v,
+                      const double* tau, double* qdd) {
+    const int nj = static_cast<int>(M.joints.size());
+    const double root_a[6] = {-M.gravity[0], -M.gravity[1], -M.gravity[2], 0, 0, 0};
+    for (int i = 0; i < nj; ++i) {
+        const Joint& j = M.joints[i];
+        const double* S = &K.S[6 * i];
+        double* vi = &W.v[6 * i];
+        double vj[6];
+        const double qd = v[j.iv];
+        for (int k = 0; k < 6; ++k) vj[k] = S[k] * qd;
+        if (j.parent < 0) {
+            for (int k = 0; k < 6; ++k) vi[k] = vj[k];
+        } else {
+            const double* vp = &W.v[6 * j.parent];
+            for (int k = 0; k < 6; ++k) vi[k] = vp[k] + vj[k];
+        }
+        motion_cross(vi, vj, &W.c[6 * i]);
+        WorldBody b;
+        world_inertia(j, &K.oR[9 * i], &K.op[3 * i], b);
+        body_matrix(b, &W.IA[36 * i]);
+        double Iv[6];
+        body_mul(b, vi, Iv);
+        double* pa = &W.pA[6 * i];
+        pa[0] = pa[1] = pa[2] = pa[3] = pa[4] = pa[5] = 0.0;
+        force_cross_add(vi, Iv, pa);
+    }
+    for (int i = nj - 1; i >= 0; --i) {
+        const Joint& j = M.joints[i];
+        const double* S = &K.S[6 * i];
+        double* IA = &W.IA[36 * i];
+        double* U = &W.U[6 * i];
+        for (int r = 0; r < 6; ++r) U[r] = dot6(IA + 6 * r, S);  // IA symmetric
+        const double Dinv = 1.0 / (dot6(S, U) + j.armature);
+        W.Dinv[i] = Dinv;
+        const double* pa = &W.pA[6 * i];
+        const double u = tau[j.iv] - dot6(S, pa);
+        W.u[i] = u;
+        if (j.parent < 0) continue;
+        double* IAp = &W.IA[36 * j.parent];
+        double* pAp = &W.pA[6 * j.parent];
+        const double* ci = &W.c[6 * i];
+        const double uD = u * Dinv;
+        double Uc = 0;
+        for (int k = 0; k < 6; ++k) Uc += U[k] * ci[k];
+        // Ia = IA − U Uᵀ / D (added to the parent's); pa = pA + Ia c + U u / D
+        for (int r = 0; r < 6; ++r) {
+            const double Ur = U[r] * Dinv;
+            double s = 0;
+            for (int k = 0; k < 6; ++k) {
+                const double x = IA[6 * r + k] - Ur * U[k];
+                IAp[6 * r + k] += x;
+                s += IA[6 * r + k] * ci[k];
+            }
+            pAp[r] += pa[r] + s - Ur * Uc + U[r] * uD;
+        }
+    }
+    for (int i = 0; i < nj; ++i) {
+        const Joint& j = M.joints[i];
+        const double* S = &K.S[6 * i];
+        double* ai = &W.a[6 * i];
+        const double* ap = j.parent < 0 ? root_a : &W.a[6 * j.parent];
+        const double* ci = &W.c[6 * i];
+        for (int k = 0; k < 6; ++k) ai[k] = ap[k] + ci[k];
+        const double x = W.Dinv[i] * (W.u[i] - dot6(&W.U[6 * i], ai));
+        qdd[j.iv] = x;
+        for (int k = 0; k < 6; ++k) ai[k] += S[k] * x;
     }
 }
 

@@ -6,6 +6,7 @@
 // topology, law) and allocates every array this code reads or writes.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -28,6 +29,7 @@ struct TorqueTerm {
 
 struct ArmRow {
     int nominal = 0, plant = 0;
+    bool shared = false;  // nominal and plant have the same kinematics (set in setup())
     std::vector<TorqueTerm> terms;
 };
 
@@ -45,6 +47,7 @@ struct Engine {
     std::vector<Model> models;
     std::vector<ArmRow> arms;         // n + 1 rows, leader first
     std::vector<Work> work;           // one per arm row
+    std::vector<WorldKin> kin;        // one per arm row: joint kinematics at its q
     // topology
     std::vector<double> bgain;        // (n) leader gains b_i
     std::vector<int> e_send, e_recv;  // edges j -> i (send -1: the leader)
@@ -112,7 +115,15 @@ inline void Engine::setup() {
     ly = arm_y + n_ad;
     lk = arm_k + n_ad;
     work.resize(n + 1);
-    for (int i = 0; i <= n; ++i) work[i].resize(static_cast<int>(models[arms[i].plant].joints.size()) + 1);
+    kin.resize(n + 1);
+    for (int i = 0; i <= n; ++i) {
+        ArmRow& a = arms[i];
+        a.shared = same_kinematics(models[a.nominal], models[a.plant]);
+        const int nj = static_cast<int>(std::max(models[a.plant].joints.size(),
+                                                 models[a.nominal].joints.size())) + 1;
+        work[i].resize(nj);
+        kin[i].resize(nj);
+    }
     xf.assign(static_cast<size_t>(n) * (df > 0 ? df : 1), 0.0);
     phi_f.assign(static_cast<size_t>(n) * (per_joint ? m * nf : nf) + 1, 0.0);
     phi_l.assign(nl + 1, 0.0);
@@ -455,17 +466,20 @@ inline void Engine::evaluate(int stage, double t, int which, int row, bool base)
         for (int j = 0; j < nq; ++j) ql[j] = qd[j];
         for (int j = 0; j < m; ++j) vl[j] = vd[j];
         for (int j = 0; j < m; ++j) k[m + j] = ad[j];
-        rnea(models[L.plant], work[0], ql, vl, ad, tl);
+        world_kinematics(models[L.plant], kin[0], ql);
+        rnea_world(models[L.plant], kin[0], work[0], vl, ad, tl);
         extra_torque(L, t, vl, &extra[0]);
         for (int j = 0; j < m; ++j) tl[j] -= extra[j];
     } else {
         double* ac = &qd_tmp[0];
         difference(ql, qd, ac);
         for (int j = 0; j < m; ++j) ac[j] = ad[j] + lkp * ac[j] + lkd * (vd[j] - vl[j]);
-        rnea(models[L.nominal], work[0], ql, vl, ac, tl);
+        world_kinematics(models[L.nominal], kin[0], ql);
+        rnea_world(models[L.nominal], kin[0], work[0], vl, ac, tl);
         extra_torque(L, t, vl, &extra[0]);
         for (int j = 0; j < m; ++j) extra[j] += tl[j];
-        aba(models[L.plant], work[0], ql, vl, &extra[0], k + m);
+        if (!L.shared) world_kinematics(models[L.plant], kin[0], ql);
+        aba_world(models[L.plant], kin[0], work[0], vl, &extra[0], k + m);
     }
     for (int j = 0; j < m; ++j) k[j] = vl[j];
     if (received && call_received != nullptr) {
@@ -483,11 +497,13 @@ inline void Engine::evaluate(int stage, double t, int which, int row, bool base)
         const double* vi = qi + nq;
         double* ti = tau_all + i * m;
         double* ki = k + i * w2;
-        rnea(models[A.nominal], work[i], qi, vi, a_cmd + (i - 1) * m, ti);
+        world_kinematics(models[A.nominal], kin[i], qi);
+        rnea_world(models[A.nominal], kin[i], work[i], vi, a_cmd + (i - 1) * m, ti);
         double* ex = &extra[i * m];
         extra_torque(A, t, vi, ex);
         for (int j = 0; j < m; ++j) ex[j] += ti[j];
-        aba(models[A.plant], work[i], qi, vi, ex, ki + m);
+        if (!A.shared) world_kinematics(models[A.plant], kin[i], qi);
+        aba_world(models[A.plant], kin[i], work[i], vi, ex, ki + m);
         for (int j = 0; j < m; ++j) ki[j] = vi[j];
     }
 }

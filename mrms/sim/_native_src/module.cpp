@@ -388,9 +388,20 @@ PyObject* Engine_time_dynamics(PyEngine* self, PyObject* args) {
     W.resize(static_cast<int>(e.models[A.plant].joints.size()) + 1);
     volatile double sink = 0;
     auto t0 = std::chrono::steady_clock::now();
-    for (int r = 0; r < reps; ++r) { mrms::rnea(e.models[A.nominal], W, q, v, x.data(), out.data()); sink += out[0]; }
+    mrms::WorldKin K;
+    K.resize(static_cast<int>(e.models[A.plant].joints.size()) + 1);
+    // as in the loop: kinematics once per arm and configuration, then RNEA and ABA
+    for (int r = 0; r < reps; ++r) {
+        mrms::world_kinematics(e.models[A.nominal], K, q);
+        mrms::rnea_world(e.models[A.nominal], K, W, v, x.data(), out.data());
+        sink += out[0];
+    }
     auto t1 = std::chrono::steady_clock::now();
-    for (int r = 0; r < reps; ++r) { mrms::aba(e.models[A.plant], W, q, v, x.data(), out.data()); sink += out[0]; }
+    for (int r = 0; r < reps; ++r) {
+        if (!A.shared) mrms::world_kinematics(e.models[A.plant], K, q);
+        mrms::aba_world(e.models[A.plant], K, W, v, x.data(), out.data());
+        sink += out[0];
+    }
     auto t2 = std::chrono::steady_clock::now();
     const double d1 = std::chrono::duration<double>(t1 - t0).count() / reps;
     const double d2 = std::chrono::duration<double>(t2 - t1).count() / reps;
@@ -417,7 +428,8 @@ PyMethodDef Engine_methods[] = {
 
 PyTypeObject EngineType = {PyVarObject_HEAD_INIT(nullptr, 0)};
 
-// model_dynamics(ints, floats, algorithm, q, v, x, out): RNEA (0) or ABA (1) of one model
+// model_dynamics(ints, floats, algorithm, q, v, x, out): RNEA or ABA of one model, in local
+// frames (0, 1) or in the world frame (2, 3, the engine's)
 // given as mrms.sim._native.model_parameters() gives it (for tests and benchmarks)
 PyObject* model_dynamics(PyObject*, PyObject* args) {
     PyObject *ints, *floats, *oq, *ov, *ox, *oo;
@@ -481,7 +493,14 @@ PyObject* model_dynamics(PyObject*, PyObject* args) {
     const double* v = static_cast<double*>(b[1].buf);
     const double* x = static_cast<double*>(b[2].buf);
     double* out = static_cast<double*>(b[3].buf);
-    if (alg == 0) mrms::rnea(M, W, q, v, x, out); else mrms::aba(M, W, q, v, x, out);
+    if (alg == 0 || alg == 1) {
+        if (alg == 0) mrms::rnea(M, W, q, v, x, out); else mrms::aba(M, W, q, v, x, out);
+    } else {
+        mrms::WorldKin K;
+        K.resize(static_cast<int>(M.joints.size()) + 1);
+        mrms::world_kinematics(M, K, q);
+        if (alg == 2) mrms::rnea_world(M, K, W, v, x, out); else mrms::aba_world(M, K, W, v, x, out);
+    }
     for (auto& bb : b) PyBuffer_Release(&bb);
     Py_RETURN_NONE;
 }
