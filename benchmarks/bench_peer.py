@@ -72,8 +72,8 @@ def _tree_xml(model, prefix: str) -> str:  # type: ignore[no-untyped-def]
             raise SystemExit(f"the peer builder handles z-axis revolute joints only, "
                              f"joint {model.names[j]} is {model.joints[j].shortname()}")
         pl, inert = model.jointPlacements[j], model.inertias[j]
-        I = np.asarray(inert.inertia)
-        full = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+        rot = np.asarray(inert.inertia)
+        full = [rot[0, 0], rot[1, 1], rot[2, 2], rot[0, 1], rot[0, 2], rot[1, 2]]
         inner = "".join(body(c) for c in children.get(j, []))
         return (f'<body name="{prefix}{model.names[j]}" pos="{_fmt(pl.translation)}" '
                 f'quat="{_fmt(_quat(pl.rotation))}">'

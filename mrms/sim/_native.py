@@ -113,13 +113,13 @@ def model_parameters(model: Any) -> tuple[list[int], list[float]]:
             raise Unsupported(f"joint {model.names[j]!r} of model {model.name!r} is a {name}, "
                               f"which the compiled path does not model (it has "
                               f"{sorted(JOINT_KINDS)})")
-        kind, axis = JOINT_KINDS[name]
-        if axis is None:
-            axis = tuple(float(a) for a in np.asarray(joint.extract().axis))
+        kind, fixed = JOINT_KINDS[name]
+        axis = list(fixed) if fixed is not None else [
+            float(a) for a in np.asarray(joint.extract().axis)]
         placement = model.jointPlacements[j]
         inertia = model.inertias[j]
         ints += [kind, int(model.parents[j]) - 1, int(joint.idx_q), int(joint.idx_v)]
-        floats += list(axis)
+        floats += axis
         floats += np.asarray(placement.rotation, dtype=float).ravel().tolist()
         floats += np.asarray(placement.translation, dtype=float).tolist()
         floats.append(float(inertia.mass))
@@ -380,7 +380,7 @@ class NativeLoop:
         arm_y, tf = self.sizes["arm_y"], self.sizes["theta_f"]
         if tf:
             theta = ad["theta_f"]
-            ctl = self.sim.controller
+            ctl: Any = self.sim.controller
             if ctl.net_f.mask is not None:  # per joint: the diagonal blocks
                 nj = ctl.net_f.centers.shape[1]
                 theta = theta.reshape(n, m, m, nj)[:, np.arange(m), np.arange(m), :]
