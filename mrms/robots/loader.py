@@ -29,7 +29,13 @@ from typing import Any
 
 import numpy as np
 
-from mrms.errors import ArmNotFoundError, ConfigError, URDFStructureError, XacroError
+from mrms.errors import (
+    ArmNotFoundError,
+    ConfigError,
+    URDFError,
+    URDFStructureError,
+    XacroError,
+)
 from mrms.robots import validation as _val
 from mrms.robots._erd import erd_robots_dir, erd_share_dir
 from mrms.robots.arm import Arm, JointInfo
@@ -380,17 +386,26 @@ def _load(
 
     def build_geometry(kind: str) -> Any:
         gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
-        if is_mjcf:
-            geom = pin.buildGeomFromMJCF(full, str(path), gtype)
-        else:
+        if not is_mjcf:
             _val.raise_for_errors(_val.validate_urdf_tree(
                 root, source=source, base_dir=base_dir,
                 package_dirs=plain + list(mapped.values()), check_meshes=True,
             ))
-            dirs = [str(p) for p in plain] + ([str(base_dir)] if base_dir else [])
-            geom = pin.buildGeomFromUrdfString(full, text, gtype, package_dirs=dirs)
+        try:
+            if is_mjcf:
+                geom = pin.buildGeomFromMJCF(full, str(path), gtype)
+            else:
+                dirs = [str(p) for p in plain] + ([str(base_dir)] if base_dir else [])
+                geom = pin.buildGeomFromUrdfString(full, text, gtype, package_dirs=dirs)
+        except (ValueError, RuntimeError) as exc:  # coal/assimp: a mesh file it cannot read
+            reason = " ".join(str(exc).split())
+            if "message:" in reason:
+                reason = reason.split("message:", 1)[1].strip()
+            raise URDFError(f"{source}: the {kind} meshes could not be loaded: "
+                            f"{reason[:300]}") from exc
         if lock_ids:
             _, geom = pin.buildReducedModel(named, geom, lock_ids, q_ref)
+        _scene_safe_names(geom)
         return geom
 
     arm = Arm(
@@ -403,6 +418,21 @@ def _load(
         arm.geometry("visual")
         arm.geometry("collision")
     return arm
+
+
+def _scene_safe_names(geom: Any) -> None:
+    """Geometry names without ``/``: xacro's default prefix makes links like ``/base_link``,
+    and a name is one element of a Meshcat scene path (``.../visuals/<name>``)."""
+    taken = {g.name for g in geom.geometryObjects}
+    for g in geom.geometryObjects:
+        if "/" not in g.name:
+            continue
+        base = g.name.strip("/").replace("/", "_") or "geometry"
+        new, n = base, 2
+        while new in taken:
+            new, n = f"{base}_{n}", n + 1
+        taken.add(new)
+        g.name = new
 
 
 def _suggest(name: str, choices: Sequence[str]) -> str:

@@ -243,6 +243,12 @@ class Simulator:
         metadata = self._metadata(wall, diverged)
         result = rec.result(self.team, metadata)
         if diverged is not None:
+            if not getattr(self, "_probing", False):
+                from mrms.sim._divergence import dt_hint
+
+                diverged = SimulationDiverged(
+                    f"{diverged} {dt_hint(self, diverged.time)}", time=diverged.time,
+                    arm=diverged.arm, joint=diverged.joint)
             diverged.result = result
             raise diverged
         return result
@@ -340,11 +346,12 @@ class Simulator:
         return ql, vl, Q, V, ad
 
     def _diverged(self, t: float, bad: tuple[int, str, str]) -> SimulationDiverged:
+        """The exception for a divergence; ``run`` adds the measured dt advice
+        (:func:`mrms.sim._divergence.dt_hint`) before raising it."""
         arm_index, joint, what = bad
         who = "the leader" if arm_index == 0 else f"follower {arm_index}"
         return SimulationDiverged(
-            f"simulation diverged at t = {t:.4f} s: {who}, joint {joint!r}: {what}. "
-            "Try a smaller dt, smaller gains or a smaller projection radius.",
+            f"simulation diverged at t = {t:.4f} s: {who}, joint {joint!r}: {what}.",
             time=t, arm=arm_index, joint=joint,
         )
 

@@ -198,7 +198,8 @@ def resolve_mesh_path(
             if filename.lower().startswith(("package://", "model://"))
             else "there is no base or package directory to resolve a relative path against"
         )
-        raise MeshNotFoundError(f"{source}: {element}: mesh {_q(filename)} not found: {why}")
+        raise MeshNotFoundError(f"{source}: {element}: mesh {_q(filename)} not found: {why}"
+                                + _package_hint(filename, base_dir, package_dirs))
     searched = _names([str(c) for c in candidates], 300)
     raise MeshNotFoundError(
         f"{source}: {element}: mesh {_q(filename)} not found; searched {searched} under the "
