@@ -115,7 +115,8 @@ def test_physical_moments_are_left_alone():
 @pytest.mark.parametrize(
     ("change", "error", "match"),
     [
-        ({"elbow_axis": "0 0 1e-300"}, URDFStructureError, r"joint 'elbow': the joint axis .*1e-300"),
+        ({"elbow_axis": "0 0 1e-300"}, URDFStructureError,
+         r"joint 'elbow': the joint axis .*1e-300"),
         ({"elbow_origin": "0 0 1e300"}, URDFStructureError, r"joint 'elbow': origin xyz .*beyond"),
         ({"link2": _inertial(1e300)}, URDFPhysicsError, r"link 'link2': mass 1e\+300 kg is beyond"),
         ({"link2": _inertial(1.0, "1e300 0 0 1e300 0 1e300")}, URDFPhysicsError,

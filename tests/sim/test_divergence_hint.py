@@ -8,8 +8,7 @@ from mrms.control.baselines import PDController
 from mrms.errors import SimulationDiverged
 from mrms.plant import InertialScaling
 from mrms.robots import load_arm
-from mrms.sim import SimConfig, simulate
-from mrms.sim import _divergence
+from mrms.sim import SimConfig, _divergence, simulate
 from mrms.team import Team, Topology
 from mrms.trajectories import Sinusoid
 
