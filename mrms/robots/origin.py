@@ -257,6 +257,15 @@ def _is_default(value: Any) -> bool:
         return False
 
 
+def _abs_dir(item: str | Path) -> str:
+    """A package folder made absolute; in ``"NAME=DIR"`` (a package mapping) only DIR."""
+    text = str(item)
+    name, sep, folder = text.partition("=")
+    if sep and not isinstance(item, Path) and "/" not in name and "\\" not in name and name:
+        return f"{name}={Path(folder).expanduser().resolve()}"
+    return str(Path(text).expanduser().resolve())
+
+
 def _plain(key: str, value: Any) -> Any:
     """JSON/TOML-friendly copy; path options resolved to absolute strings."""
     import numpy as np
@@ -265,7 +274,7 @@ def _plain(key: str, value: Any) -> Any:
         if isinstance(value, (str, Path)) and key not in _LIST_OPTIONS:
             return str(Path(value).expanduser().resolve())
         values = [value] if isinstance(value, (str, Path)) else value
-        return [str(Path(p).expanduser().resolve()) for p in values]
+        return [_abs_dir(p) for p in values]
     if key in _LIST_OPTIONS and isinstance(value, str):
         return [value]
     if isinstance(value, Path):

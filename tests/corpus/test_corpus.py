@@ -107,7 +107,7 @@ def _team_experiment(entry, duration: float):
 TEAM_DURATION = 0.5
 
 
-@pytest.mark.parametrize("entry", _params(LOADS, strict=False))
+@pytest.mark.parametrize("entry", _params(LOADS))
 def test_team_runs_without_nan(entry):
     """Leader + 4 followers (paper5), the neuro law, the high-DOF uncertainty recipe."""
     require(entry)
@@ -118,3 +118,16 @@ def test_team_runs_without_nan(entry):
     for key in ("q", "dq", "tau", "e_p", "e_v"):
         assert np.all(np.isfinite(getattr(result, key))), f"{entry.id}: NaN in {key}"
     assert result.t[-1] == pytest.approx(TEAM_DURATION, abs=0.011)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("entry", _params(LOADS))
+def test_team_runs_two_seconds_without_nan(entry):
+    """The same team for 2 s (half a period of the leader's 0.25 Hz path)."""
+    require(entry)
+    from mrms.scenarios.build import run_experiment
+
+    result = run_experiment(_team_experiment(entry, 2.0))
+    assert not result.diverged
+    for key in ("q", "dq", "tau", "e_p", "e_v"):
+        assert np.all(np.isfinite(getattr(result, key))), f"{entry.id}: NaN in {key}"

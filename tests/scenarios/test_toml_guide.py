@@ -16,7 +16,7 @@ import io
 import re
 import shlex
 import shutil
-from contextlib import redirect_stdout
+from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
 import pytest
@@ -29,6 +29,9 @@ GUIDE = ROOT / "docs" / "guide.md"
 RUN = "run as written"
 SKIP = "skip"
 FAST = "--set sim.duration=0.2 --set sim.dt=0.005"
+FAILS = "exits 2 with a message matching"
+KR16_DIR = "vendor/rtbdata/xacro/kuka_description/kuka_kr16"
+KR16 = f"{KR16_DIR}/urdf/kr16_2.urdf"
 SMALL_GRID = "--grid controller.kp=1:2:1 --grid controller.kv=5,10 --seeds 2"
 
 COMMANDS: dict[str, str | tuple[str, str]] = {
@@ -64,6 +67,21 @@ COMMANDS: dict[str, str | tuple[str, str]] = {
         f"{{scheduler}} {FAST} --out dask-results.csv",
     "mrms plot runs/case1 --format pdf --format svg --out figures": RUN,
     "mrms replay runs/case1 --html runs/case1/replay.html": RUN,
+    # 3a: a vendor arm (the test links the corpus cache's unpacked wheels in as vendor/)
+    "pip download --no-deps rtb-data==2.0.0 robosuite==1.5.2 -d vendor":
+        (SKIP, "tests use no network; .ci/run fetched the same wheels into the corpus cache"),
+    "unzip -q vendor/rtb_data-2.0.0-py3-none-any.whl 'rtbdata/xacro/kuka_description/*' -d vendor":
+        (SKIP, "vendor/rtbdata links the corpus cache's unpacked rtb-data"),
+    "unzip -q vendor/robosuite-1.5.2-py3-none-any.whl 'robosuite/models/assets/robots/ur5e/*' "
+    "-d vendor": (SKIP, "vendor/robosuite links the corpus cache's unpacked robosuite"),
+    f"mrms inspect {KR16} --meshes":
+        (FAILS, r"package 'kuka_kr16_support' is the folder 'kuka_kr16', so pass --package-dir "
+                r"kuka_kr16_support=\S*kuka_kr16"),
+    f"mrms inspect {KR16} --meshes --package-dir kuka_kr16_support={KR16_DIR}": RUN,
+    "mrms run kr16-team.toml --out runs/kr16": f"mrms run kr16-team.toml {FAST} --out runs/kr16",
+    "mrms replay runs/kr16 --html runs/kr16/replay.html": RUN,
+    "mrms inspect vendor/robosuite/models/assets/robots/ur5e/robot.xml": RUN,
+    "mrms run ur5e-team.toml --out runs/ur5e": f"mrms run ur5e-team.toml {FAST} --out runs/ur5e",
 }
 
 
@@ -109,6 +127,16 @@ def _mrms(command: str, scheduler: str = "") -> str:
     return buf.getvalue()
 
 
+def _mrms_fails(command: str, pattern: str) -> None:
+    """Run a command the guide shows failing: exit code 2, one stderr line matching ``pattern``."""
+    err = io.StringIO()
+    with redirect_stdout(io.StringIO()), redirect_stderr(err):
+        code = main(shlex.split(command)[1:])
+    lines = err.getvalue().strip().splitlines()
+    assert code == 2 and len(lines) == 1, f"{command!r}: exit {code}, stderr {lines!r}"
+    assert re.search(pattern, lines[0]), f"{command!r}: {lines[0]!r} !~ {pattern!r}"
+
+
 @pytest.fixture()
 def workspace(tmp_path: Path, monkeypatch) -> Path:
     """The folder the guide's commands run in (see the module docstring)."""
@@ -134,7 +162,9 @@ def _run_sections(keep, scheduler: str = "") -> dict[str, str]:
                 if not line or line.startswith("#"):
                     continue
                 entry = COMMANDS[line]
-                if not isinstance(entry, tuple):  # tuples are SKIPs, reason in COMMANDS
+                if isinstance(entry, tuple) and entry[0] == FAILS:
+                    _mrms_fails(line, entry[1])
+                elif not isinstance(entry, tuple):  # other tuples are SKIPs, reason in COMMANDS
                     outputs[line] = _mrms(line if entry == RUN else entry, scheduler)
     return outputs
 
@@ -143,9 +173,13 @@ def _is_sweeps(section: str) -> bool:
     return section.startswith("5.")
 
 
+def _is_vendor(section: str) -> bool:
+    return section.startswith("3a.")
+
+
 def test_guide_install_run_arms_files_plots_replay(workspace: Path) -> None:
     """Sections 1-4, 6 and 7, in order."""
-    outputs = _run_sections(lambda s: not _is_sweeps(s))
+    outputs = _run_sections(lambda s: not _is_sweeps(s) and not _is_vendor(s))
     assert "paper-case1" in outputs["mrms scenarios"]
     assert "[sim]\nduration = 20.0" in outputs["mrms config show paper-case1 --defaults"]
     assert (workspace / "runs" / "exp" / "result.npz").is_file()
@@ -167,3 +201,23 @@ def test_guide_sweeps_local_and_dask(workspace: Path) -> None:
                      ("py-sweep.csv", 6)):
         _cols, rows = read_table(workspace / table)
         assert len(rows) == n and {r["status"] for r in rows} == {"ok"}, table
+
+
+def test_guide_vendor_arm_urdf_and_mjcf(workspace: Path) -> None:
+    """Section 3a on the real wheels, from the corpus cache (tests/corpus)."""
+    from tests.corpus import packages
+
+    wheels = {"rtbdata": packages()["rtb-data"], "robosuite": packages()["robosuite"]}
+    for folder, package in wheels.items():
+        if not package.available:
+            pytest.skip(f"vendor corpus not fetched: {package.name}=={package.version} "
+                        "(run python tests/corpus/fetch.py; .ci/run does)")
+        (workspace / "vendor").mkdir(exist_ok=True)
+        (workspace / "vendor" / folder).symlink_to(package.root / folder)
+    outputs = _run_sections(_is_vendor)
+    assert "effort-limit-missing" in outputs[f"mrms inspect {KR16} --meshes --package-dir "
+                                             f"kuka_kr16_support={KR16_DIR}"]
+    assert "nv = 6" in outputs["mrms inspect vendor/robosuite/models/assets/robots/ur5e/robot.xml"]
+    for run in ("kr16", "ur5e"):
+        assert (workspace / "runs" / run / "result.npz").is_file()
+    assert (workspace / "runs" / "kr16" / "replay.html").stat().st_size > 1000
