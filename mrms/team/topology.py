@@ -32,7 +32,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.linalg
 
 from mrms.errors import DimensionError, TopologyError
 from mrms.team._draw import LAYOUTS, draw_topology
@@ -635,6 +634,8 @@ class Topology:
         """Cached :func:`scipy.linalg.lu_factor` of ``H`` (read-only arrays)."""
 
         def build() -> tuple[np.ndarray, np.ndarray]:
+            import scipy.linalg  # here, not at import time: `import mrms` stays light
+
             lu, piv = scipy.linalg.lu_factor(self.H)
             return _readonly(lu), _readonly(piv)
 
@@ -646,6 +647,8 @@ class Topology:
         Raises:
             DimensionError: If ``rhs`` does not have ``n`` rows.
         """
+        import scipy.linalg
+
         return scipy.linalg.lu_solve(self.H_lu(), self._check_rhs(rhs), trans=0)
 
     def solve_H_transpose(self, rhs: Any) -> np.ndarray:  # noqa: N802 - the paper's symbol
@@ -654,6 +657,8 @@ class Topology:
         Raises:
             DimensionError: If ``rhs`` does not have ``n`` rows.
         """
+        import scipy.linalg
+
         return scipy.linalg.lu_solve(self.H_lu(), self._check_rhs(rhs), trans=1)
 
     def _check_rhs(self, rhs: Any) -> np.ndarray:

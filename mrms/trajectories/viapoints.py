@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import CubicSpline
 
 from mrms.errors import ConfigError, DimensionError
 from mrms.trajectories._validation import (
@@ -163,6 +162,8 @@ def _quintic_coefficients(t: FloatArray, p: FloatArray) -> FloatArray:
     v = np.zeros((k, m))
     a = np.zeros((k, m))
     if k > 2:
+        from scipy.interpolate import CubicSpline  # here: scipy.interpolate costs ~1 s to import
+
         spline = CubicSpline(t, p, axis=0, bc_type="clamped")
         v[1:-1] = spline(t[1:-1], 1)
         a[1:-1] = spline(t[1:-1], 2)
