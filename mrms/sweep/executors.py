@@ -5,8 +5,15 @@ outcomes in completion order; a run that cannot produce one (its worker
 died) yields an ``error`` outcome instead, so a sweep always completes.
 
 Local pool (:class:`LocalExecutor`): a
-:class:`concurrent.futures.ProcessPoolExecutor` on a fork server that has
-imported mrms once. A worker killed mid-run (SIGKILL, out of memory, a
+:class:`concurrent.futures.ProcessPoolExecutor` on a fork server. Workers
+import the same mrms as the parent, never a ``mrms/`` folder in the working
+directory: the fork server is started with ``python -c``, which puts the
+working directory first on its ``sys.path``, and CPython only replaces that
+with the parent's ``sys.path`` before the server's preload imports from
+3.12.8 and 3.13.1 on (CPython gh-117378). So the fork server imports mrms
+once (warm workers) only on those versions; elsewhere it preloads nothing
+and each worker imports mrms after multiprocessing has set the parent's
+``sys.path`` in it. A worker killed mid-run (SIGKILL, out of memory, a
 crash in native code) breaks the pool; the pool is recreated, every run
 that was in flight is retried *alone* (so the culprit is known), and a run
 whose worker died in each of its ``1 + max_retries`` attempts (the last
@@ -25,6 +32,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import sys
 from collections import deque
 from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -37,6 +45,16 @@ from mrms.sweep.runner import _ignore_sigint, one_line, run_point
 __all__ = ["DaskExecutor", "Executor", "LocalExecutor", "default_workers"]
 
 log = logging.getLogger(__name__)
+
+
+#: Whether this CPython's fork server sets the parent's ``sys.path`` before its
+#: preload imports (gh-117378, fixed in 3.12.8 and 3.13.1). Without that the
+#: preload runs with the working directory first on ``sys.path``: a ``mrms/``
+#: folder there becomes ``mrms`` in the fork server and in every worker forked
+#: from it.
+FORKSERVER_PRELOAD_USES_PARENT_PATH = (sys.version_info >= (3, 13, 1)
+                                       or (3, 12, 8) <= sys.version_info < (3, 13))
+_PRELOAD = ["mrms.sweep._preload"]
 
 
 def default_workers() -> int:
@@ -82,7 +100,9 @@ class LocalExecutor:
         ctx: Any
         if "forkserver" in multiprocessing.get_all_start_methods():
             ctx = multiprocessing.get_context("forkserver")
-            ctx.set_forkserver_preload(["mrms.sweep._preload"])
+            # See the module docstring: preloading on an older CPython would import
+            # a mrms/ folder of the working directory into every worker.
+            ctx.set_forkserver_preload(_PRELOAD if FORKSERVER_PRELOAD_USES_PARENT_PATH else [])
         else:  # pragma: no cover - not POSIX
             ctx = multiprocessing.get_context("spawn")
         return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_ignore_sigint)

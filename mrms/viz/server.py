@@ -19,13 +19,13 @@ import os
 import selectors
 import socket
 import subprocess
-import sys
 import tempfile
 import threading
 import time
 import weakref
 from typing import Any
 
+from mrms._child import python_module_command
 from mrms.errors import ViewerError
 
 __all__ = ["DEFAULT_HOST", "ViewerError", "ViewerServer", "is_loopback"]
@@ -75,8 +75,10 @@ class ViewerServer:
         self.requested_port = port
         self._windows: list[Any] = []
         self._stderr = tempfile.TemporaryFile()
-        cmd = [sys.executable, "-u", "-m", "mrms.viz._server_main", "--host", host,
-               "--parent-pid", str(os.getpid())]
+        # Not `python -m`: that would put the working directory first on the server's
+        # sys.path, and a mrms/ folder there would shadow the installed package.
+        cmd = python_module_command("mrms.viz._server_main", "--host", host,
+                                    "--parent-pid", str(os.getpid()), unbuffered=True)
         if port is not None:
             cmd += ["--port", str(port)]
         if threading.current_thread() is threading.main_thread():
