@@ -18,6 +18,7 @@ __all__ = [
     "DimensionError",
     "MeshNotFoundError",
     "MrmsError",
+    "OutputError",
     "ResultFileError",
     "SimulationDiverged",
     "TopologyError",
@@ -93,6 +94,11 @@ class ArmSourceError(ResultFileError):
     def __init__(self, message: str, *, origin: Any = None) -> None:
         super().__init__(message)
         self.origin = origin
+
+
+class OutputError(MrmsError, ValueError):
+    """An output path a command refuses to write: it exists (no ``--overwrite``),
+    is not a regular file or folder, or is one of the command's inputs."""
 
 
 class ViewerError(MrmsError, RuntimeError):

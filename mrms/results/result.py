@@ -21,16 +21,25 @@ key                shape                 meaning
 =================  ====================  ==========================================
 
 ``‖𝔼(t)‖`` is the Euclidean norm of all followers' ``[e_p, e_v]`` at time t.
-Files: ``result.npz`` (the arrays plus ``metadata_json``, a JSON string;
-never pickled, read with ``allow_pickle=False``) and ``summary.json``, both
-written atomically.
+Files: ``result.npz`` (the arrays plus ``metadata_json``, a JSON string, and
+``save_id``; never pickled, read with ``allow_pickle=False``) and
+``summary.json``, each written atomically, ``summary.json`` last.
+
+The two files are one unit: ``summary.json`` records the ``save_id``, size
+and SHA-256 of the ``result.npz`` it was written with (key ``result_npz``),
+and :meth:`Result.load` refuses a folder whose two files come from different
+saves (e.g. a save killed between its two renames, or one file copied over).
+``summary.json`` is strict JSON: a value that is not finite is written as
+``null`` and ``null_reasons`` says why (key path -> reason).
 """
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import math
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,6 +60,9 @@ ARRAY_KEYS: tuple[str, ...] = (
     "leader_acc_est", "theta_f_norm", "theta_l_norm",
 )
 _MAX_FILE_BYTES = 8 * 1024**3
+_MAX_SUMMARY_BYTES = 64 * 1024**2
+#: Why the window metrics are null when the window holds no sample.
+EMPTY_WINDOW_REASON = "no recorded sample in the metrics window (the second half of the run)"
 
 
 @dataclass
@@ -156,11 +168,18 @@ class Result:
     def per_follower_rms(self, window: tuple[float, float] | None = None) -> FloatArray:
         """RMS over the window of each follower's ‖[e_i^p, e_i^v]‖, shape ``(n,)``."""
         mask = self.window_mask(window)
+        if not mask.any():
+            return np.full(self.n_followers, np.nan)
         e2 = np.sum(self.e_p[mask] ** 2, axis=2) + np.sum(self.e_v[mask] ** 2, axis=2)
         return np.sqrt(np.mean(e2, axis=0))
 
     def summary(self) -> dict[str, Any]:
-        """The ``summary.json`` content: metadata essentials plus metrics."""
+        """The ``summary.json`` content: metadata essentials plus metrics.
+
+        Strict JSON values: a metric that is not finite is ``None`` (``null``)
+        and ``null_reasons`` maps its key path (e.g. ``sync_error_rms_window``
+        or ``per_follower_rms_window[2]``) to the reason.
+        """
         md = self.metadata
         out: dict[str, Any] = {
             "scenario": md.get("scenario", ""),
@@ -182,7 +201,14 @@ class Result:
         if self.diverged:
             out["divergence"] = md.get("divergence")
         out["controller_params"] = md.get("controller")
-        return _jsonable(out)
+        reasons: dict[str, str] = {}
+        if not self.window_mask().any():
+            reasons.update({k: EMPTY_WINDOW_REASON for k in self.metrics()})
+            reasons.update({f"per_follower_rms_window[{i}]": EMPTY_WINDOW_REASON
+                            for i in range(self.n_followers)})
+        strict = _strict(_jsonable(out), "", reasons)
+        strict["null_reasons"] = reasons
+        return strict
 
     # -------------------------------------------------------------- files
     def save(self, directory: str | Path) -> Path:
@@ -198,14 +224,20 @@ class Result:
         directory = Path(directory)
         arrays = {k: np.ascontiguousarray(getattr(self, k), dtype=np.float64) for k in ARRAY_KEYS}
         arrays["metadata_json"] = np.array(json.dumps(_jsonable(self.metadata)))
+        save_id = uuid.uuid4().hex
+        arrays["save_id"] = np.array(save_id)
         buf = io.BytesIO()
         np.savez(buf, **arrays)
-        summary = json.dumps(self.summary(), indent=2, allow_nan=True) + "\n"
+        data = buf.getvalue()
+        summary = self.summary()
+        summary["result_npz"] = {"save_id": save_id, "bytes": len(data),
+                                 "sha256": hashlib.sha256(data).hexdigest()}
+        text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
         npz = directory / "result.npz"
         try:
             directory.mkdir(parents=True, exist_ok=True)
-            atomic_write_bytes(npz, buf.getvalue())
-            atomic_write_text(directory / "summary.json", summary)
+            atomic_write_bytes(npz, data)  # first: summary.json names this very file
+            atomic_write_text(directory / "summary.json", text)
         except OSError as exc:
             raise ResultFileError(
                 f"cannot write the result into {directory}: {exc.strerror or exc} "
@@ -217,9 +249,14 @@ class Result:
     def load(cls, path: str | Path) -> Result:
         """Read a result from ``result.npz`` (or a folder holding one).
 
+        A ``summary.json`` beside a ``result.npz`` must come from the same
+        save (see the module docstring); a lone ``result.npz`` is complete
+        on its own.
+
         Raises:
             ResultFileError: Missing/corrupt file, object arrays or pickles,
-                missing keys, wrong shapes or dtypes.
+                missing keys, wrong shapes or dtypes; a ``summary.json`` that
+                belongs to another save than the ``result.npz``.
         """
         path = Path(path)
         if path.is_dir():
@@ -243,6 +280,12 @@ class Result:
                 if meta_arr.dtype.kind != "U" or meta_arr.shape != ():
                     raise ResultFileError(f"{path}: 'metadata_json' must be a JSON string")
                 metadata = json.loads(str(meta_arr))
+                save_id = None
+                if "save_id" in npz.files:
+                    id_arr = npz["save_id"]
+                    if id_arr.dtype.kind != "U" or id_arr.shape != ():
+                        raise ResultFileError(f"{path}: 'save_id' must be a string")
+                    save_id = str(id_arr)
         except ResultFileError:
             raise
         except ValueError as exc:
@@ -257,10 +300,65 @@ class Result:
                                   f"{exc})") from exc
         if not isinstance(metadata, dict):
             raise ResultFileError(f"{path}: metadata must be a JSON object")
+        if path.name == "result.npz" and (path.parent / "summary.json").exists():
+            _check_unit(path, path.parent / "summary.json", save_id)
         try:
             return cls(**arrays, metadata=metadata)
         except ResultFileError as exc:
             raise ResultFileError(f"{path}: {exc}") from None
+
+
+def _check_unit(npz: Path, summary_path: Path, save_id: str | None) -> None:
+    """Refuse a ``summary.json`` and ``result.npz`` written by different saves."""
+    folder = npz.parent
+
+    def mixed(why: str) -> ResultFileError:
+        return ResultFileError(
+            f"{folder}: not a complete run: result.npz and summary.json come from different "
+            f"saves ({why}); a save was interrupted or one file was replaced. Run or save it "
+            "again (mrms run ... --out DIR --overwrite)")
+
+    try:
+        if summary_path.stat().st_size > _MAX_SUMMARY_BYTES:
+            raise ResultFileError(f"{summary_path}: larger than {_MAX_SUMMARY_BYTES} bytes; "
+                                  "not a summary written by mrms")
+        summary = json.loads(summary_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ResultFileError(f"{summary_path}: unreadable ({type(exc).__name__}: {exc}); "
+                              "the run is incomplete: run or save it again") from exc
+    manifest = summary.get("result_npz") if isinstance(summary, dict) else None
+    if manifest is None:
+        if save_id is not None:
+            raise mixed("summary.json names no result.npz, result.npz has save id "
+                        f"{save_id[:12]}")
+        return  # both written before saves were tied together (mrms < 0.2)
+    if not isinstance(manifest, dict):
+        raise ResultFileError(f"{summary_path}: 'result_npz' must be an object")
+    if manifest.get("save_id") != save_id:
+        raise mixed(f"summary.json is of save {str(manifest.get('save_id'))[:12]}, result.npz "
+                    f"of {'none' if save_id is None else save_id[:12]}")
+    size = npz.stat().st_size
+    if manifest.get("bytes") != size:
+        raise mixed(f"summary.json expects {manifest.get('bytes')} bytes, result.npz has {size}")
+    digest = hashlib.sha256()
+    with open(npz, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    if manifest.get("sha256") != digest.hexdigest():
+        raise mixed("the SHA-256 of result.npz is not the one summary.json recorded")
+
+
+def _strict(obj: Any, path: str, reasons: dict[str, str]) -> Any:
+    """``obj`` with non-finite floats as None; ``reasons[path]`` says why (kept if set)."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        what = "NaN" if math.isnan(obj) else ("+inf" if obj > 0 else "-inf")
+        reasons.setdefault(path, f"the value was {what}")
+        return None
+    if isinstance(obj, dict):
+        return {k: _strict(v, f"{path}.{k}" if path else str(k), reasons) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_strict(v, f"{path}[{i}]", reasons) for i, v in enumerate(obj)]
+    return obj
 
 
 def _jsonable(obj: Any) -> Any:

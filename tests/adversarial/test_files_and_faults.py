@@ -9,7 +9,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 import zipfile
 from pathlib import Path
 
@@ -95,34 +94,75 @@ def test_wrong_shape_and_dtype_are_refused(tmp_path: Path) -> None:
 
 
 _WRITER = textwrap.dedent("""
-    import sys, numpy as np
+    # Saves _result(1) over _result(0) and SIGKILLs itself just before the k-th
+    # os.replace of the save (k = 1: result.npz, k = 2: summary.json), or, for
+    # --cli, just before the new run folder is put in place.
+    import os, signal, sys
     sys.path.insert(0, {root!r})
+    from mrms.results import _atomic, _outputs
     from tests.adversarial.test_files_and_faults import _result
-    out = sys.argv[1]
-    k = 0
-    while True:
-        _result(k % 7).save(out)
-        k += 1
+    out, k, cli = sys.argv[1], int(sys.argv[2]), sys.argv[3] == "--cli"
+    calls = []
+
+    def replace(src, dst, _real=os.replace):
+        calls.append(dst)
+        if not cli and len(calls) == k:
+            os.kill(os.getpid(), signal.SIGKILL)
+        _real(src, dst)
+
+    def install(tmp, target, _real=_outputs._install):
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    _atomic.os.replace = replace
+    _outputs._install = install
+    if cli:
+        with _outputs.write_output_dir(out, overwrite=True, markers=_outputs.RUN_MARKERS) as tmp:
+            _result(1).save(tmp)
+    else:
+        _result(1).save(out)
 """)
 
 
-def test_sigkill_during_writes_never_corrupts_the_final_file(tmp_path: Path) -> None:
-    """Kill a process that rewrites a result in a loop; the file always loads."""
+def _killed_save(tmp_path: Path, k: int, cli: bool = False) -> Path:
     root = str(Path(__file__).resolve().parents[2])
     script = tmp_path / "writer.py"
     script.write_text(_WRITER.format(root=root))
     out = tmp_path / "run"
     _result(0).save(out)
-    valid = {k: _result(k) for k in range(7)}
-    for delay in (0.3, 0.45, 0.6, 0.75, 0.9):
-        proc = subprocess.Popen([sys.executable, str(script), str(out)])
-        time.sleep(delay)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-        res = Result.load(out)  # never raises: the final file is complete
-        assert any(np.array_equal(res.q, v.q) for v in valid.values())
+    proc = subprocess.run([sys.executable, str(script), str(out), str(k),
+                           "--cli" if cli else "--lib"], capture_output=True, timeout=300)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    return out
+
+
+def test_sigkill_before_the_first_rename_leaves_the_old_run(tmp_path: Path) -> None:
+    out = _killed_save(tmp_path, 1)
+    assert np.array_equal(Result.load(out).q, _result(0).q)
     leftovers = [p.name for p in out.iterdir() if p.name not in ("result.npz", "summary.json")]
-    assert all(name.endswith(".tmp") for name in leftovers)
+    assert leftovers and all(name.endswith(".tmp") for name in leftovers)
+
+
+def test_sigkill_between_the_two_renames_is_refused_by_every_reader(tmp_path: Path,
+                                                                    capsys) -> None:
+    """The new result.npz beside the old summary.json: not a run, and readers say so."""
+    from mrms.cli.main import EXIT_ERROR, main
+
+    out = _killed_save(tmp_path, 2)
+    with pytest.raises(ResultFileError, match=r"not a complete run: result\.npz and "
+                       r"summary\.json come from different saves \(summary\.json is of save "):
+        Result.load(out)
+    for argv in (["plot", str(out)], ["replay", str(out), "--html", str(tmp_path / "r.html")]):
+        assert main(argv) == EXIT_ERROR
+        assert "not a complete run" in capsys.readouterr().err
+    assert not (out / "plots").exists() and not (tmp_path / "r.html").exists()
+
+
+def test_sigkill_before_a_run_folder_is_installed_leaves_the_old_run(tmp_path: Path) -> None:
+    out = _killed_save(tmp_path, 0, cli=True)
+    assert np.array_equal(Result.load(out).q, _result(0).q)
+    assert sorted(p.name for p in out.iterdir()) == ["result.npz", "summary.json"]
+    hidden = [p.name for p in tmp_path.iterdir() if p.name.startswith(".run.")]
+    assert len(hidden) == 1 and hidden[0].endswith(".tmp")  # the new run, complete, unused
 
 
 def test_same_seed_gives_bit_identical_results_across_processes(tmp_path: Path) -> None:
