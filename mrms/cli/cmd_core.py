@@ -126,11 +126,33 @@ def _load_experiment(target: str) -> Any:
     return get_scenario(target)
 
 
+def experiment_inputs(target: str, exp: Any) -> list[Path]:
+    """Files a run reads: the experiment file and the arm descriptions it names."""
+    paths = [Path(target)]
+    paths += [Path(a) for a in getattr(exp, "arms", ()) if isinstance(a, str)]
+    return [p for p in paths if p.is_file()]
+
+
+def _save_run(result: Any, args: argparse.Namespace, inputs: list[Path]) -> Path:
+    """Save ``result`` into ``--out`` as one unit (the policy of mrms.results._outputs)."""
+    from mrms.results._outputs import RUN_MARKERS, write_output_dir
+
+    with write_output_dir(args.out, overwrite=args.overwrite, markers=RUN_MARKERS,
+                          inputs=inputs, what="run") as tmp:
+        result.save(tmp)
+    return Path(args.out)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from mrms.errors import SimulationDiverged
+    from mrms.results._outputs import RUN_MARKERS, check_output_dir
     from mrms.scenarios.build import build_simulator
 
     exp = _load_experiment(args.scenario)
+    inputs = experiment_inputs(args.scenario, exp)
+    if args.out:  # before the run: a long run is not wasted on a target it may not write
+        check_output_dir(args.out, overwrite=args.overwrite, markers=RUN_MARKERS,
+                         inputs=inputs, what="run")
     overrides = list(args.set or [])
     if args.duration is not None:
         overrides.append(f"sim.duration={args.duration}")
@@ -149,12 +171,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         result = sim.run()
     except SimulationDiverged as exc:
         if out is not None and exc.result is not None:
-            exc.result.save(out)
+            _save_run(exc.result, args, inputs)
             print(f"partial result (flagged diverged) written to {out}", file=sys.stderr)
         raise
     summary = result.summary()
     if out is not None:
-        result.save(out)
+        _save_run(result, args, inputs)
     _print_summary(summary, out)
     if view is not None:
         from mrms.cli.cmd_replay import finish_live_view
@@ -168,11 +190,19 @@ def _print_summary(s: dict[str, Any], out: Path | None) -> None:
           f"{s['dof']} joints, {s['duration_s']:.3g} s at dt = {s['dt_s']} s ({s['integrator']})")
     if s.get("learning_rate_reading"):
         print(f"  learning rate: {s['learning_rate_reading']}")
-    print(f"  ‖𝔼‖ over the second half: RMS {s['sync_error_rms_window']:.4g}, "
-          f"max {s['sync_error_max_window']:.4g}, L2 {s['sync_error_l2_window']:.4g}")
+    print(f"  ‖𝔼‖ over the second half: RMS {_num(s['sync_error_rms_window'])}, "
+          f"max {_num(s['sync_error_max_window'])}, L2 {_num(s['sync_error_l2_window'])}")
+    for key, why in (s.get("null_reasons") or {}).items():
+        if key.startswith("sync_error_rms_window"):
+            print(f"  (no value: {why})")
     print(f"  wall time {s['wall_time_s']:.2f} s, diverged: {s['diverged']}")
     if out is not None:
         print(f"  wrote {out / 'result.npz'} and {out / 'summary.json'}")
+
+
+def _num(x: Any) -> str:
+    """A metric for the terminal; ``n/a`` for a null one (its reason is printed apart)."""
+    return "n/a" if x is None else f"{x:.4g}"
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
@@ -197,8 +227,12 @@ def register(sub: Any) -> None:
     i.set_defaults(func=_cmd_inspect)
 
     run = sub.add_parser("run", help="run a scenario or experiment file")
-    run.add_argument("scenario", help="built-in scenario name (see `mrms scenarios`) or a .toml file")
-    run.add_argument("--out", help="folder for result.npz and summary.json")
+    run.add_argument("scenario",
+                     help="built-in scenario name (see `mrms scenarios`) or a .toml file")
+    run.add_argument("--out", help="folder for result.npz and summary.json, written as one unit")
+    run.add_argument("--overwrite", action="store_true",
+                     help="replace an existing run folder --out (everything in it goes: the old "
+                     "plots/, replay.html, ...)")
     run.add_argument("--duration", type=float, help="simulated time [s]")
     run.add_argument("--dt", type=float, help="integration step [s]")
     run.add_argument("--set", action="append", metavar="KEY=VALUE",

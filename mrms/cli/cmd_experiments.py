@@ -63,18 +63,24 @@ def _cmd_config_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from mrms.analysis.plots import plot_result
+    from mrms.analysis.plots import FIGURES, plot_result
+    from mrms.results._outputs import check_output_dir, run_files, write_output_dir
     from mrms.results.result import Result
 
-    result = Result.load(args.dir)
     out = Path(args.out) if args.out else Path(args.dir) / "plots"
-    paths = plot_result(result, out, formats=tuple(args.format or ("png",)))
+    policy = {"overwrite": args.overwrite, "markers": [f"{stem}.*" for stem in FIGURES],
+              "inputs": run_files(args.dir), "what": "set of plots"}
+    check_output_dir(out, **policy)
+    result = Result.load(args.dir)
+    with write_output_dir(out, **policy) as tmp:
+        paths = plot_result(result, tmp, formats=tuple(args.format or ("png",)))
     for p in paths:
-        print(p)
+        print(out / p.name)
     return 0
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    from mrms.cli._exit import EXIT_OK, runs_failed
     from mrms.errors import ConfigError
     from mrms.sweep import DaskExecutor, LocalExecutor, Sweep, parse_grid, run_sweep
 
@@ -91,13 +97,19 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             raise ConfigError("--scheduler needs --executor dask")
         executor = LocalExecutor(args.workers, max_retries=args.retries)
     out = Path(args.out) if args.out else Path(f"{exp.name}-sweep.csv")
+    from mrms.cli.cmd_core import experiment_inputs
+
     summary = run_sweep(sweep, out, executor=executor, resume=args.resume,
                         overwrite=args.overwrite, progress=False if args.quiet else None,
-                        save_dir=args.save_results)
+                        save_dir=args.save_results,
+                        inputs=experiment_inputs(args.experiment, exp))
     counts = ", ".join(f"{summary.counts.get(k, 0)} {k}" for k in ("ok", "diverged", "error"))
     resumed = f" ({summary.n_resumed} from before)" if summary.n_resumed else ""
     print(f"sweep {exp.name}: {summary.n_runs} runs{resumed}: {counts}; wrote {out}")
-    return 0
+    if summary.n_failed:
+        return runs_failed(summary.n_failed, summary.n_runs, summary.first_error,
+                           f"the 'error' column of {out}")
+    return EXIT_OK
 
 
 def register(sub: Any) -> None:
@@ -123,6 +135,8 @@ def register(sub: Any) -> None:
     plot.add_argument("--format", action="append", choices=("png", "pdf", "svg"),
                       help="image format (repeatable; default png)")
     plot.add_argument("--out", help="folder for the figures (default DIR/plots)")
+    plot.add_argument("--overwrite", action="store_true",
+                      help="replace existing figures (the whole folder --out goes)")
     plot.set_defaults(func=_cmd_plot)
 
     sw = sub.add_parser(
@@ -146,7 +160,9 @@ def register(sub: Any) -> None:
     sw.add_argument("--out", help="CSV file (default NAME-sweep.csv)")
     sw.add_argument("--resume", action="store_true",
                     help="continue an interrupted sweep: run only the points missing from --out")
-    sw.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    sw.add_argument("--overwrite", action="store_true",
+                    help="replace an existing --out (and the runs of an earlier sweep under "
+                    "--save-results)")
     sw.add_argument("--workers", type=int, help="local worker processes (default: all CPUs)")
     sw.add_argument("--retries", type=int, default=2,
                     help="attempts after the first for a run whose worker process died "

@@ -10,12 +10,18 @@ ORDER = 20
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
+    from mrms.cli._exit import EXIT_OK, runs_failed
     from mrms.reproduce import reproduce_paper
 
-    report = reproduce_paper(Path(args.out), quick=args.quick, workers=args.workers,
-                             doc=Path(args.doc) if args.doc else None, resume=args.resume)
-    print(f"wrote {report} and the figures and tables beside it")
-    return 0
+    done = reproduce_paper(Path(args.out), quick=args.quick, workers=args.workers,
+                           doc=Path(args.doc) if args.doc else None, resume=args.resume,
+                           overwrite=args.overwrite)
+    print(f"wrote {done.report} and the figures and tables beside it")
+    if done.failed:
+        name, reason = next(iter(done.failed.items()))
+        return runs_failed(len(done.failed), done.n_runs, f"{name}: {reason}",
+                           f"{done.report} and {done.report.parent / 'cases.csv'}")
+    return EXIT_OK
 
 
 def register(sub: Any) -> None:
@@ -27,4 +33,7 @@ def register(sub: Any) -> None:
     p.add_argument("--doc", help="also write the report as this Markdown file (figures beside it)")
     p.add_argument("--resume", action="store_true",
                    help="reuse runs already in OUT/runs and run only the missing ones")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing OUT (everything in it goes; with --resume it is "
+                   "reused) and an existing --doc file with its figure folder")
     p.set_defaults(func=_cmd_paper)

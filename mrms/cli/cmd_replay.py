@@ -13,6 +13,11 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     from mrms.results.result import Result
     from mrms.viz.replay import replay
 
+    if args.html:  # before the (long) scene build; checked again when writing
+        from mrms.results._outputs import check_output_file, run_files
+
+        check_output_file(args.html, overwrite=args.overwrite, inputs=run_files(args.run),
+                          option="--html")
     result = Result.load(args.run)
     options: dict[str, Any] = {
         "layout": args.layout, "spacing": args.spacing, "color_by": args.color_by,
@@ -24,8 +29,10 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         from pathlib import Path
 
         rep = replay(result, serve=False, **options)
-        path = rep.save_html(args.html)
-        size = Path(path).stat().st_size
+        rep.save_html(check_output_file(args.html, overwrite=args.overwrite,
+                                        inputs=run_files(args.run), option="--html"))
+        path = Path(args.html)
+        size = path.stat().st_size
         print(f"wrote {path} ({size / 1e6:.2f} MB, {rep.n_frames} frames at {rep.fps:g} fps, "
               f"speed {rep.speed:g}); open it in a browser, no server needed")
         return 0
@@ -59,6 +66,7 @@ def register(sub: Any) -> None:
     p.add_argument("run", metavar="DIR", help="folder holding result.npz (or the file itself)")
     p.add_argument("--html", metavar="OUT.html",
                    help="write one self-contained HTML file instead of serving")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --html file")
     p.add_argument("--arm", action="append", metavar="PATH",
                    help="description file to use instead of the one the run recorded (moved "
                    "or edited); once for every arm, or once per description the run used")

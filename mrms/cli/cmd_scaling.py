@@ -61,6 +61,11 @@ def _cmd_scaling(args: argparse.Namespace) -> int:
             kw["topologies"] = args.topologies
         cases = team_cases(settings, **kw)
         x, title = "n_followers", "Residual error and wall time vs team size (UR5 followers)"
+    from mrms.results._outputs import check_output_file
+    from mrms.studies.report import output_paths
+
+    for path in output_paths(args.out, f"scaling-{args.study}").values():  # before the runs
+        check_output_file(path, overwrite=args.overwrite)
     print(f"{len(cases)} runs of {settings.duration:g} s at dt = {settings.dt:g} s, one at a "
           f"time", file=sys.stderr)
     rows = run_cases(cases)
@@ -79,6 +84,8 @@ def register(sub: Any) -> None:
                         "the uncertainty as accelerations h = M0^-1(...) per arm and recipe "
                         "(prints a Markdown table)")
     p.add_argument("--out", default="scaling-out", help="output folder (default: scaling-out)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the study's existing files in --out (scaling-STUDY.csv/.md/.png)")
     p.add_argument("--quick", action="store_true",
                    help="1 s runs instead of 10 s (same tables, for CI and smoke tests)")
     p.add_argument("--duration", type=float, help="simulated time per run [s]")

@@ -2,7 +2,9 @@
 
 Every library error (:class:`mrms.MrmsError`) prints one line,
 ``mrms: error: <message>``, and exits with status 2; no traceback.
-Set ``MRMS_DEBUG=1`` to see tracebacks. Subcommands live in
+Set ``MRMS_DEBUG=1`` to see tracebacks. The exit statuses (0, 2, 3 for
+failed runs of a sweep, 4 for a diverged run, 70, 130) are defined and
+explained in :mod:`mrms.cli._exit`. Subcommands live in
 ``mrms/cli/cmd_*.py`` modules, each with a ``register(subparsers)``.
 """
 
@@ -17,12 +19,18 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from mrms.errors import MrmsError
+from mrms.cli._exit import (
+    EXIT_DIVERGED,
+    EXIT_ERROR,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_RUNS_FAILED,
+)
+from mrms.errors import MrmsError, SimulationDiverged
 
-__all__ = ["main"]
-
-EXIT_ERROR = 2
-EXIT_INTERNAL = 70
+__all__ = ["EXIT_DIVERGED", "EXIT_ERROR", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OK",
+           "EXIT_RUNS_FAILED", "main"]
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -56,6 +64,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = bool(os.environ.get("MRMS_DEBUG"))
     try:
         return int(args.func(args))
+    except SimulationDiverged as exc:
+        if debug:
+            raise
+        print(f"mrms: error: {exc}", file=sys.stderr)
+        return EXIT_DIVERGED
     except MrmsError as exc:
         if debug:
             raise
@@ -63,10 +76,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_ERROR
     except BrokenPipeError:  # e.g. `mrms robots | head`
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
-        return 0
+        return EXIT_OK
     except KeyboardInterrupt:
         print("mrms: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except Exception as exc:  # a bug: still one line unless debugging
         if debug:
             raise

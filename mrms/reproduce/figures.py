@@ -50,7 +50,11 @@ def plot_kp_residuals(results: Sequence[tuple[float, Result]], path: Path, title
     ax.set_ylabel("‖joint-1 position sync errors‖ [rad]")
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=6, ncol=4)
+    if results:
+        ax.legend(fontsize=6, ncol=4)
+    else:  # none of the Kp runs exists (failed, or left out with `only`)
+        ax.text(0.5, 0.5, "no Table 1 run to show", ha="center", va="center",
+                transform=ax.transAxes)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 

@@ -15,6 +15,7 @@ import math
 import shutil
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +28,27 @@ from mrms.reproduce.runs import RATES, paper_runs, run_all
 from mrms.results._atomic import atomic_write_text
 from mrms.results.result import Result
 
-__all__ = ["remark7_bound", "reproduce_paper"]
+__all__ = ["Reproduction", "remark7_bound", "reproduce_paper"]
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """What :func:`reproduce_paper` wrote, and which runs failed.
+
+    Attributes:
+        report: Path of ``report.md``.
+        n_runs: Runs of the reproduction (including reused ones).
+        failed: Run name -> reason, for the runs with status ``error``, in
+            run order (also in ``cases.csv``/``table1.csv`` and the report).
+    """
+
+    report: Path
+    n_runs: int
+    failed: dict[str, str] = field(default_factory=dict)
+
+#: What marks a folder as an ``mrms paper`` output (and a ``--doc`` figure folder).
+_OUT_MARKERS = ("report.md", "runs", "table1.csv", "cases.csv", "example1.csv")
+_DOC_MARKERS = ("fig*.png", "table1.csv", "cases.csv", "example1.csv")
 
 _CASE_FIGS = {
     "paper-case1": (3, "Case 1, 5 arms"),
@@ -74,7 +95,8 @@ def _fmt(x: Any) -> str:
 
 def reproduce_paper(out: Path, *, quick: bool = False, workers: int | None = None,
                     progress: bool | None = None, doc: Path | None = None,
-                    only: Sequence[str] | None = None, resume: bool = False) -> Path:
+                    only: Sequence[str] | None = None, resume: bool = False,
+                    overwrite: bool = False) -> Reproduction:
     """Run everything and write figures, tables and ``report.md`` into ``out``.
 
     Args:
@@ -88,19 +110,41 @@ def reproduce_paper(out: Path, *, quick: bool = False, workers: int | None = Non
             (the other entries of the report show "—"; for tests).
         resume: Reuse runs already saved under ``out/runs`` (e.g. after an
             interruption, or to rebuild the report) and run only the others.
+        overwrite: Replace an existing ``out`` (everything in it goes; with
+            ``resume`` it is reused instead) and an existing ``doc`` with its
+            figure folder. Without it (or ``resume``) a non-empty ``out`` and
+            an existing ``doc`` are refused before anything runs.
 
     Returns:
-        The path of ``report.md``.
+        The :class:`Reproduction`: the path of ``report.md`` and the runs that
+        failed with an error, with their reasons (a run that diverged is a
+        result, reported with its status, not a failure).
+
+    Raises:
+        OutputError: ``out`` or ``doc`` exists (see ``overwrite``), or is not
+            a folder / regular file.
     """
     import sys
 
     from tqdm import tqdm
 
+    from mrms.results._outputs import check_output_dir, check_output_file, remove_output_dir
+
+    out = Path(out)
+    check_output_dir(out, overwrite=overwrite or resume, markers=_OUT_MARKERS,
+                     what="paper reproduction", alternative=", or --resume to reuse its runs")
+    if doc is not None:
+        check_output_file(doc, overwrite=overwrite, option="--doc")
+        check_output_dir(doc.parent / doc.stem, overwrite=overwrite, markers=_DOC_MARKERS,
+                         option="--doc", what="set of report figures")
+    if overwrite and not resume:  # the old outputs go
+        remove_output_dir(out, markers=_OUT_MARKERS, what="paper reproduction")
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     specs = paper_runs(quick)
     if only:
         specs = [s for s in specs if any(s.name.startswith(p) for p in only)]
+    order = [s.name for s in specs]
     show = progress if progress is not None else sys.stderr.isatty()
     bar = tqdm(total=len(specs) + 3, desc="mrms paper", unit="job", disable=not show)
     summaries: dict[str, dict[str, Any]] = {}
@@ -112,7 +156,8 @@ def reproduce_paper(out: Path, *, quick: bool = False, workers: int | None = Non
                 todo.append(spec)
                 continue
             status = "diverged" if res.diverged else "ok"
-            summaries[spec.name] = {"name": spec.name, "status": status, **res.metrics()}
+            summaries[spec.name] = {"name": spec.name, "status": status, "error": "",
+                                    **res.metrics()}
             bar.update(1)
         specs = todo
     summaries.update(run_all(specs, out, workers=workers, on_done=lambda s: bar.update(1)))
@@ -148,19 +193,24 @@ def reproduce_paper(out: Path, *, quick: bool = False, workers: int | None = Non
                      resumed=resume)
     atomic_write_text(out / "report.md", report)
     if doc is not None:
-        fig_dir = doc.parent / doc.stem
-        fig_dir.mkdir(parents=True, exist_ok=True)
-        for png in sorted(out.glob("fig*.png")):
-            shutil.copy2(png, fig_dir / png.name)
-        for name in ("example1.csv", "table1.csv", "cases.csv"):
-            shutil.copy2(out / name, fig_dir / name)
+        from mrms.results._outputs import write_output_dir
+
+        with write_output_dir(doc.parent / doc.stem, overwrite=overwrite, markers=_DOC_MARKERS,
+                              option="--doc", what="set of report figures") as fig_dir:
+            for png in sorted(out.glob("fig*.png")):
+                shutil.copy2(png, fig_dir / png.name)
+            for name in ("example1.csv", "table1.csv", "cases.csv"):
+                shutil.copy2(out / name, fig_dir / name)
+        check_output_file(doc, overwrite=overwrite, option="--doc")
         atomic_write_text(doc, report.replace("](fig", f"]({doc.stem}/fig")
                           .replace("](table1.csv", f"]({doc.stem}/table1.csv")
                           .replace("](cases.csv", f"]({doc.stem}/cases.csv")
                           .replace("](example1.csv", f"]({doc.stem}/example1.csv"))
     bar.update(1)
     bar.close()
-    return out / "report.md"
+    failed = {name: summaries[name].get("error") or "no reason recorded" for name in order
+              if summaries.get(name, {}).get("status") == "error"}
+    return Reproduction(out / "report.md", len(order), failed)
 
 
 def _table1(out: Path, summaries: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
@@ -172,6 +222,7 @@ def _table1(out: Path, summaries: dict[str, dict[str, Any]]) -> list[dict[str, A
             row[f"{rate}_status"] = s.get("status", "missing")
             for key in ("sync_error_rms_window", "sync_error_max_window", "sync_error_l2_window"):
                 row[f"{rate}_{key.split('_')[2]}"] = s.get(key, float("nan"))
+            row[f"{rate}_error"] = s.get("error", "")
         rows.append(row)
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
@@ -197,13 +248,14 @@ def _cases(out: Path, summaries: dict[str, dict[str, Any]]) -> list[dict[str, An
         s = summaries[name]
         row = {"run": name, "status": s.get("status"),
                "rms": s.get("sync_error_rms_window"), "max": s.get("sync_error_max_window"),
-               "l2": s.get("sync_error_l2_window")}
+               "l2": s.get("sync_error_l2_window"), "error": s.get("error", "")}
         res = _load(out, name)
         if res is not None and s.get("status") == "ok":
             b = remark7_bound(res)
             row.update(chi0=b["chi0"], lambda_max_P=b["lambda_max_P"], remark7_radius=b["radius"])
         rows.append(row)
-    keys = ["run", "status", "rms", "max", "l2", "chi0", "lambda_max_P", "remark7_radius"]
+    keys = ["run", "status", "rms", "max", "l2", "chi0", "lambda_max_P", "remark7_radius",
+            "error"]
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=keys, extrasaction="ignore")
     writer.writeheader()
@@ -230,7 +282,7 @@ def _report(out: Path, quick: bool, table: list[dict[str, Any]], cases: list[dic
         "# Reproducing the paper" + (" (quick run)" if quick else ""),
         "",
         "Generated by `mrms paper" + (" --quick" if quick else "")
-        + " --out paper-out --doc docs/paper-reproduction.md` "
+        + " --out paper-out --doc docs/paper-reproduction.md --overwrite` "
         + ("(this report was rebuilt with `--resume` from the saved runs). " if resumed
            else f"in {wall:.0f} s. ")
         + "Every number and figure below comes from that command; "
@@ -245,6 +297,7 @@ def _report(out: Path, quick: bool, table: list[dict[str, Any]], cases: list[dic
         "1/Γ (Γ = 20 → 0.05, columns marked 1/Γ); reading Γ as the rate itself gives the columns "
         "marked Γ. Both are run everywhere.",
         "",
+        *_failures(summaries),
         "## Cases 1–4",
         "",
         "| run | status | RMS ‖𝔼‖ | max ‖𝔼‖ | L2 | χ0 | λmax(P) | Remark 7 radius |",
@@ -330,6 +383,20 @@ def _report(out: Path, quick: bool, table: list[dict[str, Any]], cases: list[dic
         "",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _failures(summaries: dict[str, dict[str, Any]]) -> list[str]:
+    """A section listing the runs that failed with an error and why (none: no section)."""
+    failed = {name: s.get("error") or "no reason recorded" for name, s in sorted(summaries.items())
+              if s.get("status") == "error"}
+    if not failed:
+        return []
+    lines = ["## Failed runs", "",
+             f"**{len(failed)} of {len(summaries)} runs failed**: their entries below have status "
+             "`error` and no numbers, and every statement that depends on them is unsupported.",
+             "", "| run | reason |", "|---|---|"]
+    lines += [f"| {name} | {reason.replace('|', '/')} |" for name, reason in failed.items()]
+    return [*lines, ""]
 
 
 def _discussion(table: list[dict[str, Any]], summaries: dict[str, dict[str, Any]]) -> list[str]:

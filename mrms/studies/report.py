@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 import tempfile
@@ -10,9 +11,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from mrms.results._atomic import atomic_write_bytes
 from mrms.studies.scaling import COLUMNS
 
-__all__ = ["markdown_table", "plot_rows", "read_csv", "write_csv", "write_outputs"]
+__all__ = ["markdown_table", "output_paths", "plot_rows", "read_csv", "write_csv", "write_outputs"]
 
 _MD_COLUMNS: tuple[tuple[str, str], ...] = (
     ("arm", "arm"), ("dof", "DOF"), ("n_followers", "n"), ("topology", "topology"),
@@ -37,8 +39,6 @@ def _atomic_write(path: Path, text: str) -> None:
 
 def write_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
     """Write ``rows`` with the columns :data:`~mrms.studies.scaling.COLUMNS`."""
-    import io
-
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(COLUMNS), lineterminator="\n")
     writer.writeheader()
@@ -135,10 +135,16 @@ def plot_rows(rows: Sequence[dict[str, Any]], path: str | Path, *, x: str) -> Pa
     axes[0].text(0.02, 0.02, "oracle: ~1e-15, not shown", transform=axes[0].transAxes, fontsize=7)
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
     return path
+
+
+def output_paths(out: str | Path, name: str) -> dict[str, Path]:
+    """The files :func:`write_outputs` writes: ``OUT/NAME.csv``, ``.md`` and ``.png``."""
+    return {ext: Path(out) / f"{name}.{ext}" for ext in ("csv", "md", "png")}
 
 
 def write_outputs(rows: Sequence[dict[str, Any]], out: str | Path, name: str, *, x: str,

@@ -7,7 +7,8 @@ workers only need mrms importable.
 Fault injection for tests: ``MRMS_SWEEP_FAULT=kill:3,7`` makes the worker
 process running point 3 or 7 kill itself with SIGKILL (every attempt);
 ``kill-once:3`` only on the first attempt, remembered by a marker file in
-``MRMS_SWEEP_FAULT_DIR``.
+``MRMS_SWEEP_FAULT_DIR``; ``hold:3,7`` makes the worker block until it is
+signalled (so a test can interrupt or kill a sweep that cannot have finished).
 """
 
 from __future__ import annotations
@@ -34,6 +35,9 @@ def _maybe_fault(point: int) -> None:
     mode, _, rest = spec.partition(":")
     if point not in {int(x) for x in rest.split(",") if x.strip()}:
         return
+    if mode == "hold":
+        while True:  # until SIGTERM/SIGKILL (workers ignore SIGINT)
+            signal.pause()
     if mode == "kill-once":
         marker = Path(os.environ.get("MRMS_SWEEP_FAULT_DIR", ".")) / f"killed-{point}"
         if marker.exists():
@@ -71,15 +75,24 @@ def run_point(payload: dict[str, Any]) -> dict[str, Any]:
         result = run_experiment(Experiment.from_dict(payload["experiment"]), progress=False)
         metrics = result.metrics()
         if save_dir:
-            result.save(save_dir)
+            _save(result, save_dir)
     except SimulationDiverged as exc:
         status, error = "diverged", one_line(exc)
         if save_dir and exc.result is not None:
-            exc.result.save(save_dir)
+            _save(exc.result, save_dir)
     except Exception as exc:  # recorded in the table; the sweep goes on
         status, error = "error", one_line(exc)
     return {"point": point, "status": status, "metrics": metrics, "error": error,
             "wall_time_s": time.perf_counter() - t0}
+
+
+def _save(result: Any, folder: str) -> None:
+    """A run's folder as one unit: complete, or absent (a rerun replaces a stale one)."""
+    from mrms.results._outputs import RUN_MARKERS, write_output_dir
+
+    with write_output_dir(folder, overwrite=True, markers=RUN_MARKERS, option="run folder",
+                          what="run") as tmp:
+        result.save(tmp)
 
 
 def _ignore_sigint() -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,9 @@ __all__ = ["SweepSummary", "run_sweep", "sweep_columns", "sweep_plan"]
 
 log = logging.getLogger(__name__)
 
+_SAVED = "sweep's saved runs"
+_SAVED_MARKERS = ("point-*",)
+
 
 @dataclass(frozen=True)
 class SweepSummary:
@@ -26,12 +30,20 @@ class SweepSummary:
         n_runs: Runs in the sweep.
         n_resumed: Runs already in the table before this call (``resume``).
         counts: Rows per status (``ok``, ``diverged``, ``error``), all rows.
+        first_error: ``"point P (key=value, ..., seed S): reason"`` of the
+            lowest-numbered row with status ``error``; ``""`` if none.
     """
 
     path: Path
     n_runs: int
     n_resumed: int
     counts: dict[str, int] = field(default_factory=dict)
+    first_error: str = ""
+
+    @property
+    def n_failed(self) -> int:
+        """Rows with status ``error`` (diverged runs are results, not failures)."""
+        return self.counts.get("error", 0)
 
 
 def sweep_columns(sweep: Sweep) -> list[str]:
@@ -62,6 +74,7 @@ def run_sweep(
     overwrite: bool = False,
     progress: bool | None = None,
     save_dir: str | Path | None = None,
+    inputs: Sequence[str | Path] = (),
 ) -> SweepSummary:
     """Run every point of ``sweep`` not yet in ``out``, appending one row per run.
 
@@ -78,9 +91,13 @@ def run_sweep(
         executor: :class:`~mrms.sweep.executors.LocalExecutor` (default) or
             :class:`~mrms.sweep.executors.DaskExecutor`.
         resume: Continue an existing table of the same sweep.
-        overwrite: Replace an existing table.
+        overwrite: Replace an existing table (and the runs saved under
+            ``save_dir`` by an earlier sweep: the old outputs go).
         progress: Progress bar on stderr (None: only on a terminal).
-        save_dir: Also save each run's result to ``save_dir/point-NNNNNN``.
+        save_dir: Also save each run's result to ``save_dir/point-NNNNNN``
+            (each folder written as one unit). A ``save_dir`` holding runs
+            of an earlier sweep needs ``resume`` or ``overwrite``.
+        inputs: Files the sweep reads (its experiment file): never written over.
 
     Returns:
         A :class:`SweepSummary`.
@@ -88,14 +105,27 @@ def run_sweep(
     Raises:
         ConfigError: Invalid grid, or a table that exists (without
             ``resume``/``overwrite``) or belongs to another sweep.
+        OutputError: ``out`` or ``save_dir`` is not a regular file / folder,
+            is an input, or ``save_dir`` holds earlier runs (no ``resume`` or
+            ``overwrite``).
     """
     from tqdm import tqdm
 
+    from mrms.results._outputs import check_output_dir, check_output_file, remove_output_dir
+
     sweep.check()
     out = Path(out)
+    check_output_file(out, overwrite=overwrite, exists_ok=True, inputs=inputs)
+    saved_inputs = [out, *inputs]
+    if save_dir is not None:  # refused before anything is written
+        check_output_dir(save_dir, overwrite=overwrite or resume, markers=_SAVED_MARKERS,
+                         inputs=saved_inputs, option="--save-results", what=_SAVED)
     columns = sweep_columns(sweep)
     table = SweepTable.open(out, columns, sweep_plan(sweep), sweep.n_runs, resume=resume,
                             overwrite=overwrite)
+    if save_dir is not None and overwrite and not resume:  # the old outputs go
+        remove_output_dir(save_dir, markers=_SAVED_MARKERS, inputs=saved_inputs,
+                          option="--save-results", what=_SAVED)
     n_resumed = len(table.done)
     todo = {r.point: r for r in sweep.points() if r.point not in table.done}
     payloads = [{"point": r.point, "experiment": sweep.experiment(r).to_dict(),
@@ -122,6 +152,7 @@ def run_sweep(
             bar.set_postfix({k: counts[k] for k in ("ok", "diverged", "error") if counts[k]},
                             refresh=False)
         table.finish()
+        first_error = _first_error(table.done, sweep.keys)
     except KeyboardInterrupt:
         log.warning("interrupted: %d of %d runs are in %s; rerun the same command with "
                     "--resume to finish", len(table.done), sweep.n_runs, out)
@@ -129,4 +160,14 @@ def run_sweep(
     finally:
         bar.close()
         table.close()
-    return SweepSummary(out, sweep.n_runs, n_resumed, dict(counts))
+    return SweepSummary(out, sweep.n_runs, n_resumed, dict(counts), first_error)
+
+
+def _first_error(rows: dict[int, dict[str, str]], keys: tuple[str, ...]) -> str:
+    """The lowest-numbered ``error`` row as ``point P (k=v, ..., seed S): reason``."""
+    failed = sorted(p for p, row in rows.items() if row.get("status") == "error")
+    if not failed:
+        return ""
+    row = rows[failed[0]]
+    where = ", ".join([*(f"{k}={row.get(k, '')}" for k in keys), f"seed {row.get('seed', '')}"])
+    return f"point {failed[0]} ({where}): {row.get('error') or 'no reason recorded'}"

@@ -173,8 +173,12 @@ class SweepTable:
             ConfigError: The table exists and neither flag is given, or it was
                 written by a different sweep.
         """
+        from mrms.results._outputs import check_output_file
+
         path = Path(path)
         side = sidecar_path(path)
+        for target in (path, side):  # regular files only (existence is handled below)
+            check_output_file(target, overwrite=overwrite, exists_ok=True)
         plan_json = json.loads(json.dumps(plan))
         done: dict[int, dict[str, str]] = {}
         if path.exists() and resume:

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mrms.cli.main import EXIT_ERROR, main
+from mrms.cli.main import EXIT_DIVERGED, EXIT_ERROR, main
 from mrms.team import Topology
 
 SUMMARY_KEYS = ("scenario", "controller", "n_followers", "dof", "duration_s", "dt_s",
@@ -159,16 +159,16 @@ def test_out_is_not_a_folder(capsys, tmp_path: Path):
     code, _, err = _run(capsys, "paper-case1", "--duration", "0.02", "--quiet", "--out",
                         str(target))
     assert code == EXIT_ERROR
-    assert re.search(r"^mrms: error: cannot write the result into .*taken: File exists "
-                     r"\(choose a writable folder\)\n$", err), err
+    assert re.search(r"^mrms: error: --out .*taken is a regular file, not a folder: choose "
+                     r"another path\n$", err), err
 
 
-def test_divergence_exit_2_and_partial_result(capsys, tmp_path: Path):
+def test_divergence_exits_4_with_the_reason_and_a_partial_result(capsys, tmp_path: Path):
     code, out, err = _run(capsys, "paper-case1", "--duration", "0.5", "--dt", "0.01", "--quiet",
                           "--out", str(tmp_path), "--set", "controller=pd",
                           "--set", "controller.kp=1e6", "--set", "controller.kv=1e4",
                           "--set", "sim.record_every=1")
-    assert code == EXIT_ERROR
+    assert code == EXIT_DIVERGED
     assert "partial result (flagged diverged) written to" in err
     assert "mrms: error: simulation diverged at t = " in err and "follower" in err
     s = json.loads((tmp_path / "summary.json").read_text())

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import csv
+import re
 
 import numpy as np
 import pytest
 import scipy.linalg
 
-from mrms.reproduce import remark7_bound, reproduce_paper
+from mrms.cli.main import EXIT_RUNS_FAILED, main
+from mrms.reproduce import Reproduction, remark7_bound, reproduce_paper
 from mrms.reproduce.example1 import EXAMPLE1_KP, EXAMPLE1_KV, example1_table
+from mrms.reproduce.runs import RunSpec
 from mrms.results import Result
 
 
@@ -67,3 +70,66 @@ def test_remark7_radius_is_consistent(quick_out):
     b = remark7_bound(res)
     assert b["radius"] == pytest.approx(2 * b["lambda_max_P"] * b["chi0"] / b["lambda_min_Q"])
     assert b["chi0"] > 0
+
+
+def _short_runs(quick: bool) -> list[RunSpec]:
+    """Two 0.2 s runs instead of the reproduction's 26 (for the CLI test)."""
+    common = ("sim.duration=0.2", "sim.dt=0.005")
+    return [RunSpec("paper-case1-direct", "paper-case1", common),
+            RunSpec("paper-case3", "paper-case3", common)]
+
+
+def test_a_failed_run_is_reported_with_its_reason_and_exit_3(tmp_path, monkeypatch, capsys):
+    # paper-case3 cannot save its result (a file is in the way of its folder; --resume
+    # keeps it): a real error inside that run. The command still writes everything,
+    # shows the reason in the report and the CSV, and exits with the documented status.
+    monkeypatch.setattr("mrms.reproduce.paper.paper_runs", _short_runs)
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / "paper-case3").write_text("in the way\n")
+    code = main(["paper", "--quick", "--workers", "1", "--out", str(tmp_path), "--resume"])
+    err = capsys.readouterr().err
+    assert code == EXIT_RUNS_FAILED
+    assert re.search(r"^mrms: error: 1 of 2 runs failed; first, paper-case3: OutputError: run "
+                     r"folder .*paper-case3 is a regular file, not a folder", err, re.M), err
+    cases = {r["run"]: r for r in csv.DictReader((tmp_path / "cases.csv").open())}
+    assert cases["paper-case3"]["status"] == "error"
+    assert cases["paper-case3"]["error"].startswith("OutputError: run folder ")
+    assert cases["paper-case1-direct"]["status"] == "ok"
+    assert cases["paper-case1-direct"]["error"] == ""
+    report = (tmp_path / "report.md").read_text()
+    assert "## Failed runs" in report and "**1 of 2 runs failed**" in report
+    assert re.search(r"^\| paper-case3 \| OutputError: run folder .* is a regular file", report,
+                     re.M)
+
+
+def test_the_library_call_returns_the_failed_runs(tmp_path):
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / "table1-kp2-direct").write_text("in the way\n")
+    done = reproduce_paper(tmp_path, quick=True, workers=1, progress=False,
+                           only=["table1-kp2-direct"], resume=True)
+    assert isinstance(done, Reproduction) and done.report == tmp_path / "report.md"
+    assert done.n_runs == 1 and list(done.failed) == ["table1-kp2-direct"]
+    assert done.failed["table1-kp2-direct"].startswith("OutputError: run folder ")
+    row = list(csv.DictReader((tmp_path / "table1.csv").open()))[3]
+    assert row["direct_status"] == "error" and row["direct_error"].startswith("OutputError")
+
+
+def test_an_existing_reproduction_needs_resume_or_overwrite(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr("mrms.reproduce.paper.paper_runs", _short_runs)
+    out, doc = tmp_path / "out", tmp_path / "docs" / "repro.md"
+    args = ["paper", "--quick", "--workers", "1", "--out", str(out), "--doc", str(doc)]
+    assert main(args) == 0
+    (out / "runs" / "stale-run").mkdir()
+    before = doc.read_text()
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert f"--out {out} already holds a paper reproduction; pass --overwrite" in err
+    assert "or --resume to reuse its runs" in err
+    assert main([*args, "--resume"]) == 2  # the doc is still there
+    assert f"--doc {doc} exists; pass --overwrite" in capsys.readouterr().err
+    assert doc.read_text() == before
+    assert main([*args, "--overwrite"]) == 0  # the old outputs go
+    assert not (out / "runs" / "stale-run").exists()
+    assert sorted(p.name for p in (out / "runs").iterdir()) == ["paper-case1-direct",
+                                                                 "paper-case3"]
+    assert (tmp_path / "docs" / "repro" / "table1.csv").is_file()

@@ -6,7 +6,9 @@ so a run takes a fraction of a second.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -15,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from mrms.cli.main import main
+from mrms.cli.main import EXIT_ERROR, EXIT_RUNS_FAILED, main
 from mrms.errors import ConfigError
 from mrms.scenarios import get_scenario
 from mrms.sweep import GridAxis, LocalExecutor, Sweep, parse_grid, read_table, run_sweep
@@ -37,6 +39,20 @@ def _rows(path: Path) -> list[dict[str, str]]:
     _cols, rows = read_table(path)
     out = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
     return sorted(out, key=lambda r: int(r["point"]))
+
+
+def _hold(first: int, n_runs: int) -> dict[str, str]:
+    """Fault injection: the workers of points first..n_runs-1 block until signalled."""
+    return {"MRMS_SWEEP_FAULT": "hold:" + ",".join(str(p) for p in range(first, n_runs))}
+
+
+def _wait_for_rows(out: Path, n: int, proc: subprocess.Popen) -> None:
+    """Until ``out`` holds ``n`` complete rows (an event; the deadline only guards a hang)."""
+    deadline = time.monotonic() + PROCESS_TIMEOUT_S
+    while not (out.exists() and out.read_bytes().count(b"\n") >= 1 + n):
+        assert proc.poll() is None, f"the sweep ended early ({proc.returncode})"
+        assert time.monotonic() < deadline, f"no {n} rows in {out} after {PROCESS_TIMEOUT_S} s"
+        time.sleep(0.01)
 
 
 @pytest.fixture(scope="module")
@@ -87,6 +103,62 @@ def test_failed_and_diverged_runs_are_recorded_and_do_not_stop_the_sweep(tmp_pat
     assert (tmp_path / "runs" / "point-000000" / "result.npz").is_file()  # partial, flagged
 
 
+def test_failed_runs_exit_3_with_the_count_and_the_first_reason(tmp_path: Path,
+                                                               capsys) -> None:
+    # Points 1 and 3 have per-joint gains of the wrong length (3 for a 2-joint arm):
+    # valid grid values that fail inside the run, recorded in their rows; the sweep
+    # finishes and says so.
+    out = tmp_path / "t.csv"
+    code = main(["sweep", "paper-case1", *SETS, "--grid", "controller.kp=1,[1,2,3],3,[4,5,6]",
+                 "--workers", "2", "--quiet", "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == EXIT_RUNS_FAILED
+    assert "4 runs: 2 ok, 0 diverged, 2 error" in captured.out
+    assert re.search(r"^mrms: error: 2 of 4 runs failed; first, point 1 \(controller\.kp=\[1, 2, "
+                     r"3\], seed 0\): DimensionError: controller\.kp must be a number, 2 values "
+                     r".*got shape \(3,\) "
+                     rf"\(every reason is in the 'error' column of {re.escape(str(out))}\)$",
+                     captured.err, re.M), captured.err
+    rows = _rows(out)
+    assert [r["status"] for r in rows] == ["ok", "error", "ok", "error"]
+    assert all(rows[p]["error"].startswith("DimensionError: controller.kp must be a number")
+               for p in (1, 3))
+    assert rows[0]["error"] == rows[2]["error"] == ""
+
+
+def test_saved_runs_of_an_earlier_sweep_need_resume_or_overwrite(tmp_path: Path,
+                                                                capsys) -> None:
+    runs, out = tmp_path / "runs", tmp_path / "s.csv"
+    args = ["sweep", "paper-case1", *SETS, "--grid", "controller.kp=1,2", "--workers", "1",
+            "--quiet", "--save-results", str(runs)]
+    assert main([*args, "--out", str(out)]) == 0
+    assert sorted(p.name for p in runs.iterdir()) == ["point-000000", "point-000001"]
+    stale = runs / "point-000007"
+    stale.mkdir()
+    (stale / "result.npz").write_bytes(b"an earlier, bigger sweep")
+    assert main([*args, "--out", str(tmp_path / "other.csv")]) == EXIT_ERROR
+    assert ("--save-results " + str(runs) + " already holds a sweep's saved runs; pass "
+            "--overwrite") in capsys.readouterr().err
+    assert main([*args, "--out", str(out), "--resume"]) == 0  # reuses the folder as it is
+    assert stale.exists()
+    assert main([*args, "--out", str(out), "--overwrite"]) == 0  # the old outputs go
+    assert sorted(p.name for p in runs.iterdir()) == ["point-000000", "point-000001"]
+    home = tmp_path / "home"
+    home.mkdir()
+    (home / "thesis.tex").write_text("precious")
+    assert main([*args, "--out", str(out), "--overwrite", "--save-results", str(home)]) == 2
+    assert "holds no sweep's saved runs" in capsys.readouterr().err
+    assert (home / "thesis.tex").read_text() == "precious"
+
+
+def test_diverged_runs_are_results_not_failures(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "d.csv"
+    assert main(["sweep", "paper-case1", *SETS, "--grid", "sim.divergence_bound=1e-3,1e3",
+                 "--workers", "1", "--quiet", "--out", str(out)]) == 0
+    assert "2 runs: 1 ok, 1 diverged, 0 error" in capsys.readouterr().out
+    assert _rows(out)[0]["error"].startswith("SimulationDiverged: simulation diverged at t =")
+
+
 def test_bad_grid_fails_before_any_run(tmp_path: Path, capsys) -> None:
     out = tmp_path / "never.csv"
     assert main(["sweep", "paper-case1", *SETS, "--grid", "controller.kpp=1,2",
@@ -125,8 +197,11 @@ def test_killed_worker_is_retried_then_recorded(tmp_path: Path, reference) -> No
     out = tmp_path / "crash.csv"
     proc = _cli("sweep", "paper-case1", *SETS, *GRID, "--workers", "2", "--quiet",
                 "--out", str(out), env={"MRMS_SWEEP_FAULT": "kill:3"})
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == EXIT_RUNS_FAILED, proc.stderr
     assert f"{N_RUNS} runs: {N_RUNS - 1} ok, 0 diverged, 1 error" in proc.stdout
+    assert (f"mrms: error: 1 of {N_RUNS} runs failed; first, point 3 (controller.kp=1, "
+            "controller.kv=10, seed ") in proc.stderr
+    assert "WorkerDied: the worker process died" in proc.stderr
     rows = _rows(out)
     assert rows[3]["status"] == "error"
     assert rows[3]["error"] == ("WorkerDied: the worker process died (killed or crashed) in "
@@ -151,28 +226,24 @@ def test_sigkill_mid_sweep_then_resume_equals_uninterrupted(tmp_path: Path) -> N
     n_runs = 16
     args = ["sweep", "paper-case1", *SETS, *grid, "--workers", "2", "--quiet"]
     out = tmp_path / "killed.csv"
+    # Points 3.. hold their workers until killed: the sweep cannot finish before the
+    # kill, however the machine schedules it (no race with the test).
     proc = subprocess.Popen([sys.executable, "-m", "mrms.cli.main", *args, "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True)
+                            start_new_session=True, env={**os.environ, **_hold(3, n_runs)})
     try:
-        deadline = time.monotonic() + PROCESS_TIMEOUT_S
-        while time.monotonic() < deadline and proc.poll() is None:
-            if out.exists() and out.read_bytes().count(b"\n") >= 1 + 3:
-                break
-            time.sleep(0.01)
-        assert proc.poll() is None, "the sweep ended before it could be killed"
+        _wait_for_rows(out, 3, proc)
         os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=30)
+        proc.wait(timeout=PROCESS_TIMEOUT_S)
     finally:
         if proc.poll() is None:  # pragma: no cover
             proc.kill()
-        time.sleep(0.2)
-        try:  # the fork server and workers it left behind
+            proc.wait()
+        with contextlib.suppress(ProcessLookupError):  # the fork server and held workers
             os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        proc.stderr.close()
     done_before = out.read_bytes().count(b"\n") - 1
-    assert 3 <= done_before < n_runs
+    assert done_before == 3
     with open(out, "ab") as fh:  # a row torn mid-write, as a kill during write() leaves it
         fh.write(b"15,1,4,10,123")
     resumed = _cli(*args, "--out", str(out), "--resume")
@@ -190,20 +261,20 @@ def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path: Path) -> None:
     out = tmp_path / "int.csv"
     proc = subprocess.Popen([sys.executable, "-m", "mrms.cli.main", *args, "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    deadline = time.monotonic() + PROCESS_TIMEOUT_S
-    while time.monotonic() < deadline and proc.poll() is None:
-        if out.exists() and out.read_bytes().count(b"\n") >= 1 + 2:
-            break
-        time.sleep(0.01)
-    assert proc.poll() is None, "the sweep ended before it could be interrupted"
-    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
-    _out, err = proc.communicate(timeout=60)
+                            start_new_session=True, env={**os.environ, **_hold(2, 16)})
+    try:
+        _wait_for_rows(out, 2, proc)
+        os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
+        _out, err = proc.communicate(timeout=PROCESS_TIMEOUT_S)
+    finally:
+        if proc.poll() is None:  # pragma: no cover
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
     assert proc.returncode == 130, err
     assert "rerun the same command with --resume to finish" in err
     assert "mrms: interrupted" in err
     rows = read_table(out)[1]
-    assert 2 <= len(rows) < 16 and {r["status"] for r in rows} == {"ok"}
+    assert len(rows) == 2 and {r["status"] for r in rows} == {"ok"}
 
 
 def test_resume_after_completion_runs_nothing(tmp_path: Path, reference, capsys) -> None:

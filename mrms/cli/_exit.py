@@ -1,0 +1,51 @@
+"""Exit statuses of the ``mrms`` command, one place (documented in docs/guide.md).
+
+==========================  ====  ==================================================
+name                        code  meaning
+==========================  ====  ==================================================
+``EXIT_OK``                 0     done; every run the command made worked
+``EXIT_ERROR``              2     bad input or a library error (one ``mrms: error:``
+                                  line; also argparse's code for a bad command line)
+``EXIT_RUNS_FAILED``        3     a command of many runs (``sweep``, ``paper``)
+                                  finished and wrote its outputs, but some runs
+                                  failed with an error; each failed row carries
+                                  its reason, stderr shows the count and the first
+``EXIT_DIVERGED``           4     ``mrms run``: the simulation diverged; with
+                                  ``--out`` the partial result (flagged
+                                  ``diverged``) is saved
+``EXIT_INTERNAL``           70    a bug in mrms (``EX_SOFTWARE``); rerun with
+                                  ``MRMS_DEBUG=1`` for the traceback
+``EXIT_INTERRUPTED``        130   interrupted (Ctrl-C: 128 + SIGINT)
+==========================  ====  ==================================================
+
+A diverged run inside a sweep or the paper reproduction is a result (status
+``diverged``, with its reason), not a failure of the command.
+"""
+
+from __future__ import annotations
+
+import sys
+
+__all__ = ["EXIT_DIVERGED", "EXIT_ERROR", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OK",
+           "EXIT_RUNS_FAILED", "runs_failed"]
+
+EXIT_OK = 0
+EXIT_ERROR = 2
+EXIT_RUNS_FAILED = 3
+EXIT_DIVERGED = 4
+EXIT_INTERNAL = 70
+EXIT_INTERRUPTED = 130
+
+
+def runs_failed(n_failed: int, n_runs: int, first: str, where: str) -> int:
+    """Say on stderr how many runs failed and why the first did; return :data:`EXIT_RUNS_FAILED`.
+
+    Args:
+        n_failed: Runs with status ``error``.
+        n_runs: Runs of the command.
+        first: The first failed run and its reason, e.g. ``"point 0: ValueError: ..."``.
+        where: Where every reason is written, e.g. ``"the 'error' column of x.csv"``.
+    """
+    print(f"mrms: error: {n_failed} of {n_runs} runs failed; first, {first} "
+          f"(every reason is in {where})", file=sys.stderr)
+    return EXIT_RUNS_FAILED
