@@ -127,8 +127,10 @@ def _load_experiment(target: str) -> Any:
 
 
 def experiment_inputs(target: str, exp: Any) -> list[Path]:
-    """Files a run reads: the experiment file and the arm descriptions it names."""
-    paths = [Path(target)]
+    """Files a run reads: the experiment file (or saved run) and the arm files it names."""
+    from mrms.results._outputs import run_files
+
+    paths = run_files(target) if Path(target).is_dir() else [Path(target)]
     paths += [Path(a) for a in getattr(exp, "arms", ()) if isinstance(a, str)]
     return [p for p in paths if p.is_file()]
 

@@ -16,8 +16,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     if args.html:  # before the (long) scene build; checked again when writing
         from mrms.results._outputs import check_output_file, run_files
 
-        check_output_file(args.html, overwrite=args.overwrite, inputs=run_files(args.run),
-                          option="--html")
+        check_output_file(args.html, overwrite=args.overwrite,
+                          inputs=[*run_files(args.run), *(args.arm or ())], option="--html")
     result = Result.load(args.run)
     options: dict[str, Any] = {
         "layout": args.layout, "spacing": args.spacing, "color_by": args.color_by,
@@ -30,7 +30,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
         rep = replay(result, serve=False, **options)
         rep.save_html(check_output_file(args.html, overwrite=args.overwrite,
-                                        inputs=run_files(args.run), option="--html"))
+                                        inputs=[*run_files(args.run), *(args.arm or ())],
+                                        option="--html"))
         path = Path(args.html)
         size = path.stat().st_size
         print(f"wrote {path} ({size / 1e6:.2f} MB, {rep.n_frames} frames at {rep.fps:g} fps, "

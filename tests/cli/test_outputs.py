@@ -208,3 +208,9 @@ def test_a_parent_that_is_a_file_is_named(tmp_path: Path):
     with pytest.raises(OutputError, match=r"--out .*f/sub/out: .*f is a regular file, not a "
                                           r"folder"):
         check_output_dir(tmp_path / "f" / "sub" / "out", overwrite=False, markers=("x",))
+
+
+def test_rerunning_a_saved_run_into_its_own_folder_is_refused(run_dir: Path, capsys):
+    assert main(["run", str(run_dir), *FAST, "--out", str(run_dir), "--overwrite"]) == EXIT_ERROR
+    assert f"holds {run_dir / 'result.npz'}, an input of this command" in _err(capsys)
+    assert main(["run", str(run_dir), *FAST, "--out", str(run_dir.parent / "again")]) == 0
