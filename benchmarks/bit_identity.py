@@ -148,10 +148,12 @@ def cases() -> list[Case]:
 def _array_digests(npz_path: Path) -> dict[str, str]:
     import numpy as np
 
+    from mrms.results import ARRAY_KEYS
+
     out: dict[str, str] = {}
     with np.load(npz_path, allow_pickle=False) as npz:
         for key in sorted(npz.files):
-            if key == "metadata_json":
+            if key not in ARRAY_KEYS:  # metadata_json, save_id: not what the simulator computed
                 continue
             a = np.ascontiguousarray(npz[key])
             h = hashlib.sha256()

@@ -49,10 +49,18 @@ def _hold(first: int, n_runs: int) -> dict[str, str]:
 def _wait_for_rows(out: Path, n: int, proc: subprocess.Popen) -> None:
     """Until ``out`` holds ``n`` complete rows (an event; the deadline only guards a hang)."""
     deadline = time.monotonic() + PROCESS_TIMEOUT_S
-    while not (out.exists() and out.read_bytes().count(b"\n") >= 1 + n):
+    while time.monotonic() < deadline:
+        if out.exists() and out.read_bytes().count(b"\n") >= 1 + n:
+            return
         assert proc.poll() is None, f"the sweep ended early ({proc.returncode})"
-        assert time.monotonic() < deadline, f"no {n} rows in {out} after {PROCESS_TIMEOUT_S} s"
         time.sleep(0.01)
+    pytest.fail(f"no {n} rows in {out} after {PROCESS_TIMEOUT_S} s")
+
+
+def _default_sigint() -> None:
+    """In the child before exec: Ctrl-C's default action, even if the test runner was
+    started with SIGINT ignored (a background job of a non-interactive shell is)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 @pytest.fixture(scope="module")
@@ -261,7 +269,8 @@ def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path: Path) -> None:
     out = tmp_path / "int.csv"
     proc = subprocess.Popen([sys.executable, "-m", "mrms.cli.main", *args, "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, env={**os.environ, **_hold(2, 16)})
+                            start_new_session=True, env={**os.environ, **_hold(2, 16)},
+                            preexec_fn=_default_sigint)
     try:
         _wait_for_rows(out, 2, proc)
         os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does

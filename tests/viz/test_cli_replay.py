@@ -42,7 +42,10 @@ def test_replay_serves_on_loopback_until_ctrl_c_and_leaves_nothing(paper_run):
     proc = subprocess.Popen(_mrms("replay", str(paper_run), "--geometry", "collision",
                                   "--fps", "5"),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=child_env())
+                            env=child_env(),
+                            # Ctrl-C's default action even under a runner that ignores SIGINT
+                            # (a background job of a non-interactive shell does).
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         line = proc.stdout.readline()
         m = re.search(r"(http://127\.0\.0\.1:(\d+)/static/)", line)
