@@ -214,6 +214,13 @@ class Result:
     def save(self, directory: str | Path) -> Path:
         """Write ``result.npz`` and ``summary.json`` into ``directory`` atomically.
 
+        Each file is replaced atomically, ``summary.json`` last; other files in
+        ``directory`` are left alone. A process killed between the two
+        renames leaves a pair that :meth:`load` refuses (never a silent mix).
+        To write a whole run folder as one unit, and under the CLI's
+        ``--overwrite`` policy, save into the temporary folder of
+        ``mrms.results._outputs.write_output_dir``.
+
         Returns:
             The path of ``result.npz``.
 
