@@ -376,6 +376,8 @@ class Simulator:
             "record_every": self.sim.record_every,
             "duration_s": self.sim.duration,
             "wall_time_s": wall,
+            # which loop ran ("compiled", "python", "simple") and why not compiled
+            "engine": {"name": self.engine, "reason": self.engine_reason},
             "diverged": diverged is not None,
             # Where the arms came from and what ran them (mrms.results.provenance):
             "arm_sources": arm_sources([team.leader, *team.followers]),

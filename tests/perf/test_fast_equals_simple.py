@@ -98,8 +98,8 @@ def _assert_same(fast, simple, pair: float = 1.0) -> None:  # type: ignore[no-un
         scale = max(float(np.abs(b[finite]).max(initial=0.0)), 1.0)
         np.testing.assert_allclose(a[finite], b[finite], rtol=0,
                                    atol=pair * VALUE_RTOL * scale, err_msg=key)
-    md_f = {k: v for k, v in fast.metadata.items() if k != "wall_time_s"}
-    md_s = {k: v for k, v in simple.metadata.items() if k != "wall_time_s"}
+    md_f = {k: v for k, v in fast.metadata.items() if k not in ("wall_time_s", "engine")}
+    md_s = {k: v for k, v in simple.metadata.items() if k not in ("wall_time_s", "engine")}
     assert md_f == md_s
 
 

@@ -154,11 +154,13 @@ def test_per_joint_leader_estimator_is_reported() -> None:
 
 def test_switches(monkeypatch) -> None:
     sim = build_simulator(_short("paper-case1"), progress=False)
-    sim.run()
+    result = sim.run()
     assert (sim.engine, sim.engine_reason) == ("compiled", "")
+    assert result.metadata["engine"] == {"name": "compiled", "reason": ""}
     sim.compiled = False
-    sim.run()
+    result = sim.run()
     assert (sim.engine, sim.engine_reason) == ("python", "compiled=False")
+    assert result.metadata["engine"] == {"name": "python", "reason": "compiled=False"}
     sim.compiled = None
     monkeypatch.setenv("MRMS_COMPILED", "0")
     sim.run()
