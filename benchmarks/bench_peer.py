@@ -7,7 +7,8 @@ model with the nominal inertias for the computed torque, and the rest in NumPy
 over the whole team:
 
 * leader: ``a = q̈_d + kp (q_d − q) + kd (q̇_d − q̇)``; followers (39):
-  ``a = H⁻¹(−Kp E_p − Kv E_v)`` with ``[E_p, E_v] = H X − b ⊗ x_l``;
+  ``a = H⁻¹(−Kp E_p − Kv E_v)`` with ``[E_p, E_v] = H X − b ⊗ x_l``, folded into two
+  small products over the team (``−(H⁻¹ [−b, H]) (X G)``, one gain set);
 * torques ``τ = RNEA0(q, q̇, a)`` for every arm in one ``mj_rne`` on the nominal model
   (after ``mj_kinematics``, ``mj_comPos``, ``mj_comVel``);
 * the same smooth joint friction ``−b q̇ − c tanh(q̇ / s)`` as mrms's plants, added to
@@ -144,10 +145,17 @@ class Peer:
         n, m = self.n, self.m
         ctl, lc = sim.controller, sim.leader_cfg
         H = np.asarray(team.topology.H, dtype=float)
-        self.Hb = np.hstack([-team.topology.leader_gains.astype(float)[:, None], H])
-        self.H_inv = np.linalg.solve(H, np.eye(n))
-        self.kp, self.kv = np.asarray(ctl.kp), np.asarray(ctl.kv)
+        Hb = np.hstack([-team.topology.leader_gains.astype(float)[:, None], H])
+        kp, kv = np.asarray(ctl.kp), np.asarray(ctl.kv)
+        if not (np.all(kp == kp[0]) and np.all(kv == kv[0])):
+            raise SystemExit("the peer assumes one set of PD gains for every follower")
         self.lkp, self.lkd = float(lc.kp), float(lc.kd)
+        # (39) and (11) folded: a_F = H⁻¹(−Kp E_p − Kv E_v) = −(H⁻¹ [−b, H]) (X G), with
+        # X = [[q_l, q̇_l]; [Q, Q̇]] and G = [diag(kp); diag(kv)]; the leader's
+        # a_l = c − [q_l, q̇_l] G_l with c = q̈_d + kp q_d + kd q̇_d
+        self.MHb = -np.linalg.solve(H, Hb)
+        self.G = np.vstack([np.diag(kp[0]), np.diag(kv[0])])
+        self.Gl = np.vstack([self.lkp * np.eye(m), self.lkd * np.eye(m)])
         # friction of every arm (the plants' joint-friction terms), leader first
         b, c, s = np.zeros((n + 1, m)), np.zeros((n + 1, m)), np.ones((n + 1, m))
         for i, plant in enumerate([team.leader_plant, *team.plants]):
@@ -155,29 +163,26 @@ class Peer:
                 b[i] += st["b"]
                 c[i] += st["c"]
                 s[i] = u.smoothing
-        self.fb, self.fc, self.fs = b.ravel(), c.ravel(), s.ravel()
+        self.fb, self.fc, self.inv_s = b.ravel(), c.ravel(), 1.0 / s.ravel()
         # work arrays, allocated once (what a careful NumPy user does)
         self.X = np.zeros((n + 1, 2 * m))
-        self.E = np.zeros((n, 2 * m))
+        self.XG = np.zeros((n + 1, m))
         self.acc = np.zeros((n + 1, m))
-        self.rhs = np.zeros((n, m))
         self.tau = np.zeros((n + 1) * m)
         self.f = np.zeros((n + 1) * m)
+        self.bv = np.zeros((n + 1) * m)
 
-    def evaluate(self, t: float, q: np.ndarray, v: np.ndarray, desired) -> np.ndarray:  # type: ignore[no-untyped-def]
-        """q̈ of every arm (flat ``((n+1) m,)``) at (t, q, v) under the PD law."""
+    def evaluate(self, t: float, q: np.ndarray, v: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """q̈ of every arm (flat ``((n+1) m,)``) at (t, q, v) under the PD law; ``c`` is the
+        leader's ``q̈_d + kp q_d + kd q̇_d`` at t."""
         mujoco = self.mujoco
         n, m = self.n, self.m
-        qd, vd, ad = desired
-        X, E, acc, rhs, tau, f = self.X, self.E, self.acc, self.rhs, self.tau, self.f
+        X, XG, acc, tau, f, bv = self.X, self.XG, self.acc, self.tau, self.f, self.bv
         X[:, :m] = q.reshape(n + 1, m)
         X[:, m:] = v.reshape(n + 1, m)
-        acc[0] = ad + self.lkp * (qd - X[0, :m]) + self.lkd * (vd - X[0, m:])
-        np.dot(self.Hb, X, out=E)                                     # (11)
-        np.multiply(self.kp, E[:, :m], out=rhs)
-        rhs += self.kv * E[:, m:]
-        np.negative(rhs, out=rhs)
-        np.dot(self.H_inv, rhs, out=acc[1:])                          # (39)
+        np.dot(X, self.G, out=XG)
+        np.dot(self.MHb, XG, out=acc[1:])                              # (11), (39)
+        np.subtract(c, np.dot(X[0], self.Gl), out=acc[0])              # leader tracking
         mj, md = self.nom
         md.qpos[:], md.qvel[:], md.qacc[:] = q, v, acc.ravel()
         mujoco.mj_kinematics(mj, md)
@@ -186,10 +191,11 @@ class Peer:
         mujoco.mj_rne(mj, md, 1, tau)                                # τ = RNEA0(q, q̇, a)
         mj, md = self.true
         md.qpos[:], md.qvel[:] = q, v
-        np.divide(v, self.fs, out=f)
+        np.multiply(v, self.inv_s, out=f)                             # friction
         np.tanh(f, out=f)
         f *= self.fc
-        f += self.fb * v
+        np.multiply(self.fb, v, out=bv)
+        f += bv
         np.subtract(tau, f, out=md.qfrc_applied)                      # τ − friction
         mujoco.mj_forward(mj, md)
         return md.qacc.copy()
@@ -201,12 +207,14 @@ class Peer:
         v = np.concatenate([vl, V.ravel()])
         # the desired trajectory at every stage time, sampled vectorized up front (as mrms)
         ts = np.arange(n_steps + 1) * dt
-        tab = [sim.trajectory.sample(ts + c) for c in ((0.0, 0.5 * dt, dt)
-                                                       if integrator == "rk4" else (0.0,))]
+        tab = []
+        for shift in (0.0, 0.5 * dt, dt) if integrator == "rk4" else (0.0,):
+            s, sv, sa = sim.trajectory.sample(ts + shift)
+            tab.append(sa + self.lkp * s + self.lkd * sv)
         rec_q, rec_v, rec_tau = [], [], []
         for k in range(n_steps + 1):
             t = k * dt
-            a1 = self.evaluate(t, q, v, [x[k] for x in tab[0]])
+            a1 = self.evaluate(t, q, v, tab[0][k])
             if k % every == 0 or k == n_steps:
                 rec_q.append(q.copy()), rec_v.append(v.copy()), rec_tau.append(self.tau.copy())
             if k == n_steps:
@@ -216,11 +224,11 @@ class Peer:
                 q = q + dt * v
             else:
                 h = 0.5 * dt
-                a2 = self.evaluate(t + h, q + h * v, v + h * a1, [x[k] for x in tab[1]])
+                a2 = self.evaluate(t + h, q + h * v, v + h * a1, tab[1][k])
                 v2 = v + h * a1
-                a3 = self.evaluate(t + h, q + h * v2, v + h * a2, [x[k] for x in tab[1]])
+                a3 = self.evaluate(t + h, q + h * v2, v + h * a2, tab[1][k])
                 v3 = v + h * a2
-                a4 = self.evaluate(t + dt, q + dt * v3, v + dt * a3, [x[k] for x in tab[2]])
+                a4 = self.evaluate(t + dt, q + dt * v3, v + dt * a3, tab[2][k])
                 v4 = v + dt * a3
                 q = q + dt / 6.0 * (v + 2 * v2 + 2 * v3 + v4)
                 v = v + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)

@@ -97,35 +97,64 @@ def _ext() -> Any:
 
 
 # ---------------------------------------------------------------- the models
-def model_parameters(model: Any) -> tuple[list[int], list[float]]:
-    """A Pinocchio model as the extension's integer and float entries.
-
-    Raises:
-        Unsupported: A joint kind the extension does not model (its name is given).
-    """
-    ints: list[int] = [model.njoints - 1, model.nq, model.nv]
-    floats: list[float] = [float(x) for x in np.asarray(model.gravity.linear)]
-    armature = np.asarray(model.armature, dtype=float)
-    for j in range(1, model.njoints):
-        joint = model.joints[j]
+def _joint_kinds(model: Any) -> list[tuple[int, list[float]]]:
+    """(kind, axis) of every joint, or :class:`Unsupported` naming the first other one."""
+    out = []
+    for j, joint in enumerate(model.joints):
+        if j == 0:
+            continue
         name = joint.shortname()
         if name not in JOINT_KINDS or joint.nv != 1:
             raise Unsupported(f"joint {model.names[j]!r} of model {model.name!r} is a {name}, "
                               f"which the compiled path does not model (it has "
                               f"{sorted(JOINT_KINDS)})")
         kind, fixed = JOINT_KINDS[name]
-        axis = list(fixed) if fixed is not None else [
-            float(a) for a in np.asarray(joint.extract().axis)]
-        placement = model.jointPlacements[j]
-        inertia = model.inertias[j]
-        ints += [kind, int(model.parents[j]) - 1, int(joint.idx_q), int(joint.idx_v)]
+        out.append((kind, list(fixed) if fixed is not None else
+                    [float(a) for a in np.asarray(joint.extract().axis)]))
+    return out
+
+
+def _same_layout(a: Any, b: Any) -> bool:
+    """True when ``a`` and ``b`` have the same joint tree, index layout and placements."""
+    return (a.njoints == b.njoints and a.nq == b.nq and a.nv == b.nv
+            and list(a.parents) == list(b.parents) and list(a.idx_qs) == list(b.idx_qs)
+            and list(a.nqs) == list(b.nqs) and list(a.nvs) == list(b.nvs)
+            and all(x == y for x, y in zip(a.jointPlacements, b.jointPlacements, strict=True)))
+
+
+def model_parameters(model: Any, like: Any = None,
+                     kinds: list[tuple[int, list[float]]] | None = None
+                     ) -> tuple[list[int], list[float]]:
+    """A Pinocchio model as the extension's integer and float entries.
+
+    Args:
+        model: The model.
+        like: Optional model whose joint kinds and axes ``kinds`` are (e.g. a plant's
+            nominal arm): they are reused when ``model`` has the same joint tree, index
+            layout and placements (reading joint kinds from Pinocchio is the slow part).
+        kinds: ``_joint_kinds(like)``.
+
+    Raises:
+        Unsupported: A joint kind the extension does not model (its name is given).
+    """
+    if kinds is None or like is None or not _same_layout(model, like):
+        kinds = _joint_kinds(model)
+    ints: list[int] = [model.njoints - 1, model.nq, model.nv]
+    floats: list[float] = [float(x) for x in np.asarray(model.gravity.linear)]
+    armature = np.asarray(model.armature, dtype=float)
+    parents, idx_q, idx_v = list(model.parents), list(model.idx_qs), list(model.idx_vs)
+    placements, inertias = list(model.jointPlacements), list(model.inertias)
+    for j in range(1, model.njoints):
+        kind, axis = kinds[j - 1]
+        placement, inertia = placements[j], inertias[j]
+        ints += [kind, parents[j] - 1, idx_q[j], idx_v[j]]
         floats += axis
-        floats += np.asarray(placement.rotation, dtype=float).ravel().tolist()
-        floats += np.asarray(placement.translation, dtype=float).tolist()
+        floats += placement.rotation.ravel().tolist()
+        floats += placement.translation.tolist()
         floats.append(float(inertia.mass))
-        floats += np.asarray(inertia.lever, dtype=float).tolist()
-        floats += np.asarray(inertia.inertia, dtype=float).ravel().tolist()
-        floats.append(float(armature[joint.idx_v]))
+        floats += inertia.lever.tolist()
+        floats += inertia.inertia.ravel().tolist()
+        floats.append(float(armature[idx_v[j]]))
     return ints, floats
 
 
@@ -136,10 +165,13 @@ class Plan:
     Attributes:
         engine: ``"compiled"`` or ``"python"``.
         reason: Why the Python fast mode runs instead ("" when compiled).
+        spec: The packed specification (compiled only), for :class:`NativeLoop`
+            (``received=False``).
     """
 
     engine: str
     reason: str = ""
+    spec: tuple[NDArray[np.int64], FloatArray] | None = None
 
 
 def _torque_terms(plant: Any, m: int) -> tuple[list[int], list[float]]:
@@ -223,8 +255,16 @@ def specification(sim: Simulator, threads: int, received: bool = False
     lcfg = sim.leader_cfg
     floats: list[float] = [float(cfg.dt), float(lcfg.kp), float(lcfg.kd),
                            float(cfg.divergence_bound)]
+    # joint kinds are read once per nominal model; a plant built from it (same joint
+    # tree, layout and placements: the uncertainty models change inertias) reuses them
+    like: dict[int, tuple[Any, list[tuple[int, list[float]]]]] = {}
+    for nom, plant in rows:
+        if id(nom) not in like:
+            like[id(nom)] = (nom, _joint_kinds(nom))
+        like.setdefault(id(plant.model), like[id(nom)])
     for model in models:
-        mi, mf = model_parameters(model)
+        ref, kinds = like[id(model)]
+        mi, mf = model_parameters(model, ref, kinds)
         ints += mi
         floats += mf
     term_floats: list[float] = []
@@ -295,10 +335,10 @@ def plan(sim: Simulator, threads: int = 1) -> Plan:
     if not ok:
         return Plan("python", why)
     try:
-        specification(sim, threads)
+        spec = specification(sim, threads)
     except Unsupported as exc:
         return Plan("python", str(exc))
-    return Plan("compiled")
+    return Plan("compiled", spec=spec)
 
 
 class NativeLoop:
@@ -309,13 +349,15 @@ class NativeLoop:
         threads: Threads of the per-arm dynamics (OpenMP; every arm is computed by
             exactly one thread with the same code, so results do not depend on it).
         received: Errors from :attr:`received` (see the module docstring).
+        spec: :attr:`Plan.spec` of the same run (saves packing it again).
 
     Raises:
         Unsupported: The run is not covered (the message says what is not).
     """
 
-    def __init__(self, sim: Simulator, threads: int = 1, received: bool = False) -> None:
-        ints, floats = specification(sim, threads, received)
+    def __init__(self, sim: Simulator, threads: int = 1, received: bool = False,
+                 spec: tuple[NDArray[np.int64], FloatArray] | None = None) -> None:
+        ints, floats = spec if spec is not None else specification(sim, threads, received)
         self.sim = sim
         team = sim.team
         n, m, nq = team.n_followers, team.nv, team.nq

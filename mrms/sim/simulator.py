@@ -263,7 +263,7 @@ class Simulator:
             reason = chosen.reason
             if not reason:
                 try:
-                    loop: Any = _native.NativeLoop(self, self.threads)
+                    loop: Any = _native.NativeLoop(self, self.threads, spec=chosen.spec)
                 except _native.Unsupported as exc:  # pragma: no cover - plan() checked it
                     reason = str(exc)
                 else:
