@@ -446,15 +446,17 @@ inline void body_mul(const WorldBody& b, const double* mv, double* out) {
 }
 
 inline void body_matrix(const WorldBody& b, double* I6) {  // 6x6 (lin, ang), row-major
+    // [[m 1, -m ĉ], [m ĉ, I + m (|c|² 1 − c cᵀ)]]  (−ĉ ĉ = |c|² 1 − c cᵀ)
     const double m = b.m, cx = b.c[0], cy = b.c[1], cz = b.c[2];
-    const double C[9] = {0, -cz, cy, cz, 0, -cx, -cy, cx, 0};
+    const double mc[3] = {m * cx, m * cy, m * cz};
+    const double C[9] = {0, -mc[2], mc[1], mc[2], 0, -mc[0], -mc[1], mc[0], 0};  // m ĉ
+    const double c2 = cx * cx + cy * cy + cz * cz;
     for (int r = 0; r < 3; ++r)
         for (int k = 0; k < 3; ++k) {
             I6[6 * r + k] = r == k ? m : 0.0;
-            I6[6 * r + 3 + k] = -m * C[3 * r + k];
-            I6[6 * (3 + r) + k] = m * C[3 * r + k];
-            const double cc = C[3 * r] * C[k] + C[3 * r + 1] * C[3 + k] + C[3 * r + 2] * C[6 + k];
-            I6[6 * (3 + r) + 3 + k] = b.I[3 * r + k] - m * cc;
+            I6[6 * r + 3 + k] = -C[3 * r + k];
+            I6[6 * (3 + r) + k] = C[3 * r + k];
+            I6[6 * (3 + r) + 3 + k] = b.I[3 * r + k] + (r == k ? m * c2 : 0.0) - mc[r] * b.c[k];
         }
 }
 
