@@ -166,10 +166,11 @@ def bench_case(label: str, exp: Experiment, integrator: str, refs: bool, reps: i
     rows: dict[str, list[float]] = {k: [] for k in (
         "fast", "fast_wall", "fast2_wall", "simple", "per_arm", "bare", "native",
         "ratio_bare", "ratio_native", "speedup_loop", "speedup_simple", "speedup_threads",
-        "setup_ms", "python", "speedup_python")}
+        "setup_ms", "python", "speedup_python", "loop")}
     engines: set[str] = set()
     agree = None
     one_step = dataclasses.replace(e_fast, sim={**e_fast.sim, "duration": 1e-3})
+    build_simulator(one_step, progress=False).run()  # warm-up: imports, first-call costs
     for _ in range(reps):
         # set-up cost (binding, batched calls, kernels): a one-step run
         _, c1, _ = _timed(build_simulator(one_step, progress=False).run)
@@ -180,6 +181,8 @@ def bench_case(label: str, exp: Experiment, integrator: str, refs: bool, reps: i
         engines.add(sim.engine)
         fast = c / arms_steps
         rows["fast"].append(fast * 1e6)
+        # the loop alone: the run minus this repetition's one-step run (the set-up)
+        rows["loop"].append((c - c1) / arms_steps * 1e6)
         # the Python fast mode (the fallback without the compiled extension)
         py = build_simulator(e_fast, progress=False)
         py.compiled = False
@@ -255,14 +258,14 @@ def machine() -> dict[str, str]:
 
 def report(results: list[dict[str, Any]]) -> str:
     """Markdown tables of the medians."""
-    lines = ["| case | int. | n | dof | engine | fast µs/arm-step | wall | RTF | bare | native "
-             "| fast/bare | fast/native | Python fast | ×py | per-arm loop | ×loop | simple "
+    lines = ["| case | int. | n | dof | engine | fast µs/arm-step | loop | wall | RTF "
+             "| bare | native | fast/bare | fast/native | Python fast | ×py | per-arm loop | ×loop | simple "
              "| ×simple | 2 thr wall | ×thr | setup ms | peak MB |",
-             "|" + "---|" * 22]
+             "|" + "---|" * 23]
     for r in results:
         lines.append(
             f"| {r['label']} | {r['integrator']} | {r['n']} | {r['dof']} | {r['engine']} "
-            f"| {_f(r['fast'], '.2f')} "
+            f"| {_f(r['fast'], '.2f')} | {_f(r['loop'], '.2f')} "
             f"| {_f(r['fast_wall'], '.2f')} | {_f(r['rtf'], '.1f')} | {_f(r['bare'], '.2f')} "
             f"| {_f(r['native'], '.2f')} | {_f(r['ratio_bare'], '.2f')} "
             f"| {_f(r['ratio_native'], '.2f')} | {_f(r['python'], '.2f')} "
@@ -271,14 +274,18 @@ def report(results: list[dict[str, Any]]) -> str:
             f"| {_f(r['speedup_simple'], '.1f')} | {_f(r['fast2_wall'], '.2f')} "
             f"| {_f(r['speedup_threads'], '.2f')} | {_f(r['setup_ms'], '.1f')} "
             f"| {_f(r['peak_mb'], '.1f')} |")
-    scale = {}
-    for r in results:
-        if r["label"].startswith("panda x"):
-            scale.setdefault(r["integrator"], {})[r["n"]] = r["fast"]
-    if scale:
-        lines += ["", "| integrator | " + " | ".join(f"n={k}" for k in sorted(
-            next(iter(scale.values())))) + " | ratio max-n / 4 |",
-            "|" + "---|" * (2 + len(next(iter(scale.values()))))]
+    for key, what in (("fast", "whole run() (set-up included)"),
+                      ("loop", "loop only (run minus the one-step set-up run)")):
+        scale: dict[str, dict[int, float]] = {}
+        for r in results:
+            if r["label"].startswith("panda x"):
+                scale.setdefault(r["integrator"], {})[r["n"]] = r[key]
+        if not scale:
+            continue
+        sizes = sorted(next(iter(scale.values())))
+        lines += ["", f"Team-size scaling, µs per arm-step, {what}:", "",
+                  "| integrator | " + " | ".join(f"n={k}" for k in sizes)
+                  + " | ratio max-n / 4 |", "|" + "---|" * (2 + len(sizes))]
         for integ, row in scale.items():
             ks = sorted(row)
             lines.append(f"| {integ} | " + " | ".join(f"{row[k]:.2f}" for k in ks)
@@ -309,7 +316,8 @@ def main(argv: list[str] | None = None) -> int:
         for integ in args.integrators.split(","):
             r = bench_case(label, exp, integ, refs, reps, args.quick)
             results.append(r)
-            print(f"  {label:12s} {integ:5s} {r['engine']} {r['fast']:.2f} µs/arm-step, "
+            print(f"  {label:12s} {integ:5s} {r['engine']} {r['fast']:.2f} µs/arm-step "
+                  f"(loop {r['loop']:.2f}), "
                   f"Python fast {r['python']:.2f}, "
                   f"fast/bare {r['ratio_bare']:.2f}, fast/native {r['ratio_native']:.2f}, "
                   f"×loop {_f(r['speedup_loop'])}", flush=True)
