@@ -259,8 +259,8 @@ def machine() -> dict[str, str]:
 def report(results: list[dict[str, Any]]) -> str:
     """Markdown tables of the medians."""
     lines = ["| case | int. | n | dof | engine | fast µs/arm-step | loop | wall | RTF "
-             "| bare | native | fast/bare | fast/native | Python fast | ×py | per-arm loop | ×loop | simple "
-             "| ×simple | 2 thr wall | ×thr | setup ms | peak MB |",
+             "| bare | native | fast/bare | fast/native | Python fast | ×py | per-arm loop "
+             "| ×loop | simple | ×simple | 2 thr wall | ×thr | setup ms | peak MB |",
              "|" + "---|" * 23]
     for r in results:
         lines.append(
