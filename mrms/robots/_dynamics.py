@@ -120,6 +120,7 @@ def check_mass_matrix(
     *,
     source: str,
     n_poses: int = MASS_MATRIX_POSES,
+    hint: str = "",
 ) -> list[Finding]:
     """Check ``M(q)`` at home and at ``n_poses`` seeded poses.
 
@@ -130,6 +131,8 @@ def check_mass_matrix(
         q_of: Joint coordinates -> Pinocchio configuration.
         source: The description's name, for messages.
         n_poses: Seeded poses besides home.
+        hint: Appended to the refusals for missing inertia (the loader's
+            ``inertia_from`` suggestion, starting with ``"; "``), or "".
 
     Returns:
         A ``mass-matrix-ill-conditioned`` warning (worst pose) when the
@@ -147,7 +150,7 @@ def check_mass_matrix(
         raise URDFPhysicsError(
             f"{source}: robot: no link that a joint moves has mass (no <inertial>, or mass 0): "
             "the file describes the kinematics only, and dynamics need masses and inertias. "
-            "Use a description with <inertial> data"
+            "Use a description with <inertial> data" + hint
         )
     data = model.createData()
     worst = (0.0, "")
@@ -169,7 +172,7 @@ def check_mass_matrix(
                 f"(M[{k},{k}] = {diag[k]:.3g}): the links it moves are massless or have no "
                 f"inertia about the axis, so its acceleration is undefined. Lock it "
                 f"(lock_joints=[{names[k]!r}], --lock {names[k]}) or give it rotor inertia "
-                f"(armature={{{names[k]!r}: ...}}, --armature {names[k]}=VALUE)"
+                f"(armature={{{names[k]!r}: ...}}, --armature {names[k]}=VALUE)" + hint
             )
         eig, vec = np.linalg.eigh(M / scale)
         if eig[0] <= SINGULAR_RTOL * eig[-1]:

@@ -77,6 +77,10 @@ def load_arm(
     ee_frame: str | None = None,
     xacro_args: Mapping[str, Any] | Sequence[str] | None = None,
     repair_inertia: bool = False,
+    inertia_from: str | None = None,
+    density: float | None = None,
+    total_mass: float | None = None,
+    link_masses: Mapping[str, float] | None = None,
 ) -> Arm:
     """Load a built-in arm, a URDF or xacro file, or a MuJoCo MJCF file.
 
@@ -115,6 +119,21 @@ def load_arm(
             ``["name:=value"]``.
         repair_inertia: Replace inertias that break the triangle inequality
             by the nearest physical ones (a warning either way).
+        inertia_from: ``"collision"`` or ``"visual"``: give every link that
+            has no ``<inertial>`` one estimated from its geometry of that
+            kind (a solid of uniform density; primitives in closed form,
+            meshes with trimesh, a mesh that is not closed by its convex
+            hull), each reported as an ``inertia-estimated`` warning. For
+            kinematics-only files, which are refused without it. Links with
+            an ``<inertial>`` are left as they are. URDF and xacro only.
+        density: Density of the estimated links [kg/m³] (default 1000,
+            water, as MuJoCo's default). Needs ``inertia_from``.
+        total_mass: Mass of the whole description [kg] (every link, links
+            with an ``<inertial>`` included); what is left after those and
+            ``link_masses`` is shared out over the estimated links by
+            volume. Instead of ``density``; needs ``inertia_from``.
+        link_masses: Mass [kg] of single estimated links, by link name;
+            needs ``inertia_from``.
 
     Returns:
         The validated :class:`Arm`.
@@ -125,9 +144,11 @@ def load_arm(
             a mass matrix that is singular at home or at a check pose.
         XacroError: A xacro file that cannot be expanded, or no ``xacro``
             package installed.
-        ConfigError: Bad chain size, locked joint, home pose, armature or
-            end-effector frame.
+        ConfigError: Bad chain size, locked joint, home pose, armature,
+            end-effector frame or inertia estimate options.
     """
+    from mrms.robots._inertia import InertiaEstimate
+
     key = str(name_or_path)
     spec: ArmSpec | None = ARM_SPECS.get(key)
     # A single folder or joint name is accepted as well as a list of them.
@@ -140,8 +161,9 @@ def load_arm(
     if not isinstance(repair_inertia, bool):
         raise ConfigError(f"repair_inertia must be true or false, got {repair_inertia!r}")
     extra_pkg = [p if isinstance(p, Path) else str(p) for p in (package_dirs or ())]
+    estimate = InertiaEstimate.from_options(inertia_from, density, total_mass, link_masses)
     options = dict(armature=armature, repair_inertia=repair_inertia, xacro_args=xacro_args,
-                   user_ee=bool(ee_frame))
+                   user_ee=bool(ee_frame), estimate=estimate)
     if spec is not None:
         base = repo_robots_dir() if spec.source == "mrms" else erd_robots_dir()
         urdf_path = base / spec.urdf
@@ -203,12 +225,13 @@ def _missing_builtin(key: str, path: Path) -> bytes:
 def _describe(
     data: bytes, *, source: str, base_dir: Path | None, path: Path | None,
     plain: list[Path], mapped: dict[str, Path], geometry: bool, repair_inertia: bool,
-    xacro_args: Any,
-) -> tuple[Any, Any, str, list[_val.Finding], dict[str, list[str]], dict[str, float]]:
+    xacro_args: Any, estimate: Any,
+) -> tuple[Any, Any, str, list[_val.Finding], dict[str, list[str]], dict[str, float], str]:
     """Parse, expand, normalize and validate; build the full Pinocchio model.
 
-    Returns ``(full, root, text, findings, mimic groups, effort limits)``;
-    ``text`` is the URDF the model was built from ("" for MJCF).
+    Returns ``(full, root, text, findings, mimic groups, effort limits, inertia hint)``;
+    ``text`` is the URDF the model was built from ("" for MJCF); the hint completes
+    the refusal of a joint without inertia (:func:`_inertia_hint`).
     """
     import xml.etree.ElementTree as ET
 
@@ -221,10 +244,14 @@ def _describe(
     if _mjcf.is_mjcf(root):
         if path is None:
             raise URDFStructureError(f"{source}: an MJCF model must be loaded from a file")
+        if estimate is not None:
+            raise ConfigError(f"{source}: inertia_from applies to URDF and xacro files; an MJCF "
+                              "file's inertias come from the file itself (MuJoCo computes "
+                              "missing ones from the geoms: compiler inertiafromgeom)")
         full = _mjcf.build_mjcf_model(path, source=source)
         findings += _mjcf.check_model_inertias(full, source=source, repair=repair_inertia)
         return (full, root, "", findings, _mjcf.mjcf_mimic_groups(root),
-                _mjcf.mjcf_effort_limits(root))
+                _mjcf.mjcf_effort_limits(root), "")
     if _xacro.uses_xacro(path, root):
         if path is None:
             raise XacroError(f"{source}: xacro content can only be expanded from a file")
@@ -239,6 +266,16 @@ def _describe(
         raise ConfigError(f"{source}: xacro_args given, but the file does not use xacro")
     rewrites = _conventions.rewrite_mesh_uris(root, source=source, base_dir=base_dir,
                                               package_map=mapped)
+    without = [str(el.get("name")) for el in root.findall("link")
+               if el.get("name") and el.find("inertial") is None]
+    if estimate is not None:
+        from mrms.robots._inertia import estimate_inertials
+
+        # Before validation, so the estimated inertials are checked like the file's own.
+        estimated, without = estimate_inertials(root, estimate, source=source,
+                                                base_dir=base_dir,
+                                                package_dirs=plain + list(mapped.values()))
+        rewrites += estimated
     checked = _val.validate_urdf_tree(
         root, source=source, base_dir=base_dir, package_dirs=plain + list(mapped.values()),
         check_meshes=geometry,
@@ -256,7 +293,30 @@ def _describe(
     _val.raise_for_errors(mass_findings)
     from mrms.robots._frames import mimic_groups
 
-    return full, root, text, findings + list(mass_findings), mimic_groups(root), {}
+    return (full, root, text, findings + list(mass_findings), mimic_groups(root), {},
+            _inertia_hint(root, without, estimate))
+
+
+def _inertia_hint(root: Any, massless: Sequence[str], estimate: Any) -> str:
+    """What a refusal for missing inertia adds about links without ``<inertial>``.
+
+    ``massless`` are the links left without one; only those with geometry that an
+    estimate could use are worth a hint.
+    """
+    kinds = ("collision", "visual") if estimate is None else tuple(
+        k for k in ("collision", "visual") if k != estimate.geometry)
+    shaped = [el.get("name") for el in root.findall("link")
+              if el.get("name") in set(massless) and any(el.find(k) is not None for k in kinds)]
+    if not shaped:
+        return ""
+    if estimate is None:
+        return ("; or estimate the missing inertials from the geometry: "
+                "inertia_from='collision' or 'visual' (--inertia-from collision), "
+                "with density=/--density KG_PER_M3 or total_mass=/--total-mass KG")
+    shown = ", ".join(repr(n) for n in shaped[:6]) + (" ..." if len(shaped) > 6 else "")
+    return (f"; the links {shown} have no {estimate.geometry} geometry, so "
+            f"inertia_from={estimate.geometry!r} left them massless; they have {kinds[0]} "
+            f"geometry (inertia_from={kinds[0]!r})")
 
 
 def _load(
@@ -280,6 +340,7 @@ def _load(
     repair_inertia: bool = False,
     xacro_args: Any = None,
     user_ee: bool = False,
+    estimate: Any = None,
 ) -> Arm:
     import pinocchio as pin
 
@@ -287,9 +348,10 @@ def _load(
     from mrms.robots._conventions import split_package_dirs
 
     plain, mapped = split_package_dirs(package_dirs)
-    full, root, text, findings, groups, efforts = _describe(
+    full, root, text, findings, groups, efforts, inertia_hint = _describe(
         data, source=source, base_dir=base_dir, path=path, plain=plain, mapped=mapped,
         geometry=geometry, repair_inertia=repair_inertia, xacro_args=xacro_args,
+        estimate=estimate,
     )
     is_mjcf = not text
     named = pin.Model(full)
@@ -372,7 +434,7 @@ def _load(
     )
     findings += _dynamics.check_mass_matrix(
         model, joints, coordinates_of_q(joints, q_home),
-        lambda s: q_of_coordinates(joints, model.nq, s), source=source,
+        lambda s: q_of_coordinates(joints, model.nq, s), source=source, hint=inertia_hint,
     )
 
     if ee_frame and not model.existFrame(ee_frame):

@@ -24,7 +24,8 @@ __all__ = ["ARM_KEYS", "CONTROLLERS", "Experiment", "apply_override", "parse_val
 CONTROLLERS: tuple[str, ...] = ("neuro", "pd", "conventional", "oracle")
 #: Keys of an arm table in ``arms`` / ``leader_arm`` (arguments of :func:`mrms.load_arm`).
 ARM_KEYS: tuple[str, ...] = ("urdf", "package_dirs", "lock_joints", "srdf", "home", "gravity",
-                             "name", "armature", "ee_frame", "xacro_args", "repair_inertia")
+                             "name", "armature", "ee_frame", "xacro_args", "repair_inertia",
+                             "inertia_from", "density", "total_mass", "link_masses")
 
 
 @dataclass(frozen=True)
@@ -239,10 +240,33 @@ def _check_arm(arm: Any, key: str) -> Any:
         if not ok:
             raise ConfigError(f"{key}.xacro_args must be a table name -> value or a list of "
                               f"'name:=value', got {value!r}")
+    _check_inertia_keys(arm, key)
     if "home" in arm and not isinstance(arm["home"], (Sequence, Mapping)):
         raise ConfigError(f"{key}.home must be a list of joint values or a table "
                           f"joint -> value, got {arm['home']!r}")
     return copy.deepcopy(dict(arm))
+
+
+def _check_inertia_keys(arm: Mapping[str, Any], key: str) -> None:
+    """The types of ``inertia_from``, ``density``, ``total_mass``, ``link_masses``
+    (their values are checked by ``load_arm``)."""
+    if "inertia_from" in arm and not isinstance(arm["inertia_from"], str):
+        raise ConfigError(f"{key}.inertia_from must be 'collision' or 'visual', got "
+                          f"{arm['inertia_from']!r}")
+    for k in ("density", "total_mass"):
+        if k in arm and (isinstance(arm[k], bool) or not isinstance(arm[k], (int, float))):
+            unit = "kg/m³" if k == "density" else "kg"
+            raise ConfigError(f"{key}.{k} must be a number [{unit}], got {arm[k]!r}")
+    if "link_masses" in arm:
+        value = arm["link_masses"]
+        if not isinstance(value, Mapping) or any(
+                isinstance(v, bool) or not isinstance(v, (int, float)) for v in value.values()):
+            raise ConfigError(f"{key}.link_masses must be a table link -> mass [kg], got "
+                              f"{value!r}")
+    given = [k for k in ("density", "total_mass", "link_masses") if k in arm]
+    if given and "inertia_from" not in arm:
+        raise ConfigError(f"{key}: {', '.join(given)} only apply with inertia_from = "
+                          "'collision' or 'visual'")
 
 
 def _check_finite_tree(value: Any, path: str) -> None:

@@ -35,6 +35,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms.robots._mesh_io import unit_scale as _unit_scale
+
 __all__ = ["LIGHT_TRIANGLES_PER_ARM", "MeshData", "PackedMeshGeometry", "arm_meshes", "decimate",
            "load_mesh_file", "mesh_from_coal", "source_kind"]
 
@@ -150,28 +152,6 @@ def _load(path: Path) -> MeshData | None:
         n_parts=len(parts),
         unit_scale=unit_scale,
     )
-
-
-def _unit_scale(scene: Any) -> float:
-    """Metres per file unit (Collada's ``<unit meter>``; 1 when undeclared)."""
-    units = getattr(scene, "units", None)
-    if not units or str(units).strip() in ("meters", "meter", "m"):
-        return 1.0
-    text = str(units)
-    if "*" in text:  # trimesh writes Collada's unit as "0.0254 * meters"
-        factor, _, base = text.partition("*")
-        if base.strip() in ("meters", "meter", "m"):
-            try:
-                value = float(factor)
-            except ValueError:
-                value = 1.0
-            return value if np.isfinite(value) and value > 0 else 1.0
-    try:
-        from trimesh.units import unit_conversion
-
-        return float(unit_conversion(text, "meters"))
-    except Exception:  # unknown unit names: leave the numbers alone
-        return 1.0
 
 
 def _part_colors(part: Any) -> NDArray[np.float64] | None:
