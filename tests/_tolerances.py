@@ -87,3 +87,20 @@ ONE_SWEEP_ERROR_RTOL = 0.05
 LEADER_TRACKING_ATOL = 1e-8
 # Metrics recomputed directly from the arrays (same sums, different order).
 METRIC_RTOL = 1e-12
+
+# --- inertials estimated from geometry (inertia_from, issue 13) -----------------
+# Closed forms vs Pinocchio's Inertia.FromBox/FromCylinder/FromSphere/FromCapsule, a box vs
+# its exported 12-triangle mesh, shapes vs one merged mesh: rounding (measured ≤ 3e-16).
+INERTIA_CLOSED_FORM_RTOL = 1e-12
+# Shapes vs their meshes exported as STL, which stores float32 vertices: each coordinate is
+# rounded by up to 2^-24 ≈ 6e-8 relative, a volume by ~3 times that (measured 7e-8).
+MESH_STL_RTOL = 1e-6
+# A cylinder vs trimesh's 1024-sided prism (inscribed): the area deficit is
+# (2π/n)²/6 = 6.3e-6 relative; the inertia's is 7.3e-6 (measured).
+MESH_CYLINDER_RTOL = 2e-5
+# A sphere vs an icosphere of 5 subdivisions (20 480 faces, inscribed): volume 5.4e-4 and
+# inertia 9.0e-4 low (measured; each subdivision divides the error by 4).
+MESH_SPHERE_RTOL = 2e-3
+# A capsule vs trimesh's capsule with 128 x 128 segments: volume 4.5e-4, inertia 5.6e-4 low
+# (4 times the errors measured with 256 x 256).
+MESH_CAPSULE_RTOL = 1e-3

@@ -181,7 +181,7 @@ def combine(parts: Sequence[MassProperties]) -> MassProperties:
     return MassProperties(mass, com, inertia)
 
 
-def box(size: Sequence[float]) -> MassProperties:
+def box(size: Sequence[float] | np.ndarray) -> MassProperties:
     """Solid box of edges ``size`` [m] centred at the origin, unit density."""
     x, y, z = (float(v) for v in size)
     m = x * y * z
@@ -229,6 +229,11 @@ def mesh_properties(mesh: Any) -> tuple[MassProperties, bool]:
     Raises:
         ValueError: The mesh (or its hull) has no volume.
     """
+    with np.errstate(divide="ignore", invalid="ignore"):  # flat shapes: volume 0 (refused)
+        return _mesh_properties(mesh)
+
+
+def _mesh_properties(mesh: Any) -> tuple[MassProperties, bool]:
     import trimesh
 
     solid = mesh
@@ -252,7 +257,7 @@ def mesh_properties(mesh: Any) -> tuple[MassProperties, bool]:
     return MassProperties(volume, com, (inertia + inertia.T) / 2.0), hull
 
 
-def rpy_matrix(rpy: Sequence[float]) -> np.ndarray:
+def rpy_matrix(rpy: Sequence[float] | np.ndarray) -> np.ndarray:
     """URDF's roll-pitch-yaw: ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``."""
     r, p, y = (float(v) for v in rpy)
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \

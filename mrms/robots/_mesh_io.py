@@ -60,7 +60,7 @@ def read_mesh(path: Path, *, what: str) -> Any:
         raise URDFError(f"{what}: the file {path} has {size} bytes, more than the limit of "
                         f"{MAX_MESH_BYTES} for a mesh")
     try:
-        scene = trimesh.load(str(path), force="scene")
+        scene: Any = trimesh.load(str(path), force="scene")
         scale = unit_scale(scene)
         parts = [g for g in scene.dump(concatenate=False)
                  if isinstance(g, trimesh.Trimesh) and len(g.faces)]
@@ -69,7 +69,7 @@ def read_mesh(path: Path, *, what: str) -> Any:
                         f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})") from exc
     if not parts:
         raise URDFError(f"{what}: {path} holds no triangles")
-    mesh = parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
+    mesh: Any = parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
     mesh = trimesh.Trimesh(vertices=np.asarray(mesh.vertices, dtype=np.float64) * scale,
                            faces=np.asarray(mesh.faces), process=True)
     return mesh

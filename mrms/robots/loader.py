@@ -162,8 +162,9 @@ def load_arm(
         raise ConfigError(f"repair_inertia must be true or false, got {repair_inertia!r}")
     extra_pkg = [p if isinstance(p, Path) else str(p) for p in (package_dirs or ())]
     estimate = InertiaEstimate.from_options(inertia_from, density, total_mass, link_masses)
-    options = dict(armature=armature, repair_inertia=repair_inertia, xacro_args=xacro_args,
-                   user_ee=bool(ee_frame), estimate=estimate)
+    options: dict[str, Any] = dict(armature=armature, repair_inertia=repair_inertia,
+                                   xacro_args=xacro_args, user_ee=bool(ee_frame),
+                                   estimate=estimate)
     if spec is not None:
         base = repo_robots_dir() if spec.source == "mrms" else erd_robots_dir()
         urdf_path = base / spec.urdf

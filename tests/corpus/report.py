@@ -23,6 +23,8 @@ def main() -> int:
     logging.disable(logging.WARNING)
     rows, counts = [], {"urdf": [0, 0], "mjcf": [0, 0]}
     files: dict[str, dict[str, bool]] = {"urdf": {}, "mjcf": {}}
+    plain: dict[str, bool] = {}  # file -> loads with some options other than inertia_from
+    estimated: set[str] = set()  # files that load with inertia_from
     missing = [e.id for e in entries() if not e.available]
     if missing:
         print(f"corpus not fetched ({len(missing)} entries missing): run "
@@ -38,6 +40,10 @@ def main() -> int:
             outcome = f"loads, {arm.nv} DOF" + (f" ({', '.join(codes)})" if codes else "")
             counts[kind][0] += 1
             files[kind][str(e.file)] = True
+            if "inertia_from" in e.options:
+                estimated.add(e.id.split("/")[0] + "/" + e.path)
+            else:
+                plain[e.id.split("/")[0] + "/" + e.path] = True
         except MrmsError as exc:
             files[kind].setdefault(str(e.file), False)
             reason = str(exc).split(": ", 2)[-1]
@@ -53,7 +59,19 @@ def main() -> int:
         distinct = files[kind]
         print(f"{kind.upper()}: {ok} of {total} entries load; {sum(distinct.values())} of "
               f"{len(distinct)} distinct files load with some user options")
+        refused = sorted(f for f, ok in distinct.items() if not ok)
+        if refused:
+            print(f"  refused with every option tried: {', '.join(_short(f) for f in refused)}")
+    only = sorted(f for f in estimated if f not in plain)
+    if only:
+        print(f"URDF files that load only with inertia_from (kinematics-only): {len(only)}")
     return 0
+
+
+def _short(path: str) -> str:
+    """The last two parts of a path: enough to name a corpus file."""
+    parts = Path(path).parts
+    return "/".join(parts[-2:])
 
 
 if __name__ == "__main__":

@@ -32,6 +32,10 @@ FAST = "--set sim.duration=0.2 --set sim.dt=0.005"
 FAILS = "exits 2 with a message matching"
 KR16_DIR = "vendor/rtbdata/xacro/kuka_description/kuka_kr16"
 KR16 = f"{KR16_DIR}/urdf/kr16_2.urdf"
+IIWA_DIR = "vendor/rtbdata/xacro/kuka_description/kuka_lbr_iiwa"
+IIWA = f"{IIWA_DIR}/urdf/lbr_iiwa_14_r820.urdf"
+IIWA_ESTIMATED = (f"mrms inspect {IIWA} --package-dir kuka_lbr_iiwa_support={IIWA_DIR} "
+                  "--inertia-from collision --total-mass 29.5")
 SMALL_GRID = "--grid controller.kp=1:2:1 --grid controller.kv=5,10 --seeds 2"
 
 COMMANDS: dict[str, str | tuple[str, str]] = {
@@ -80,6 +84,12 @@ COMMANDS: dict[str, str | tuple[str, str]] = {
     f"mrms inspect {KR16} --meshes --package-dir kuka_kr16_support={KR16_DIR}": RUN,
     "mrms run kr16-team.toml --out runs/kr16": f"mrms run kr16-team.toml {FAST} --out runs/kr16",
     "mrms replay runs/kr16 --html runs/kr16/replay.html": RUN,
+    f"mrms inspect {IIWA}":
+        (FAILS, r"no <inertial>.*inertia_from='collision' or 'visual' \(--inertia-from "
+                r"collision\)"),
+    IIWA_ESTIMATED: RUN,
+    "mrms run iiwa14-team.toml --out runs/iiwa14":
+        f"mrms run iiwa14-team.toml {FAST} --out runs/iiwa14",
     "mrms inspect vendor/robosuite/models/assets/robots/ur5e/robot.xml": RUN,
     "mrms run ur5e-team.toml --out runs/ur5e": f"mrms run ur5e-team.toml {FAST} --out runs/ur5e",
 }
@@ -218,6 +228,8 @@ def test_guide_vendor_arm_urdf_and_mjcf(workspace: Path) -> None:
     assert "effort-limit-missing" in outputs[f"mrms inspect {KR16} --meshes --package-dir "
                                              f"kuka_kr16_support={KR16_DIR}"]
     assert "nv = 6" in outputs["mrms inspect vendor/robosuite/models/assets/robots/ur5e/robot.xml"]
-    for run in ("kr16", "ur5e"):
+    estimated = outputs[IIWA_ESTIMATED]
+    assert estimated.count("inertia-estimated") == 8  # base and 7 links; tool0 has no shape
+    for run in ("kr16", "ur5e", "iiwa14"):
         assert (workspace / "runs" / run / "result.npz").is_file()
     assert (workspace / "runs" / "kr16" / "replay.html").stat().st_size > 1000
