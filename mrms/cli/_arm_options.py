@@ -14,7 +14,7 @@ __all__ = ["add_arm_options", "arm_kwargs"]
 
 def add_arm_options(parser: argparse.ArgumentParser) -> None:
     """``--package-dir``, ``--lock``, ``--armature``, ``--ee-frame``, ``--xacro-arg``,
-    ``--repair-inertia``, ``--inertia-from`` (with ``--density``, ``--total-mass``,
+    ``--xacro-property``, ``--repair-inertia``, ``--inertia-from`` (with ``--density``, ``--total-mass``,
     ``--link-mass``) and ``--srdf``."""
     parser.add_argument("--package-dir", action="append", metavar="DIR|NAME=DIR",
                         help="folder for package:// meshes and $(find); NAME=DIR maps the "
@@ -28,6 +28,9 @@ def add_arm_options(parser: argparse.ArgumentParser) -> None:
                         help="end-effector frame (default: tip of the actuated chain)")
     parser.add_argument("--xacro-arg", action="append", metavar="NAME:=VALUE",
                         help="argument of a xacro file (repeatable)")
+    parser.add_argument("--xacro-property", action="append", metavar="NAME:=VALUE",
+                        help="property that a xacro file uses without defining it, e.g. a "
+                             "file cut from a larger description (repeatable)")
     parser.add_argument("--repair-inertia", action="store_true",
                         help="replace inertias that break the triangle inequality by the "
                              "nearest physical ones")
@@ -92,6 +95,7 @@ def arm_kwargs(args: argparse.Namespace) -> dict[str, Any]:
         "lock_joints": tuple(args.lock or ()),
         "armature": _armature(args.armature),
         "xacro_args": list(args.xacro_arg or ()) or None,
+        "xacro_properties": list(args.xacro_property or ()) or None,
         "repair_inertia": bool(args.repair_inertia),
     }
     estimate = {"inertia_from": args.inertia_from, "density": args.density,

@@ -7,8 +7,10 @@ meaning is clear; each rewrite here is reported as a finding:
   that carry a dummy tensor): the element is dropped, since a tensor without
   mass is no rigid body. Pinocchio would otherwise add the tensor to the
   parent body (0.1 kg m² on pybullet's Panda wrist).
-* an inertia that breaks the triangle inequality, with ``repair_inertia``:
-  replaced by the nearest physical inertia (:func:`nearest_physical_moments`).
+* an inertia that is not physical (breaks the triangle inequality, or is not
+  positive definite, e.g. a placeholder with six equal entries), with
+  ``repair_inertia``: replaced by the nearest physical inertia
+  (:func:`nearest_physical_moments`), before validation checks it.
 * ``package://NAME/...`` where the user mapped ``NAME`` to a folder
   (``package_dirs`` entry ``"NAME=DIR"``): rewritten to the path inside DIR.
 * ``file://relative/path``: a path relative to the URDF's folder.
@@ -27,8 +29,8 @@ from mrms.robots.home import finding as _finding
 from mrms.robots.validation import Finding
 from mrms.robots.validation._numbers import _parse_float
 
-__all__ = ["apply_inertial_conventions", "nearest_physical_moments", "rewrite_mesh_uris",
-           "split_package_dirs"]
+__all__ = ["apply_inertial_conventions", "nearest_physical_moments", "repair_inertias",
+           "rewrite_mesh_uris", "split_package_dirs"]
 
 _AXES = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 
@@ -65,26 +67,40 @@ def split_package_dirs(
     return plain, mapped
 
 
+#: Normals of the faces of the cone of physical principal moments: I_i + I_j - I_k >= 0.
+_FACES = np.array([[1.0, 1.0, -1.0], [1.0, -1.0, 1.0], [-1.0, 1.0, 1.0]])
+
+
 def nearest_physical_moments(moments: np.ndarray) -> np.ndarray:
     """The principal moments nearest to ``moments`` (Euclidean) that a rigid body can have.
 
-    Physical moments satisfy ``I_k <= I_i + I_j`` for every permutation. Only
-    the largest moment can break it; the nearest point of the half-space
-    ``I1 + I2 - I3 >= 0`` moves each moment by ``|d| / 3`` where
-    ``d = I1 + I2 - I3 < 0`` (the largest down, the two others up), which
-    keeps all three positive and the other inequalities true.
+    Physical moments lie in the convex cone ``I_i + I_j >= I_k`` for every
+    permutation (which implies ``I_i >= 0``). The nearest point of a
+    polyhedral cone is the projection onto the span of one of its faces:
+    the cone itself, a face plane, an edge line or the apex. Each candidate
+    is computed and the nearest one inside the cone is returned. For
+    positive sorted moments with ``d = I1 + I2 - I3 < 0`` that is the face
+    ``I1 + I2 = I3``: each moment moves by ``|d| / 3`` (the largest down,
+    the two others up).
 
     Args:
-        moments: Sorted principal moments ``(I1 <= I2 <= I3)``, all > 0.
+        moments: Three principal moments (any order, any sign).
 
     Returns:
-        The repaired moments (equal to the input if already physical).
+        The repaired moments, in the same order (equal to the input if already physical).
     """
-    small, middle, large = (float(m) for m in moments)
-    d = small + middle - large
-    if d >= 0.0:
-        return np.array([small, middle, large])
-    return np.array([small - d / 3.0, middle - d / 3.0, large + d / 3.0])
+    m = np.asarray(moments, dtype=float).reshape(3)
+    if np.all(_FACES @ m >= 0.0):
+        return m.copy()
+    candidates = [np.zeros(3)]
+    for n in _FACES:
+        candidates.append(m - (n @ m) / (n @ n) * n)
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        d = np.cross(_FACES[i], _FACES[j])
+        candidates.append((d @ m) / (d @ d) * d)
+    slack = 1e-12 * float(np.max(np.abs(m)))
+    inside = [c for c in candidates if np.all(_FACES @ c >= -slack)]
+    return min(inside, key=lambda c: float(np.linalg.norm(c - m)))
 
 
 def _tensor(inertia_el: ET.Element) -> np.ndarray | None:
@@ -100,12 +116,14 @@ def _tensor(inertia_el: ET.Element) -> np.ndarray | None:
 
 def _repair(inertia_el: ET.Element) -> tuple[np.ndarray, np.ndarray] | None:
     matrix = _tensor(inertia_el)
-    if matrix is None:
-        return None
+    if matrix is None or not np.all(np.isfinite(matrix)):
+        return None  # malformed: the validator refuses it
     moments, axes = np.linalg.eigh(matrix)
-    if moments[0] <= 0.0 or moments[0] + moments[1] >= moments[2]:
-        return None  # not positive definite (the validator refuses it) or already physical
+    if moments[0] > 0.0 and moments[0] + moments[1] >= moments[2]:
+        return None  # already physical
     fixed = nearest_physical_moments(moments)
+    if np.allclose(fixed, moments, rtol=0.0, atol=0.0):
+        return None
     repaired = axes @ np.diag(fixed) @ axes.T
     for (i, j), axis in zip(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)), _AXES,
                             strict=True):
@@ -113,12 +131,12 @@ def _repair(inertia_el: ET.Element) -> tuple[np.ndarray, np.ndarray] | None:
     return moments, fixed
 
 
-def apply_inertial_conventions(
-    root: ET.Element, *, source: str, repair_inertia: bool = False,
-) -> list[Finding]:
-    """Drop mass-0 ``<inertial>`` elements; repair triangle-breaking tensors if asked.
+def repair_inertias(root: ET.Element, *, source: str) -> list[Finding]:
+    """Replace every inertia tensor that is not physical by the nearest physical one.
 
-    Runs after validation (which reports each massless link by its role).
+    Runs before validation (``repair_inertia``), so the validator checks the
+    repaired tensors. Inertials with no positive mass are left alone (a
+    massless frame's tensor is ignored anyway).
 
     Returns:
         One ``inertia-repaired`` warning per repaired link.
@@ -129,22 +147,35 @@ def apply_inertial_conventions(
         for inertial in link_el.findall("inertial"):
             mass_el = inertial.find("mass")
             value, status = _parse_float(mass_el.get("value") if mass_el is not None else None)
+            inertia_el = inertial.find("inertia")
+            if status != "ok" or value is None or not value > 0.0 or inertia_el is None:
+                continue
+            result = _repair(inertia_el)
+            if result is None:
+                continue
+            before, after = result
+            kind = ("is not positive definite" if before[0] <= 0.0
+                    else "breaks the triangle inequality")
+            findings.append(_finding(
+                "warning", "inertia-repaired", f"link {name!r}",
+                f"{source}: link {name!r}: the inertia {kind}: principal moments "
+                f"({', '.join(f'{m:.6g}' for m in before)}) replaced by the nearest "
+                f"physical ones ({', '.join(f'{m:.6g}' for m in after)}), same axes, "
+                "mass and centre of mass (repair_inertia)",
+            ))
+    return findings
+
+
+def apply_inertial_conventions(root: ET.Element, *, source: str) -> list[Finding]:
+    """Drop mass-0 ``<inertial>`` elements (runs after validation, which reports each
+    massless link by its role)."""
+    for link_el in root.findall("link"):
+        for inertial in link_el.findall("inertial"):
+            mass_el = inertial.find("mass")
+            value, status = _parse_float(mass_el.get("value") if mass_el is not None else None)
             if status == "ok" and value == 0.0:
                 link_el.remove(inertial)
-                continue
-            inertia_el = inertial.find("inertia")
-            if repair_inertia and inertia_el is not None:
-                result = _repair(inertia_el)
-                if result is not None:
-                    before, after = result
-                    findings.append(_finding(
-                        "warning", "inertia-repaired", f"link {name!r}",
-                        f"{source}: link {name!r}: principal moments "
-                        f"({', '.join(f'{m:.6g}' for m in before)}) replaced by the nearest "
-                        f"physical ones ({', '.join(f'{m:.6g}' for m in after)}), same axes, "
-                        "mass and centre of mass (repair_inertia)",
-                    ))
-    return findings
+    return []
 
 
 def rewrite_mesh_uris(

@@ -76,6 +76,7 @@ def load_arm(
     armature: float | Sequence[float] | Mapping[str, float] | None = None,
     ee_frame: str | None = None,
     xacro_args: Mapping[str, Any] | Sequence[str] | None = None,
+    xacro_properties: Mapping[str, Any] | Sequence[str] | None = None,
     repair_inertia: bool = False,
     inertia_from: str | None = None,
     density: float | None = None,
@@ -117,8 +118,12 @@ def load_arm(
             of the actuated chain (never a finger).
         xacro_args: Arguments of a xacro file, ``{"name": "value"}`` or
             ``["name:=value"]``.
-        repair_inertia: Replace inertias that break the triangle inequality
-            by the nearest physical ones (a warning either way).
+        xacro_properties: Properties a xacro file uses without defining them
+            (a fragment cut from a larger description), same forms; one
+            the file defines itself or never uses is refused.
+        repair_inertia: Replace inertias that are not physical (that break
+            the triangle inequality, or are not positive definite) by the
+            nearest physical ones (a warning either way).
         inertia_from: ``"collision"`` or ``"visual"``: give every link that
             has no ``<inertial>`` one estimated from its geometry of that
             kind (a solid of uniform density; primitives in closed form,
@@ -163,7 +168,8 @@ def load_arm(
     extra_pkg = [p if isinstance(p, Path) else str(p) for p in (package_dirs or ())]
     estimate = InertiaEstimate.from_options(inertia_from, density, total_mass, link_masses)
     options: dict[str, Any] = dict(armature=armature, repair_inertia=repair_inertia,
-                                   xacro_args=xacro_args, user_ee=bool(ee_frame),
+                                   xacro_args=xacro_args, xacro_properties=xacro_properties,
+                                   user_ee=bool(ee_frame),
                                    estimate=estimate)
     if spec is not None:
         base = repo_robots_dir() if spec.source == "mrms" else erd_robots_dir()
@@ -226,7 +232,7 @@ def _missing_builtin(key: str, path: Path) -> bytes:
 def _describe(
     data: bytes, *, source: str, base_dir: Path | None, path: Path | None,
     plain: list[Path], mapped: dict[str, Path], geometry: bool, repair_inertia: bool,
-    xacro_args: Any, estimate: Any,
+    xacro_args: Any, estimate: Any, xacro_properties: Any = None,
 ) -> tuple[Any, Any, str, list[_val.Finding], dict[str, list[str]], dict[str, float], str]:
     """Parse, expand, normalize and validate; build the full Pinocchio model.
 
@@ -253,18 +259,22 @@ def _describe(
         findings += _mjcf.check_model_inertias(full, source=source, repair=repair_inertia)
         return (full, root, "", findings, _mjcf.mjcf_mimic_groups(root),
                 _mjcf.mjcf_effort_limits(root), "")
-    if _xacro.uses_xacro(path, root):
+    expanded = _xacro.uses_xacro(path, root)
+    if expanded:
         if path is None:
             raise XacroError(f"{source}: xacro content can only be expanded from a file")
+        properties = _xacro.parse_xacro_args(xacro_properties, what="property")
         text = _xacro.expand_xacro(path, args=_xacro.parse_xacro_args(xacro_args),
                                    package_dirs=plain, package_map=mapped,
-                                   max_bytes=_val.MAX_URDF_BYTES)
+                                   max_bytes=_val.MAX_URDF_BYTES, properties=properties)
         findings.append(finding("info", "xacro-expanded", "file",
                                  f"{source}: expanded with xacro (arguments "
-                                 f"{_xacro.parse_xacro_args(xacro_args) or 'none'})"))
+                                 f"{_xacro.parse_xacro_args(xacro_args) or 'none'}"
+                                 + (f", properties {properties}" if properties else "") + ")"))
         root = _val.parse_urdf(text.encode("utf-8"), source=source)
-    elif xacro_args:
-        raise ConfigError(f"{source}: xacro_args given, but the file does not use xacro")
+    elif xacro_args or xacro_properties:
+        given = "xacro_args" if xacro_args else "xacro_properties"
+        raise ConfigError(f"{source}: {given} given, but the file does not use xacro")
     rewrites = _conventions.rewrite_mesh_uris(root, source=source, base_dir=base_dir,
                                               package_map=mapped)
     without = [str(el.get("name")) for el in root.findall("link")
@@ -277,13 +287,20 @@ def _describe(
                                                 base_dir=base_dir,
                                                 package_dirs=plain + list(mapped.values()))
         rewrites += estimated
+    if repair_inertia:
+        rewrites += _conventions.repair_inertias(root, source=source)
     checked = _val.validate_urdf_tree(
         root, source=source, base_dir=base_dir, package_dirs=plain + list(mapped.values()),
         check_meshes=geometry,
     )
-    _val.raise_for_errors(checked)
-    rewrites += _conventions.apply_inertial_conventions(root, source=source,
-                                                        repair_inertia=repair_inertia)
+    try:
+        _val.raise_for_errors(checked)
+    except URDFStructureError as exc:
+        hint = _xacro.duplicates_hint(path, checked) if expanded and path is not None else ""
+        if not hint:
+            raise
+        raise type(exc)(f"{exc}{hint}") from exc
+    rewrites += _conventions.apply_inertial_conventions(root, source=source)
     findings = checked + findings + rewrites
     text = ET.tostring(root, encoding="unicode")
     try:
@@ -340,6 +357,7 @@ def _load(
     armature: Any = None,
     repair_inertia: bool = False,
     xacro_args: Any = None,
+    xacro_properties: Any = None,
     user_ee: bool = False,
     estimate: Any = None,
 ) -> Arm:
@@ -352,7 +370,7 @@ def _load(
     full, root, text, findings, groups, efforts, inertia_hint = _describe(
         data, source=source, base_dir=base_dir, path=path, plain=plain, mapped=mapped,
         geometry=geometry, repair_inertia=repair_inertia, xacro_args=xacro_args,
-        estimate=estimate,
+        estimate=estimate, xacro_properties=xacro_properties,
     )
     is_mjcf = not text
     named = pin.Model(full)

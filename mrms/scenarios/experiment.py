@@ -24,7 +24,8 @@ __all__ = ["ARM_KEYS", "CONTROLLERS", "Experiment", "apply_override", "parse_val
 CONTROLLERS: tuple[str, ...] = ("neuro", "pd", "conventional", "oracle")
 #: Keys of an arm table in ``arms`` / ``leader_arm`` (arguments of :func:`mrms.load_arm`).
 ARM_KEYS: tuple[str, ...] = ("urdf", "package_dirs", "lock_joints", "srdf", "home", "gravity",
-                             "name", "armature", "ee_frame", "xacro_args", "repair_inertia",
+                             "name", "armature", "ee_frame", "xacro_args", "xacro_properties",
+                             "repair_inertia",
                              "inertia_from", "density", "total_mass", "link_masses")
 
 
@@ -231,14 +232,16 @@ def _check_arm(arm: Any, key: str) -> Any:
                              for v in values):
             raise ConfigError(f"{key}.armature must be a number [kg m² or kg], a list of "
                               f"numbers (one per joint) or a table joint -> number, got {value!r}")
-    if "xacro_args" in arm:
-        value = arm["xacro_args"]
+    for xkey in ("xacro_args", "xacro_properties"):
+        if xkey not in arm:
+            continue
+        value = arm[xkey]
         ok = (isinstance(value, Mapping)
               and all(isinstance(v, (str, int, float, bool)) for v in value.values())) or (
             isinstance(value, Sequence) and not isinstance(value, str)
             and all(isinstance(v, str) and ":=" in v for v in value))
         if not ok:
-            raise ConfigError(f"{key}.xacro_args must be a table name -> value or a list of "
+            raise ConfigError(f"{key}.{xkey} must be a table name -> value or a list of "
                               f"'name:=value', got {value!r}")
     _check_inertia_keys(arm, key)
     if "home" in arm and not isinstance(arm["home"], (Sequence, Mapping)):

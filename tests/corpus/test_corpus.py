@@ -20,7 +20,7 @@ REQUIRED_COVERS = {
     "zero-mass-base", "massless-fixed-frames", "triangle-inertia", "relative-mesh-up",
     "package-name-mismatch", "mimic", "xacro", "xacro-content", "name-clash", "continuous",
     "gripper-lock", "zero-inertia-joint", "armature", "kinematics-only", "ee-frame", "mjcf",
-    "inertia-estimate",
+    "inertia-estimate", "xacro-properties", "placeholder-inertia",
 }
 
 LOADS = entries(expect="loads")

@@ -128,7 +128,8 @@ def _check_inertia(inertia_el: ET.Element | None, element: str, report: _Report)
     if not np.all(np.isfinite(moments)) or moments[0] <= _PD_RTOL * abs(moments[2]):
         report.physics("inertia-not-pd", element,
                        f"the inertia tensor must be positive definite, got principal moments "
-                       f"{shown}")
+                       f"{shown}; repair_inertia=True (--repair-inertia) replaces it by the "
+                       "nearest physical inertia")
         return
     small, middle, large = (float(m) for m in moments)
     if large > small + middle + _TRIANGLE_RTOL * (small + middle + large):
