@@ -14,8 +14,8 @@ __all__ = ["add_arm_options", "arm_kwargs"]
 
 def add_arm_options(parser: argparse.ArgumentParser) -> None:
     """``--package-dir``, ``--lock``, ``--armature``, ``--ee-frame``, ``--xacro-arg``,
-    ``--xacro-property``, ``--repair-inertia``, ``--inertia-from`` (with ``--density``, ``--total-mass``,
-    ``--link-mass``) and ``--srdf``."""
+    ``--xacro-property``, ``--repair-inertia``, ``--inertia-from`` (with ``--density``,
+    ``--total-mass``, ``--link-mass``) and ``--srdf``."""
     parser.add_argument("--package-dir", action="append", metavar="DIR|NAME=DIR",
                         help="folder for package:// meshes and $(find); NAME=DIR maps the "
                              "package NAME to the folder DIR (repeatable)")
