@@ -8,13 +8,13 @@ which each follower combines only its in-neighbours' τ3 (eq. (46)).
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mrms.errors import ConfigError, DimensionError
+from mrms import _validate as _v
+from mrms.errors import DimensionError
 
 if TYPE_CHECKING:  # pragma: no cover
     from mrms.team.team import Team
@@ -31,42 +31,33 @@ def check_gain(name: str, value: Any) -> FloatArray:
         ConfigError: Booleans, strings or other non-numbers, non-finite or
             non-positive entries; the message names ``controller.<name>``.
     """
-    try:
-        raw = np.asarray(value)
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(
-            f"controller.{name} must be a number or a list of numbers, got {value!r}"
-        ) from exc
-    if raw.dtype.kind not in "iuf" or arr.size == 0:
-        raise ConfigError(f"controller.{name} must be a number or a list of numbers, got {value!r}")
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ConfigError(f"controller.{name} must be > 0 and finite, got {value!r}")
-    return arr
+    return _v.reals(value, _v.key("controller", name), 0, low_open=True)
 
 
 def gain_array(name: str, value: Any, n: int, m: int) -> FloatArray:
     """A gain given as a number, ``(m,)`` per joint or ``(n, m)``, as ``(n, m)``."""
     arr = check_gain(name, value)
     try:
-        out = np.broadcast_to(arr, (n, m)).copy()
+        return np.broadcast_to(arr, (n, m)).copy()
     except ValueError as exc:
         raise DimensionError(
-            f"controller.{name} must be a number, {m} values (one per joint) or an "
+            f"{_v.key('controller', name)} must be a number, {m} values (one per joint) or an "
             f"({n}, {m}) array, got shape {arr.shape}"
         ) from exc
-    if not np.all(np.isfinite(out)) or np.any(out <= 0):
-        raise ConfigError(f"controller.{name} must be > 0 and finite, got {value!r}")
-    return out
+
+
+def check_consensus(cfg: Any) -> None:
+    """The fields every consensus law's config shares: ``kp``, ``kv``, ``mode``, ``sweeps``
+    (converted to ``int`` in the frozen ``cfg``)."""
+    for name in ("kp", "kv"):
+        check_gain(name, getattr(cfg, name))
+    _v.choice(cfg.mode, _v.key("controller", "mode"), MODES)
+    object.__setattr__(cfg, "sweeps", _v.integer(cfg.sweeps, _v.key("controller", "sweeps"), 1))
 
 
 def check_positive(name: str, value: Any) -> float:
     """A finite number > 0, else ConfigError naming ``controller.<name>``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(f"controller.{name} must be a finite number, got {value!r}")
-    if value <= 0:
-        raise ConfigError(f"controller.{name} must be > 0, got {value}")
-    return float(value)
+    return _v.real(value, _v.key("controller", name), 0, low_open=True)
 
 
 class ConsensusSolver:
@@ -80,10 +71,8 @@ class ConsensusSolver:
     """
 
     def __init__(self, team: Team, mode: str, sweeps: int) -> None:
-        if mode not in MODES:
-            raise ConfigError(f"controller.mode must be one of {list(MODES)}, got {mode!r}")
-        if isinstance(sweeps, bool) or not isinstance(sweeps, int) or sweeps < 1:
-            raise ConfigError(f"controller.sweeps must be an integer >= 1, got {sweeps!r}")
+        _v.choice(mode, _v.key("controller", "mode"), MODES)
+        sweeps = _v.integer(sweeps, _v.key("controller", "sweeps"), 1)
         topo = team.topology
         self.mode = mode
         self.sweeps = sweeps

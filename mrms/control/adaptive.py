@@ -58,13 +58,13 @@ so (42)/(44) update with rate :math:`1/\Gamma`; :func:`learning_rate` also offer
 from __future__ import annotations
 
 import math
-import numbers
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mrms.errors import ConfigError, DimensionError
+from mrms import _validate as _v
+from mrms.errors import DimensionError
 
 __all__ = [
     "BOUNDARY_RTOL",
@@ -97,22 +97,9 @@ def learning_rate(gamma: float, convention: RateConvention) -> float:
     Raises:
         ConfigError: If ``gamma`` is not a finite number > 0 or ``convention`` is unknown.
     """
-    if (
-        isinstance(gamma, bool)
-        or not isinstance(gamma, numbers.Real)
-        or not math.isfinite(float(gamma))
-        or gamma <= 0
-    ):
-        raise ConfigError(
-            f"gamma (the adaptation gain Γ) must be a finite number > 0, got {gamma!r}"
-        )
-    if convention == "inverse":
-        return 1.0 / float(gamma)
-    if convention == "direct":
-        return float(gamma)
-    raise ConfigError(
-        f"convention must be one of {', '.join(repr(c) for c in _CONVENTIONS)}, got {convention!r}"
-    )
+    g = _v.real(gamma, "gamma (the adaptation gain Γ)", 0, low_open=True)
+    _v.choice(convention, "convention", _CONVENTIONS)
+    return 1.0 / g if convention == "inverse" else g
 
 
 def _radius_sq(radius: ArrayLike, batch: int) -> NDArray[np.float64]:
@@ -125,7 +112,7 @@ def _radius_sq(radius: ArrayLike, batch: int) -> NDArray[np.float64]:
             f"got shape {r.shape}"
         )
     if not np.all(np.isfinite(r)) or np.any(r <= 0.0):
-        raise ConfigError(f"radius (M_theta) must be finite and > 0, got {radius!r}")
+        _v.reals(radius, "radius", 0, low_open=True)  # raises, naming the bad M_theta
     return r * r
 
 
@@ -141,10 +128,7 @@ def _check_pair(
     if out is None:
         out = grad.copy()
     else:
-        if out.shape != theta.shape or out.dtype != np.float64:
-            raise DimensionError(
-                f"out must be a float64 array of shape {theta.shape}, got {out.dtype} {out.shape}"
-            )
+        _v.output(out, theta.shape)
         if np.shares_memory(out, theta):
             raise DimensionError("out must not share memory with theta (it may be grad)")
         if out is not grad:
@@ -194,12 +178,7 @@ def weight_derivative(
     shape = (pe.shape[0], pe.shape[1], phi.shape[1])
     if mask is not None and mask.shape != shape[1:]:
         raise DimensionError(f"mask must have shape {shape[1:]}, got {mask.shape}")
-    if out is None:
-        out = np.empty(shape)
-    elif out.shape != shape or out.dtype != np.float64:
-        raise DimensionError(
-            f"out must be a float64 array of shape {shape}, got {out.dtype} {out.shape}"
-        )
+    out = _v.output(out, shape)
     np.multiply(pe[:, :, None], phi[:, None, :], out=out)
     np.multiply(out, -float(rate), out=out)
     if mask is not None:

@@ -20,18 +20,24 @@ uses it when present and falls back to :meth:`Controller.compute`.
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms import _validate as _v
+from mrms.errors import ConfigError
+
 if TYPE_CHECKING:  # pragma: no cover
     from mrms.team.team import Team
 
-__all__ = ["Controller", "TeamState"]
+__all__ = ["Controller", "TeamState", "controller_class", "controller_from_dict",
+           "controller_names"]
 
 FloatArray = NDArray[np.float64]
 
@@ -69,14 +75,66 @@ class TeamState:
     e: FloatArray | None = None
 
 
+# name -> law; filled by Controller.__init_subclass__. mrms/control/__init__.py imports
+# every built-in law, and importing any module of this package runs it first, so the
+# registry is complete whenever this module is usable.
+_REGISTRY: dict[str, type[Controller]] = {}
+
+
 class Controller(ABC):
-    """Base class of the follower synchronization laws."""
+    """Base class of the follower synchronization laws.
+
+    A concrete law sets :attr:`name` (it is then registered: experiments,
+    ``--set controller=NAME`` and :func:`controller_from_dict` find it) and,
+    usually, :attr:`config_class`: a frozen dataclass of its parameters, validated
+    on construction, which :meth:`from_dict` builds from the ``controller`` table.
+    A new law is one module plus one import in ``mrms/control/__init__.py``
+    (``class Law(Controller, register=False)`` keeps a class out of the registry).
+    """
 
     #: Registry name used by configs and ``--set controller=NAME``.
     name: ClassVar[str] = ""
+    #: Frozen dataclass of the law's parameters (None: the constructor's keywords).
+    config_class: ClassVar[type[Any] | None] = None
+
+    def __init_subclass__(cls, register: bool = True, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        name = cls.__dict__.get("name")
+        if not name or not register:
+            return
+        _v.register(_REGISTRY, name, cls, "controller name",
+                    lambda a, b: (a.__module__, a.__qualname__) == (b.__module__,
+                                                                    b.__qualname__))
 
     def __init__(self) -> None:
         self.team: Team | None = None
+
+    @classmethod
+    def parameters(cls) -> dict[str, Any]:
+        """The law's parameters and their defaults (the ``controller`` table's keys)."""
+        if cls.config_class is not None:
+            return {f.name: (None if f.default is dataclasses.MISSING else f.default)
+                    for f in dataclasses.fields(cls.config_class)
+                    if f.init and not f.name.startswith("_")}
+        return {p.name: (None if p.default is inspect.Parameter.empty else p.default)
+                for p in inspect.signature(cls).parameters.values()
+                if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+
+    @classmethod
+    def from_dict(cls, params: Mapping[str, Any], *, key: str = "controller") -> Controller:
+        """The law from its table's parameters (``name`` left out), validated.
+
+        Raises:
+            ConfigError: An unknown key (with the closest valid one) or a bad value,
+                named by its key path (``controller.kp``).
+        """
+        if cls.config_class is not None:
+            return cls(_v.from_table(cls.config_class, params, key,  # type: ignore[call-arg]
+                                     where=f"for {cls.name!r}"))
+        _v.known_keys(params, key, cls.parameters(), where=f"for {cls.name!r}")
+        with _v.at(key):
+            return cls(**{k: (tuple(v) if isinstance(v, list) else v)
+                          for k, v in params.items()})
 
     def bind(self, team: Team) -> None:
         """Attach to a team: check dimensions and allocate workspaces."""
@@ -161,3 +219,25 @@ class Controller(ABC):
         The default is :meth:`describe`, whose keys are the constructor's.
         """
         return self.describe()
+
+def controller_names() -> tuple[str, ...]:
+    """Names of every registered law (``controller.name``), sorted."""
+    return tuple(sorted(_REGISTRY))
+
+
+def controller_class(name: Any, *, key: str = "controller.name") -> type[Controller]:
+    """The registered law called ``name``.
+
+    Raises:
+        ConfigError: Unknown name; the message lists every law and suggests the closest.
+    """
+    return _REGISTRY[_v.choice(name, key, controller_names())]
+
+
+def controller_from_dict(spec: Mapping[str, Any], *, key: str = "controller") -> Controller:
+    """A law from its table ``{"name": NAME, ...parameters}`` (see :meth:`Controller.from_dict`)."""
+    spec = _v.table(spec, key)
+    if "name" not in spec:
+        raise ConfigError(f"{key}: missing key 'name'; laws: {list(controller_names())}")
+    cls = controller_class(spec.pop("name"), key=_v.join(key, "name"))
+    return cls.from_dict(spec, key=key)

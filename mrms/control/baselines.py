@@ -22,32 +22,101 @@ All three share the consensus feedback ``T2 = H⁻¹(−Kp E_p − Kv E_v)`` (39
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mrms.control._feedback import ConsensusSolver, NominalDynamics, check_gain, gain_array
+from mrms import _validate as _v
+from mrms.control._feedback import (
+    ConsensusSolver,
+    NominalDynamics,
+    check_consensus,
+    gain_array,
+)
 from mrms.control.base import Controller, TeamState
-from mrms.errors import ConfigError
 
 if TYPE_CHECKING:  # pragma: no cover
     from mrms.team.team import Team
 
-__all__ = ["ConventionalController", "OracleController", "PDController"]
+__all__ = ["ConsensusConfig", "ConventionalConfig", "ConventionalController", "OracleController",
+           "PDController"]
 
 FloatArray = NDArray[np.float64]
 
 
-class _Consensus(Controller):
-    """Common part: gains, the τ3 solver and the nominal model."""
+@dataclass(frozen=True)
+class ConsensusConfig:
+    """Parameters of the ``pd`` and ``oracle`` laws.
 
-    def __init__(self, kp: Any = 2.0, kv: Any = 10.0, mode: str = "centralized",
-                 sweeps: int = 50) -> None:
+    Attributes:
+        kp: Position gain Kp (number, per joint, or (n, m)) [1/s²].
+        kv: Velocity gain Kv [1/s].
+        mode: ``"centralized"`` (H factorized once) or ``"distributed"`` (Jacobi).
+        sweeps: Jacobi sweeps per evaluation in distributed mode.
+    """
+
+    kp: Any = 2.0
+    kv: Any = 10.0
+    mode: str = "centralized"
+    sweeps: int = 50
+
+    def __post_init__(self) -> None:
+        check_consensus(self)
+
+
+@dataclass(frozen=True)
+class ConventionalConfig:
+    """Parameters of the ``conventional`` law (the paper's Case 3).
+
+    Attributes:
+        kp: Position gain Kp [1/s²].
+        kv: Velocity gain Kv [1/s].
+        h_factor: κ_h, the fraction of the true uncertainty h the law "knows" (paper 0.6).
+        leader_acc_factor: κ_a, the fraction of the leader acceleration (paper 0.8).
+        mode: ``"centralized"`` or ``"distributed"``.
+        sweeps: Jacobi sweeps per evaluation in distributed mode.
+    """
+
+    kp: Any = 2.0
+    kv: Any = 10.0
+    h_factor: float = 0.6
+    leader_acc_factor: float = 0.8
+    mode: str = "centralized"
+    sweeps: int = 50
+
+    def __post_init__(self) -> None:
+        check_consensus(self)
+        for name in ("h_factor", "leader_acc_factor"):
+            _v.real(getattr(self, name), _v.key("controller", name), 0)
+
+
+class _Consensus(Controller):
+    """Common part: gains, the τ3 solver and the nominal model.
+
+    Args:
+        config: The parameters (default: the config class's defaults).
+        **changes: Parameters given directly (``PDController(kp=3.0)``), or changes
+            to ``config``.
+    """
+
+    config_class: ClassVar[type[Any] | None] = ConsensusConfig
+
+    def __init__(self, config: Any = None, **changes: Any) -> None:
         super().__init__()
-        self.kp_value, self.kv_value, self.mode, self.sweeps = kp, kv, mode, sweeps
-        for name, value in (("kp", kp), ("kv", kv)):
-            check_gain(name, value)
+        cls = self.config_class
+        assert cls is not None
+        if config is None:
+            config = cls(**changes)
+        elif not isinstance(config, cls):
+            raise TypeError(f"{type(self).__name__} takes a {cls.__name__}, got "
+                            f"{type(config).__name__} (give the gains as keywords)")
+        elif changes:
+            config = replace(config, **changes)
+        self.config = config
+        self.kp_value, self.kv_value = config.kp, config.kv
+        self.mode, self.sweeps = config.mode, config.sweeps
 
     def bind(self, team: Team) -> None:
         super().bind(team)
@@ -100,16 +169,12 @@ class ConventionalController(_Consensus):
 
     name: ClassVar[str] = "conventional"
 
-    def __init__(self, kp: Any = 2.0, kv: Any = 10.0, h_factor: float = 0.6,
-                 leader_acc_factor: float = 0.8, mode: str = "centralized",
-                 sweeps: int = 50) -> None:
-        super().__init__(kp, kv, mode, sweeps)
-        for name, value in (("h_factor", h_factor), ("leader_acc_factor", leader_acc_factor)):
-            if (isinstance(value, bool) or not isinstance(value, (int, float))
-                    or not np.isfinite(value) or value < 0):
-                raise ConfigError(f"controller.{name} must be a finite number >= 0, got {value!r}")
-        self.h_factor = float(h_factor)
-        self.leader_acc_factor = float(leader_acc_factor)
+    config_class: ClassVar[type[Any] | None] = ConventionalConfig
+
+    def __init__(self, config: ConventionalConfig | None = None, **changes: Any) -> None:
+        super().__init__(config, **changes)
+        self.h_factor = float(self.config.h_factor)
+        self.leader_acc_factor = float(self.config.leader_acc_factor)
 
     def compute(self, state: TeamState, adaptive: dict[str, FloatArray], tau: FloatArray,
                 d_adaptive: dict[str, FloatArray]) -> None:

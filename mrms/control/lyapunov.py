@@ -38,7 +38,6 @@ both readings (``lyap_matlab``, ``lyap_paper``, via SciPy) and reproduces Figure
 
 from __future__ import annotations
 
-import math
 import numbers
 from dataclasses import dataclass, field
 from typing import Literal
@@ -46,6 +45,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError, DimensionError
 
 __all__ = [
@@ -240,12 +240,7 @@ class LyapunovBlocks:
                 raise DimensionError(
                     f"{name} must have shape (n, m) = {shape} (followers × joints), got {arr.shape}"
                 )
-        if out is None:
-            out = np.empty(shape)
-        elif out.shape != shape or out.dtype != np.float64:
-            raise DimensionError(
-                f"out must be a float64 array of shape {shape}, got {out.dtype} {out.shape}"
-            )
+        out = _v.output(out, shape)
         np.multiply(e_p, self._ratio, out=out)
         np.add(out, e_v, out=out)
         np.multiply(out, self.p22, out=out)
@@ -253,10 +248,7 @@ class LyapunovBlocks:
 
 
 def _gain_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{name} must be a number or an (n, m) array of numbers") from exc
+    arr = _v.array(value, name, what="a number or an (n, m) array of numbers")
     if arr.ndim > 2:
         raise DimensionError(
             f"{name} must be a number or an array of shape (n, m) (followers × joints), "
@@ -265,17 +257,13 @@ def _gain_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
     return arr
 
 
+def _follower_joint(idx: tuple[int, ...]) -> str:
+    return f"follower {idx[0] + 1}, joint index {idx[1]}"
+
+
 def _check_entries(name: str, arr: NDArray[np.float64], positive: bool) -> None:
-    bad = ~np.isfinite(arr)
-    if positive:
-        bad |= ~(arr > 0.0)
-    if np.any(bad):
-        i, k = (int(v) for v in np.argwhere(bad)[0])
-        need = "finite and > 0" if positive else "finite"
-        raise ConfigError(
-            f"{name} must be {need} everywhere, got {name}[{i}, {k}] = {float(arr[i, k])!r} "
-            f"(follower {i + 1}, joint index {k})"
-        )
+    _v.reals(arr, name, 0.0 if positive else None, low_open=positive, empty=True,
+             index_note=_follower_joint)
 
 
 def solve_lyapunov_blocks(
@@ -388,10 +376,7 @@ def b1t_p_e(
         raise DimensionError(
             f"S must have shape (n, m) and H shape (n, n), got S{S.shape} and H{H.shape}"
         )
-    if out is None:
-        out = np.empty(S.shape)
-    elif out.shape != S.shape or out.dtype != np.float64:
-        raise DimensionError(f"out must be a float64 array of shape {S.shape}, got {out.shape}")
+    out = _v.output(out, S.shape)
     np.matmul(H.T, S, out=out)
     np.negative(out, out=out)
     return out
@@ -422,12 +407,7 @@ def b2t_p_e(
         raise DimensionError(
             f"S must have shape (n, m) and b shape (n,), got S{S.shape} and b{b.shape}"
         )
-    if out is None:
-        out = np.empty(S.shape[1])
-    elif out.shape != (S.shape[1],) or out.dtype != np.float64:
-        raise DimensionError(
-            f"out must be a float64 array of shape ({S.shape[1]},), got {out.shape}"
-        )
+    out = _v.output(out, (S.shape[1],))
     np.matmul(b, S, out=out)
     return out
 
@@ -447,10 +427,5 @@ def residual_set_radius(blocks: LyapunovBlocks, chi0: float) -> float:
     Raises:
         ConfigError: If ``chi0`` is not a finite number >= 0.
     """
-    if (
-        isinstance(chi0, bool)
-        or not isinstance(chi0, numbers.Real)
-        or not (math.isfinite(chi0) and chi0 >= 0)
-    ):
-        raise ConfigError(f"chi0 must be a finite number >= 0, got {chi0!r}")
-    return 2.0 * blocks.lambda_max() * float(chi0) / blocks.lambda_min_q()
+    chi0 = _v.real(chi0, "chi0", 0)
+    return 2.0 * blocks.lambda_max() * chi0 / blocks.lambda_min_q()

@@ -22,19 +22,20 @@ Weights are held as one batched tensor ``theta_f`` of shape
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, replace
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms import _validate as _v
 from mrms.control import adaptive as _ad
 from mrms.control import lyapunov as _ly
 from mrms.control._feedback import (
-    MODES,
     ConsensusSolver,
     NominalDynamics,
-    check_gain,
+    check_consensus,
     check_positive,
     gain_array,
 )
@@ -99,18 +100,17 @@ class NeuroSyncConfig:
     def __post_init__(self) -> None:
         for name in ("gamma_f", "gamma_l", "q_p", "q_v", "m_theta_f", "m_theta_l", "error_scale"):
             check_positive(name, getattr(self, name))
-        if self.rate not in RATES:
-            raise ConfigError(f"controller.rate must be one of {list(RATES)}, got {self.rate!r}")
-        if self.nn_input not in NN_INPUTS:
-            raise ConfigError(
-                f"controller.nn_input must be one of {list(NN_INPUTS)}, got {self.nn_input!r}"
-            )
-        if self.mode not in MODES:
-            raise ConfigError(f"controller.mode must be one of {list(MODES)}, got {self.mode!r}")
-        if isinstance(self.sweeps, bool) or not isinstance(self.sweeps, int) or self.sweeps < 1:
-            raise ConfigError(f"controller.sweeps must be an integer >= 1, got {self.sweeps!r}")
-        for name in ("kp", "kv"):
-            check_gain(name, getattr(self, name))
+        for name, choices in (("rate", RATES), ("nn_input", NN_INPUTS)):
+            _v.choice(getattr(self, name), _v.key("controller", name), choices)
+        check_consensus(self)
+        for name in ("rbf_f", "rbf_l"):  # a table (from TOML or a dict) becomes an RBFSpec
+            value = getattr(self, name)
+            if isinstance(value, Mapping):
+                object.__setattr__(self, name, RBFSpec.from_dict(
+                    value, key=_v.key("controller", name)))
+            elif value is not None and not isinstance(value, RBFSpec):
+                raise ConfigError(f"{_v.key('controller', name)} must be an RBFSpec, a table "
+                                  f"of its fields or None, got {value!r}")
 
     def with_(self, **changes: Any) -> NeuroSyncConfig:
         """A copy with some fields changed."""
@@ -121,6 +121,7 @@ class NeuroSyncController(Controller):
     """The neuro-agent law (29), (37)–(39), (42)–(45). See the module docstring."""
 
     name: ClassVar[str] = "neuro"
+    config_class: ClassVar[type[Any] | None] = NeuroSyncConfig
 
     def __init__(self, config: NeuroSyncConfig | None = None, **kwargs: Any) -> None:
         super().__init__()

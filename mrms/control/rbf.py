@@ -66,14 +66,14 @@ calls from several threads).
 from __future__ import annotations
 
 import math
-import numbers
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError, DimensionError
 
 __all__ = ["RBFNetwork", "RBFSpec"]
@@ -85,57 +85,11 @@ _LAYOUTS: tuple[str, ...] = ("grid", "line", "per-joint")
 _JOINT_LAYOUTS: tuple[str, ...] = ("grid", "line")
 
 
-def _check_int(name: str, value: object, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
-def _check_positive_values(name: str, value: object) -> float | tuple[float, ...]:
-    """Validate a positive finite scalar or a non-empty sequence of them."""
-    if isinstance(value, numbers.Real) and not isinstance(value, bool):
-        v = float(value)
-        if not (math.isfinite(v) and v > 0.0):
-            raise ConfigError(f"{name} must be a finite number > 0, got {value!r}")
-        return v
-    if isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
-        try:
-            values = tuple(float(v) for v in np.asarray(value, dtype=float).ravel())
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f"{name} must be numbers > 0, got {value!r}") from exc
-        if np.asarray(value).ndim != 1 or not values:
-            raise ConfigError(
-                f"{name} must be a number or a flat non-empty sequence, got {value!r}"
-            )
-        bad = [v for v in values if not (math.isfinite(v) and v > 0.0)]
-        if bad:
-            raise ConfigError(
-                f"{name} entries must be finite numbers > 0, got {bad[0]!r} in {values}"
-            )
-        return values
-    raise ConfigError(f"{name} must be a number > 0 or a sequence of them, got {value!r}")
-
-
-def _check_finite_values(name: str, value: object) -> float | tuple[float, ...]:
-    """Validate a finite scalar or a non-empty flat sequence of finite numbers."""
-    if isinstance(value, numbers.Real) and not isinstance(value, bool):
-        v = float(value)
-        if not math.isfinite(v):
-            raise ConfigError(f"{name} must be a finite number, got {value!r}")
-        return v
-    if isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f"{name} must be finite numbers, got {value!r}") from exc
-        if arr.ndim != 1 or arr.size == 0:
-            raise ConfigError(
-                f"{name} must be a number or a flat non-empty sequence, got {value!r}"
-            )
-        if not np.all(np.isfinite(arr)):
-            raise ConfigError(f"{name} entries must be finite, got {tuple(arr.tolist())}")
-        return tuple(float(v) for v in arr)
-    raise ConfigError(f"{name} must be a finite number or a sequence of them, got {value!r}")
+def _values(name: str, value: object, positive: bool) -> float | tuple[float, ...]:
+    """A finite number (> 0 if ``positive``) or a flat non-empty list of them."""
+    arr = _v.reals(value, _v.key("rbf", name), 0.0 if positive else None, low_open=positive,
+                   ndim=1)
+    return float(arr) if arr.ndim == 0 else tuple(float(v) for v in arr)
 
 
 def _per_dim(name: str, value: float | tuple[float, ...], dim: int) -> NDArray[np.float64]:
@@ -190,40 +144,40 @@ class RBFSpec:
     max_nodes: int = 4096
 
     def __post_init__(self) -> None:
-        if self.layout not in _LAYOUTS:
-            raise ConfigError(
-                f"rbf.layout must be one of {', '.join(repr(v) for v in _LAYOUTS)}, "
-                f"got {self.layout!r}"
-            )
-        if self.joint_layout not in _JOINT_LAYOUTS:
-            raise ConfigError(
-                f"rbf.joint_layout must be one of {', '.join(repr(v) for v in _JOINT_LAYOUTS)}, "
-                f"got {self.joint_layout!r}"
-            )
-        n_nodes = _check_int("rbf.n_nodes", self.n_nodes)
-        max_nodes = _check_int("rbf.max_nodes", self.max_nodes)
+        _v.choice(self.layout, _v.key("rbf", "layout"), _LAYOUTS)
+        _v.choice(self.joint_layout, _v.key("rbf", "joint_layout"), _JOINT_LAYOUTS)
+        n_nodes = _v.integer(self.n_nodes, _v.key("rbf", "n_nodes"), 1)
+        max_nodes = _v.integer(self.max_nodes, _v.key("rbf", "max_nodes"), 1)
         object.__setattr__(self, "n_nodes", n_nodes)
         object.__setattr__(self, "max_nodes", max_nodes)
-        object.__setattr__(self, "width", _check_positive_values("rbf.width", self.width))
-        object.__setattr__(
-            self, "input_scale", _check_positive_values("rbf.input_scale", self.input_scale)
-        )
-        object.__setattr__(
-            self, "input_center", _check_finite_values("rbf.input_center", self.input_center)
-        )
+        object.__setattr__(self, "width", _values("width", self.width, positive=True))
+        object.__setattr__(self, "input_scale",
+                           _values("input_scale", self.input_scale, positive=True))
+        object.__setattr__(self, "input_center",
+                           _values("input_center", self.input_center, positive=False))
         if n_nodes > max_nodes:
             raise ConfigError(
-                f"rbf.n_nodes={n_nodes} exceeds rbf.max_nodes={max_nodes}; "
-                "lower n_nodes or raise max_nodes"
+                f"{_v.key('rbf', 'n_nodes')}={n_nodes} exceeds "
+                f"{_v.key('rbf', 'max_nodes')}={max_nodes}; lower n_nodes or raise max_nodes"
             )
         if self.layout == "per-joint" and self.joint_layout == "grid":
             k = math.isqrt(n_nodes)
             if k * k != n_nodes:
                 raise ConfigError(
-                    f"rbf.n_nodes must be a perfect square (k*k nodes on a k x k grid) when "
-                    f"rbf.layout='per-joint' and rbf.joint_layout='grid', got {n_nodes}; "
-                    f"nearest: {k * k} or {(k + 1) ** 2}"
+                    f"{_v.key('rbf', 'n_nodes')} must be a perfect square (k*k nodes on a "
+                    f"k x k grid) with layout='per-joint' and joint_layout='grid', got "
+                    f"{n_nodes}; nearest: {k * k} or {(k + 1) ** 2}"
                 )
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], *, key: str = "rbf") -> RBFSpec:
+        """The spec from a table of its fields (lists for per-dimension values).
+
+        Raises:
+            ConfigError: An unknown key (with the closest valid one) or a bad value,
+                named ``key.field``.
+        """
+        return _v.from_table(cls, d, key)
 
     @classmethod
     def from_box(
@@ -255,8 +209,8 @@ class RBFSpec:
             ConfigError: If ``lo``/``hi`` are not finite, have different lengths, or
                 ``hi <= lo`` somewhere.
         """
-        lo_v = _check_finite_values("rbf.lo", lo)
-        hi_v = _check_finite_values("rbf.hi", hi)
+        lo_v = _values("lo", lo, positive=False)
+        hi_v = _values("hi", hi, positive=False)
         lo_a = np.atleast_1d(np.asarray(lo_v, dtype=float))
         hi_a = np.atleast_1d(np.asarray(hi_v, dtype=float))
         if lo_a.size != hi_a.size and 1 not in (lo_a.size, hi_a.size):
@@ -273,7 +227,7 @@ class RBFSpec:
         return cls(
             layout=layout,
             n_nodes=n_nodes,
-            width=_check_positive_values("rbf.width", width),
+            width=_values("width", width, positive=True),
             input_scale=float(scale[0]) if scalar else tuple(scale.tolist()),
             input_center=float(center[0]) if scalar else tuple(center.tolist()),
             joint_layout=joint_layout,
@@ -380,8 +334,7 @@ class RBFNetwork:
             ConfigError: If the layout needs more than ``spec.max_nodes`` features.
         """
         for name, value in (("input_dim", input_dim), ("output_dim", output_dim)):
-            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-                raise DimensionError(f"{name} must be an integer >= 1, got {value!r}")
+            _v.integer(value, name, 1, error=DimensionError)
         d, m, n = int(input_dim), int(output_dim), spec.n_nodes
         scale = _per_dim("rbf.input_scale", spec.input_scale, d)
         center = _per_dim("rbf.input_center", spec.input_center, d)
@@ -482,13 +435,7 @@ class RBFNetwork:
                 f"x must have shape (B, input_dim={self.input_dim}), got {x.shape}"
             )
         batch = x.shape[0]
-        if out is None:
-            out = np.empty((batch, self.n_features))
-        elif out.shape != (batch, self.n_features) or out.dtype != np.float64:
-            raise DimensionError(
-                f"out must be a float64 array of shape ({batch}, {self.n_features}), "
-                f"got {out.dtype} {out.shape}"
-            )
+        out = _v.output(out, (batch, self.n_features))
         z, tmp = self._workspace(batch)
         np.subtract(x, self.input_center, out=z)
         np.multiply(z, self._inv_w, out=z)
@@ -545,12 +492,6 @@ class RBFNetwork:
                 f"theta must have shape (B={batch}, output_dim={self.output_dim}, "
                 f"n_features={self.n_features}), got {theta.shape}"
             )
-        if out is None:
-            out = np.empty((batch, self.output_dim))
-        elif out.shape != (batch, self.output_dim) or out.dtype != np.float64:
-            raise DimensionError(
-                f"out must be a float64 array of shape ({batch}, {self.output_dim}), "
-                f"got {out.dtype} {out.shape}"
-            )
+        out = _v.output(out, (batch, self.output_dim))
         np.matmul(theta, phi[:, :, None], out=out[:, :, None])
         return out

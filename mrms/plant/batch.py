@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms import _validate as _v
 from mrms.errors import DimensionError
 from mrms.plant.uncertainty import Disturbance, JointFriction
 
@@ -89,10 +90,8 @@ class RowDynamics:
     def __init__(self, models: Sequence[Any], algorithm: str, threads: int = 1) -> None:
         import pinocchio as pin
 
-        if algorithm not in ALGORITHMS:
-            raise ValueError(f"algorithm must be one of {list(ALGORITHMS)}, got {algorithm!r}")
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-            raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
+        _v.choice(algorithm, "algorithm", ALGORITHMS)
+        threads = _v.integer(threads, "threads", 1)
         self.algorithm = algorithm
         self.threads = threads
         self.n = len(models)

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 from abc import ABC
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
@@ -28,6 +27,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError
 
 __all__ = [
@@ -38,30 +38,39 @@ __all__ = [
     "TipPayload",
     "Uncertainty",
     "uncertainty_from_dict",
+    "uncertainty_kinds",
 ]
 
 FloatArray = NDArray[np.float64]
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+def _key(kind: str, name: str) -> str:
+    """Key path of parameter ``name`` of a model of ``kind`` (``uncertainty[k].name`` in
+    an experiment, ``kind.name`` otherwise)."""
+    return _v.key(kind, name)
 
 
-def _check_finite(name: str, value: float, *, positive: bool = False, nonneg: bool = False) -> None:
-    if not _is_number(value) or not math.isfinite(value):
-        raise ConfigError(f"{name} must be a finite number, got {value!r}")
-    if positive and not value > 0:
-        raise ConfigError(f"{name} must be > 0, got {value}")
-    if nonneg and not value >= 0:
-        raise ConfigError(f"{name} must be >= 0, got {value}")
+# kind -> model class; filled by Uncertainty.__init_subclass__
+_KINDS: dict[str, type[Uncertainty]] = {}
 
 
 class Uncertainty(ABC):  # noqa: B024 - every hook is optional
-    """Base class: a model changes inertias, adds a torque, or both."""
+    """Base class: a model changes inertias, adds a torque, or both.
+
+    A concrete model sets ``kind``; :func:`uncertainty_from_dict` then knows it
+    (``class M(Uncertainty, register=False)`` keeps a model out of the registry).
+    """
 
     kind: ClassVar[str] = ""
     is_inertial: ClassVar[bool] = False
     has_torque: ClassVar[bool] = False
+
+    def __init_subclass__(cls, register: bool = True, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        kind = cls.__dict__.get("kind")
+        if kind and register:
+            _v.register(_KINDS, kind, cls, "uncertainty kind",
+                        lambda a, b: a.__qualname__ == b.__qualname__)
 
     def for_arm(self, arm: Any) -> Uncertainty:
         """This model with its arm-dependent defaults filled in (e.g. the tip frame)."""
@@ -110,7 +119,7 @@ class InertialScaling(Uncertainty):
     is_inertial: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
-        _check_finite("inertial-scaling.factor", self.factor, positive=True)
+        _v.real(self.factor, _key(self.kind, "factor"), 0.0, low_open=True)
 
     def perturb_model(self, model: Any, rng: np.random.Generator) -> None:
         import pinocchio as pin
@@ -182,13 +191,8 @@ class RandomInertial(Uncertainty):
     is_inertial: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
-        _check_finite("random-inertial.scale", self.scale, nonneg=True)
-        if self.scale >= 0.5:
-            raise ConfigError(f"random-inertial.scale must be < 0.5, got {self.scale}")
-        if not isinstance(self.link_relative, bool):
-            raise ConfigError(
-                f"random-inertial.link_relative must be true or false, got {self.link_relative!r}"
-            )
+        _v.real(self.scale, _key(self.kind, "scale"), 0.0, 0.5, high_open=True)
+        _v.boolean(self.link_relative, _key(self.kind, "link_relative"))
 
     def perturb_model(self, model: Any, rng: np.random.Generator) -> None:
         import pinocchio as pin
@@ -229,16 +233,18 @@ class TipPayload(Uncertainty):
     is_inertial: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
-        _check_finite("tip-payload.mass", self.mass, positive=True)
-        _check_finite("tip-payload.radius", self.radius, nonneg=True)
+        _v.real(self.mass, _key(self.kind, "mass"), 0.0, low_open=True)
+        _v.real(self.radius, _key(self.kind, "radius"), 0.0)
         off = self.offset
-        if not _is_vector(off) or len(off) != 3 or not all(
-            _is_number(x) and math.isfinite(x) for x in off
-        ):
-            raise ConfigError(f"tip-payload.offset must be 3 finite numbers [m], got {off!r}")
-        object.__setattr__(self, "offset", tuple(float(x) for x in off))
-        if not isinstance(self.frame, str):
-            raise ConfigError(f"tip-payload.frame must be a frame name, got {self.frame!r}")
+        try:
+            arr = _v.reals(off, _key(self.kind, "offset"), ndim=1)
+        except ConfigError:
+            arr = np.zeros(0)
+        if not _is_vector(off) or arr.shape != (3,):
+            raise ConfigError(f"{_key(self.kind, 'offset')} must be 3 finite numbers [m], "
+                              f"got {off!r}")
+        object.__setattr__(self, "offset", tuple(arr.tolist()))
+        _v.string(self.frame, _key(self.kind, "frame"))
 
     def for_arm(self, arm: Any) -> TipPayload:
         """Without a ``frame``, attach the payload at the arm's end-effector frame."""
@@ -253,7 +259,8 @@ class TipPayload(Uncertainty):
             if not model.existFrame(self.frame):
                 names = [f.name for f in model.frames]
                 raise ConfigError(
-                    f"tip-payload.frame {self.frame!r} does not exist; frames: {names}"
+                    f"tip-payload.frame {self.frame!r} does not exist"
+                    f"{_v.suggest(self.frame, names)}; frames: {names}"
                 )
             frame = model.frames[model.getFrameId(self.frame)]
         else:
@@ -274,17 +281,12 @@ def _is_vector(value: Any) -> bool:
 
 def _per_joint(name: str, value: float | Sequence[float], nv: int | None) -> FloatArray:
     """``value`` as ``nv`` finite numbers >= 0 (``nv=None``: any length)."""
-    count = "a list of numbers" if nv is None else f"{nv} numbers"
-    items = list(value) if _is_vector(value) else [value]
-    if not all(_is_number(x) for x in items):
-        raise ConfigError(f"{name} must be a number or {count} (one per joint), got {value!r}")
-    arr = np.asarray(value, dtype=float)
+    arr = _v.reals(value, name, 0.0, ndim=1)
     if arr.ndim == 0:
         arr = np.full(1 if nv is None else nv, float(arr))
     if nv is not None and arr.shape != (nv,):
-        raise ConfigError(f"{name} must be a number or {count} (one per joint), got {value!r}")
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise ConfigError(f"{name} must be finite and >= 0, got {value!r}")
+        raise ConfigError(f"{name} must be a number or {nv} numbers (one per joint), "
+                          f"got {value!r}")
     return arr
 
 
@@ -334,17 +336,13 @@ class JointFriction(Uncertainty):
     RELATIVE_TO: ClassVar[tuple[str, ...]] = ("absolute", "inertia", "effort")
 
     def __post_init__(self) -> None:
-        _check_finite("joint-friction.smoothing", self.smoothing, positive=True)
-        _check_finite("joint-friction.spread", self.spread, nonneg=True)
-        if self.spread >= 1:
-            raise ConfigError(f"joint-friction.spread must be < 1, got {self.spread}")
-        if self.relative_to not in self.RELATIVE_TO:
-            raise ConfigError(f"joint-friction.relative_to must be one of "
-                              f"{list(self.RELATIVE_TO)}, got {self.relative_to!r}")
+        _v.real(self.smoothing, _key(self.kind, "smoothing"), 0.0, low_open=True)
+        _v.real(self.spread, _key(self.kind, "spread"), 0.0, 1.0, high_open=True)
+        _v.choice(self.relative_to, _key(self.kind, "relative_to"), self.RELATIVE_TO)
         for name in ("viscous", "coulomb"):
             value = getattr(self, name)
             # Store a float or a tuple of floats: hashable and JSON/TOML-friendly.
-            arr = _per_joint(f"joint-friction.{name}", value, None)
+            arr = _per_joint(_key(self.kind, name), value, None)
             object.__setattr__(self, name, tuple(arr.tolist()) if _is_vector(value)
                                else float(arr[0]))
 
@@ -363,14 +361,14 @@ class JointFriction(Uncertainty):
             if not np.all(np.isfinite(unit)) or np.any(unit <= 0):
                 raise ConfigError(f"joint-friction.relative_to='effort' needs finite effort "
                                   f"limits > 0; {arm.name} has {unit.tolist()}")
-        b = _per_joint("joint-friction.viscous", self.viscous, arm.nv) * unit
-        c = _per_joint("joint-friction.coulomb", self.coulomb, arm.nv) * unit
+        b = _per_joint(_key(self.kind, "viscous"), self.viscous, arm.nv) * unit
+        c = _per_joint(_key(self.kind, "coulomb"), self.coulomb, arm.nv) * unit
         return dataclasses.replace(self, viscous=tuple(b.tolist()), coulomb=tuple(c.tolist()),
                                    relative_to="absolute")
 
     def prepare(self, nv: int, rng: np.random.Generator) -> dict[str, FloatArray]:
-        b = _per_joint("joint-friction.viscous", self.viscous, nv)
-        c = _per_joint("joint-friction.coulomb", self.coulomb, nv)
+        b = _per_joint(_key(self.kind, "viscous"), self.viscous, nv)
+        c = _per_joint(_key(self.kind, "coulomb"), self.coulomb, nv)
         if self.spread:
             b = b * (1 + self.spread * rng.uniform(-1, 1, nv))
             c = c * (1 + self.spread * rng.uniform(-1, 1, nv))
@@ -404,16 +402,11 @@ class Disturbance(Uncertainty):
     SIGNALS: ClassVar[tuple[str, ...]] = ("sinusoid", "noise")
 
     def __post_init__(self) -> None:
-        if self.signal not in self.SIGNALS:
-            raise ConfigError(
-                f"disturbance.signal must be one of {list(self.SIGNALS)}, got {self.signal!r}"
-            )
-        _check_finite("disturbance.amplitude", self.amplitude, nonneg=True)
-        _check_finite("disturbance.frequency", self.frequency, positive=True)
-        n = self.n_terms
-        if not isinstance(n, numbers.Integral) or isinstance(n, bool) or n < 1:
-            raise ConfigError(f"disturbance.n_terms must be an integer >= 1, got {n!r}")
-        object.__setattr__(self, "n_terms", int(n))
+        _v.choice(self.signal, _key(self.kind, "signal"), self.SIGNALS)
+        _v.real(self.amplitude, _key(self.kind, "amplitude"), 0.0)
+        _v.real(self.frequency, _key(self.kind, "frequency"), 0.0, low_open=True)
+        object.__setattr__(self, "n_terms", _v.integer(self.n_terms, _key(self.kind, "n_terms"),
+                                                       1))
 
     def prepare(self, nv: int, rng: np.random.Generator) -> dict[str, FloatArray]:
         if self.signal == "sinusoid":
@@ -438,38 +431,20 @@ class Disturbance(Uncertainty):
         out += np.sum(s["amp"] * np.sin(s["w"] * t + s["phase"]), axis=1)
 
 
-_KINDS: dict[str, type[Uncertainty]] = {
-    cls.kind: cls
-    for cls in (InertialScaling, RandomInertial, TipPayload, JointFriction, Disturbance)
-}
+def uncertainty_kinds() -> tuple[str, ...]:
+    """Every registered ``kind`` of uncertainty model, sorted."""
+    return tuple(sorted(_KINDS))
 
 
 def uncertainty_from_dict(d: Mapping[str, Any], *, key: str = "uncertainty") -> Uncertainty:
     """Rebuild an uncertainty model from :meth:`Uncertainty.to_dict` output.
 
     Raises:
-        ConfigError: Unknown kind (lists the kinds) or unknown parameter.
+        ConfigError: Unknown kind (lists the kinds, suggests the closest), unknown
+            parameter or bad value, named by its key path (``uncertainty[1].mass``).
     """
     if not isinstance(d, Mapping) or "kind" not in d:
-        raise ConfigError(f"{key} must be a table with a 'kind' key; kinds: {sorted(_KINDS)}")
-    kind = d["kind"]
-    cls = _KINDS.get(kind) if isinstance(kind, str) else None
-    if cls is None:
-        raise ConfigError(f"{key}.kind must be one of {sorted(_KINDS)}, got {kind!r}")
-    allowed = {f.name for f in fields(cls) if not f.name.startswith("_")}
-    params = {k: v for k, v in d.items() if k != "kind"}
-    unknown = sorted(set(params) - allowed, key=str)
-    if unknown:
-        raise ConfigError(
-            f"{key}: unknown keys {unknown} for kind {kind!r}; valid: {sorted(allowed)}"
-        )
-    for k, v in params.items():
-        if isinstance(v, list):
-            params[k] = tuple(v)
-    try:
-        return cls(**params)
-    except ConfigError as exc:  # "<kind>.<param> must ..." -> "<key>: <kind>.<param> must ..."
-        raise ConfigError(f"{key}: {exc}") from exc
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{key} ({kind}): {exc}") from exc
-
+        raise ConfigError(f"{key} must be a table with a 'kind' key; kinds: "
+                          f"{list(uncertainty_kinds())}")
+    cls = _KINDS[_v.choice(d["kind"], _v.join(key, "kind"), uncertainty_kinds())]
+    return _v.from_table(cls, d, key, extra=("kind",), where=f"for kind {cls.kind!r}")

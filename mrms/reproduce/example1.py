@@ -10,14 +10,13 @@ either reading (checked numerically in :func:`example1_table`).
 
 from __future__ import annotations
 
-import math
-import numbers
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mrms import _validate as _v
 from mrms.control.lyapunov import solve_lyapunov_blocks
 from mrms.errors import ConfigError, DimensionError
 from mrms.results._atomic import atomic_write_text
@@ -137,8 +136,7 @@ def example1_grid(
     """
     kp = _positive_vector("kp_values", kp_values)
     kv = _positive_vector("kv_values", kv_values)
-    if isinstance(q, bool) or not isinstance(q, numbers.Real) or not (math.isfinite(q) and q > 0):
-        raise ConfigError(f"q must be a finite number > 0, got {q!r}")
+    q = _v.real(q, "q", 0.0, low_open=True)
     if convention == "exact":
         blocks = solve_lyapunov_blocks(kp[:, None], kv[None, :], q, q)
         return np.array(blocks.block_eigenvalues()[1])

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError, URDFPhysicsError
 from mrms.robots.validation import Finding
 
@@ -59,12 +60,9 @@ def parse_armature(
     if isinstance(armature, Mapping):
         unknown = sorted(set(armature) - set(joint_names))
         if unknown:
-            import difflib
-
-            near = {u: difflib.get_close_matches(u, joint_names, n=1) for u in unknown}
-            hint = "; ".join(f"{u!r}: did you mean {m[0]!r}?" for u, m in near.items() if m)
-            raise ConfigError(f"armature: unknown joints {unknown}; the arm's joints are "
-                              f"{list(joint_names)}" + (f" ({hint})" if hint else ""))
+            hint = "".join(_v.suggest(u, joint_names) for u in unknown[:1])
+            raise ConfigError(f"armature: unknown joints {unknown}{hint}; the arm's joints are "
+                              f"{list(joint_names)}")
         values = [armature.get(j, 0.0) for j in joint_names]
     elif isinstance(armature, (int, float, np.integer, np.floating)) and not isinstance(
             armature, bool):

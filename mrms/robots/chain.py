@@ -19,10 +19,10 @@ The registry names are ``chain-N`` (spatial) and ``chain-N-planar``; see
 from __future__ import annotations
 
 import math
-import numbers
 import re
 from xml.sax.saxutils import quoteattr
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError
 
 __all__ = [
@@ -57,26 +57,11 @@ def _f(x: float) -> str:
 
 
 def _check_n_links(n_links: object) -> int:
-    if (
-        isinstance(n_links, bool)
-        or not isinstance(n_links, numbers.Integral)
-        or not MIN_LINKS <= int(n_links) <= MAX_LINKS
-    ):
-        raise ConfigError(
-            f"chain length must be an integer in {MIN_LINKS}..{MAX_LINKS}, got {n_links!r}"
-        )
-    return int(n_links)
+    return _v.integer(n_links, "chain length", MIN_LINKS, MAX_LINKS)
 
 
 def _check_positive(key: str, value: object, unit: str) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, numbers.Real)
-        or not math.isfinite(float(value))
-        or float(value) <= 0.0
-    ):
-        raise ConfigError(f"{key} must be a finite number > 0 [{unit}], got {value!r}")
-    return float(value)
+    return _v.real(value, key, 0.0, low_open=True, unit=unit)
 
 
 def _cylinder_inertia(mass: float, radius: float, length: float, planar: bool) -> str:

@@ -18,6 +18,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from mrms import _validate as _v
 from mrms.errors import ArmNotFoundError, ConfigError
 from mrms.robots import validation as _val
 from mrms.robots.arm import JointInfo
@@ -109,7 +110,9 @@ def choose_home(
     if isinstance(home, Mapping):
         unknown = sorted(set(home) - set(names))
         if unknown:
-            raise ConfigError(f"home: unknown joints {unknown}; the arm's joints are {names}")
+            hints = "".join(_v.suggest(u, names) for u in unknown[:1])
+            raise ConfigError(f"home: unknown joints {unknown}{hints}; the arm's joints are "
+                              f"{names}")
         scratch: list[Any] = []
         s, _ = _default_home(joints, source, default_q, default_origin, scratch)
         # Keep the default's findings only for the joints the mapping leaves alone.
@@ -136,10 +139,8 @@ def choose_home(
 
 
 def _home_number(value: Any, joint: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ConfigError(f"home: the value for joint {joint!r} must be a number [rad or m], "
-                          f"got {value!r}")
-    return float(value)
+    return _v.real(value, f"home: the value for joint {joint!r}", unit="rad or m",
+                   finite=False)
 
 
 def _default_home(

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from mrms import _validate as _v
 from mrms.errors import (
     ArmNotFoundError,
     ConfigError,
@@ -208,7 +209,8 @@ def load_arm(
         if path.exists():
             raise ArmNotFoundError(f"{key}: is not a file (expected a URDF, xacro or MJCF file)")
         raise ArmNotFoundError(
-            f"unknown arm {key!r}: not a built-in name and no such file. Built-in arms: "
+            f"unknown arm {key!r}{_v.suggest(key, builtin_arm_names())}: not a built-in name "
+            f"and no such file. Built-in arms: "
             f"{', '.join(builtin_arm_names())}, chain-N and chain-N-planar (N = 1..64)"
         )
     stem = path.name
@@ -377,8 +379,7 @@ def _load(
     findings += _frames.unique_frame_names(named, source=source)
 
     if gravity is not None:
-        if not (math.isfinite(gravity) and gravity >= 0):
-            raise ConfigError(f"gravity must be a finite magnitude >= 0 [m/s²], got {gravity}")
+        gravity = _v.real(gravity, "gravity", 0.0, unit="m/s²")
         named.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
 
     srdf_states = read_srdf_states(srdf_path) if srdf_path is not None else {}
@@ -407,7 +408,7 @@ def _load(
             movable = [full.names[i] for i in range(1, full.njoints)]
             raise ConfigError(
                 f"{source}: cannot lock joint {joint!r}: no such joint; joints are {movable}"
-                + _suggest(joint, movable)
+                + _v.suggest(joint, movable)
             )
     groups = {d: [f for f in fs if full.existJointName(f)] for d, fs in groups.items()}
     groups = {d: fs for d, fs in groups.items() if fs}
@@ -460,7 +461,7 @@ def _load(
         if user_ee:
             frames = [f.name for f in model.frames]
             raise ConfigError(f"{source}: ee_frame {ee_frame!r} is not a frame of the arm; "
-                              f"frames are {frames}" + _suggest(ee_frame, frames))
+                              f"frames are {frames}" + _v.suggest(ee_frame, frames))
         ee_frame = ""
     if not ee_frame:
         ee_frame = _frames.tip_frame(named, model, lock)
@@ -514,13 +515,6 @@ def _scene_safe_names(geom: Any) -> None:
             new, n = f"{base}_{n}", n + 1
         taken.add(new)
         g.name = new
-
-
-def _suggest(name: str, choices: Sequence[str]) -> str:
-    import difflib
-
-    close = difflib.get_close_matches(name, list(choices), n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def _joint_infos(model: Any, source: str, findings: list[Any]) -> tuple[JointInfo, ...]:

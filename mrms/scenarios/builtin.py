@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError
 from mrms.scenarios.experiment import Experiment
 
@@ -44,7 +45,8 @@ SCENARIOS: dict[str, Experiment] = {
         _paper("paper-case4-high", "Paper Case 4: leader at 1.5 Hz", omega=3.0 * math.pi),
     )
 }
-SCENARIOS.update(__import__("mrms.scenarios.high_dof", fromlist=["SCENARIOS"]).SCENARIOS)  # issue 5: high-DOF teams
+# issue 5: the high-DOF teams
+SCENARIOS.update(__import__("mrms.scenarios.high_dof", fromlist=["SCENARIOS"]).SCENARIOS)
 
 
 def scenario_names() -> tuple[str, ...]:
@@ -62,6 +64,6 @@ def get_scenario(name: str) -> Experiment:
         return SCENARIOS[name]
     except KeyError:
         raise ConfigError(
-            f"unknown scenario {name!r}; built-in scenarios: {', '.join(SCENARIOS)} "
-            "(or pass an experiment file)"
+            f"unknown scenario {name!r}{_v.suggest(name, SCENARIOS)}; built-in scenarios: "
+            f"{', '.join(SCENARIOS)} (or pass an experiment file)"
         ) from None

@@ -16,12 +16,15 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from mrms import _validate as _v
+from mrms.control.base import controller_class, controller_names
 from mrms.errors import ConfigError
 
 __all__ = ["ARM_KEYS", "CONTROLLERS", "Experiment", "apply_override", "parse_value"]
 
-#: Controller names accepted by ``controller.name``.
-CONTROLLERS: tuple[str, ...] = ("neuro", "pd", "conventional", "oracle")
+#: The built-in laws ``controller.name`` accepts (every registered law is accepted:
+#: :func:`mrms.control.controller_names`).
+CONTROLLERS: tuple[str, ...] = controller_names()
 #: Keys of an arm table in ``arms`` / ``leader_arm`` (arguments of :func:`mrms.load_arm`).
 ARM_KEYS: tuple[str, ...] = ("urdf", "package_dirs", "lock_joints", "srdf", "home", "gravity",
                              "name", "armature", "ee_frame", "xacro_args", "xacro_properties",
@@ -67,10 +70,8 @@ class Experiment:
     description: str = ""
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str):
-            raise ConfigError(f"name must be a string, got {self.name!r}")
-        if not isinstance(self.description, str):
-            raise ConfigError(f"description must be a string, got {self.description!r}")
+        _v.string(self.name, "name")
+        _v.string(self.description, "description")
         arms: Any = self.arms
         if isinstance(arms, (str, Mapping)):
             arms = (arms,)
@@ -81,9 +82,7 @@ class Experiment:
         if self.leader_arm != "":
             object.__setattr__(self, "leader_arm", _check_arm(self.leader_arm, "leader_arm"))
         for key in ("topology", "controller", "trajectory", "sim", "leader", "initial"):
-            if not isinstance(getattr(self, key), Mapping):
-                raise ConfigError(f"{key} must be a table, got {getattr(self, key)!r}")
-            object.__setattr__(self, key, dict(getattr(self, key)))
+            object.__setattr__(self, key, _v.table(getattr(self, key), key))
         unc = self.uncertainty
         if isinstance(unc, Mapping) or not isinstance(unc, Sequence):
             raise ConfigError(f"uncertainty must be a list of tables, got {unc!r}")
@@ -91,11 +90,8 @@ class Experiment:
             if not isinstance(u, Mapping):
                 raise ConfigError(f"uncertainty[{k}] must be a table with a 'kind', got {u!r}")
         object.__setattr__(self, "uncertainty", tuple(dict(u) for u in unc))
-        name = self.controller.get("name")
-        if name not in CONTROLLERS:
-            raise ConfigError(f"controller.name must be one of {list(CONTROLLERS)}, got {name!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
+        controller_class(self.controller.get("name"))
+        object.__setattr__(self, "seed", _v.integer(self.seed, "seed", 0))
         _check_finite_tree(self.to_dict(), "")
 
     # ---------------------------------------------------------- plain data
@@ -114,14 +110,8 @@ class Experiment:
         """Build from :meth:`to_dict` output; unknown keys are refused."""
         if not isinstance(data, Mapping):
             raise ConfigError(f"an experiment must be a table, got {type(data).__name__}")
-        allowed = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(allowed))
-        if unknown:
-            raise ConfigError(f"unknown keys {unknown}; valid top-level keys: {allowed}")
-        missing = [k for k in ("name", "arms", "topology", "controller", "trajectory")
-                   if k not in data]
-        if missing:
-            raise ConfigError(f"missing keys {missing}")
+        _v.known_keys(data, "", [f.name for f in fields(cls)])
+        _v.required_keys(data, "", ("name", "arms", "topology", "controller", "trajectory"))
         kwargs = dict(data)
         if isinstance(kwargs.get("arms"), list):
             kwargs["arms"] = tuple(kwargs["arms"])
@@ -163,13 +153,9 @@ def apply_override(data: dict[str, Any], item: str) -> None:
         raise ConfigError(f"--set expects key=value, got {item!r}")
     parts = key.split(".")
     top = parts[0]
-    allowed = [f.name for f in fields(Experiment)]
-    if top not in allowed:
-        raise ConfigError(f"--set {key}: unknown key {top!r}; valid top-level keys: {allowed}")
+    _v.known_keys({top: value}, f"--set {key}", [f.name for f in fields(Experiment)])
     if parts == ["controller"]:
-        if value not in CONTROLLERS:
-            raise ConfigError(
-                f"--set controller: must be one of {list(CONTROLLERS)}, got {value!r}")
+        controller_class(value, key="--set controller")
         old = data.get("controller", {})
         data["controller"] = {"name": value, **{k: old[k] for k in ("kp", "kv") if k in old}}
         return
@@ -197,32 +183,23 @@ def apply_override(data: dict[str, Any], item: str) -> None:
 def _check_arm(arm: Any, key: str) -> Any:
     """A copy of one ``arms`` entry: a non-empty string or a table of :data:`ARM_KEYS`."""
     if isinstance(arm, str):
-        if not arm:
-            raise ConfigError(f"{key} must not be empty")
-        return arm
+        return _v.string(arm, key, empty=False)
     if not isinstance(arm, Mapping):
         raise ConfigError(f"{key} must be an arm name, a URDF path or a table with 'urdf', "
                           f"got {arm!r}")
-    unknown = sorted(set(arm) - set(ARM_KEYS))
-    if unknown:
-        raise ConfigError(f"{key}: unknown keys {unknown}; valid: {list(ARM_KEYS)}")
+    _v.known_keys(arm, key, ARM_KEYS)
     if not isinstance(arm.get("urdf"), str) or not arm["urdf"]:
         raise ConfigError(f"{key}.urdf must be a URDF path or built-in name, got "
                           f"{arm.get('urdf')!r}")
     for k in ("package_dirs", "lock_joints"):
-        v = arm.get(k, [])
-        if isinstance(v, str) or not isinstance(v, Sequence) or not all(
-                isinstance(x, str) for x in v):
-            raise ConfigError(f"{key}.{k} must be a list of strings, got {v!r}")
+        _v.strings(arm.get(k, []), f"{key}.{k}")
     for k in ("srdf", "name", "ee_frame"):
-        if k in arm and not isinstance(arm[k], str):
-            raise ConfigError(f"{key}.{k} must be a string, got {arm[k]!r}")
-    if "gravity" in arm and (isinstance(arm["gravity"], bool)
-                             or not isinstance(arm["gravity"], (int, float))):
-        raise ConfigError(f"{key}.gravity must be a number [m/s²], got {arm['gravity']!r}")
-    if "repair_inertia" in arm and not isinstance(arm["repair_inertia"], bool):
-        raise ConfigError(f"{key}.repair_inertia must be true or false, got "
-                          f"{arm['repair_inertia']!r}")
+        if k in arm:
+            _v.string(arm[k], f"{key}.{k}")
+    if "gravity" in arm:
+        _v.real(arm["gravity"], f"{key}.gravity", 0)
+    if "repair_inertia" in arm:
+        _v.boolean(arm["repair_inertia"], f"{key}.repair_inertia")
     if "armature" in arm:
         value = arm["armature"]
         values = (list(value.values()) if isinstance(value, Mapping)

@@ -7,11 +7,11 @@
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import math
 from collections.abc import Mapping
 from typing import Any
 
+from mrms.control.base import controller_class
 from mrms.errors import ConfigError
 from mrms.scenarios.experiment import Experiment
 
@@ -103,21 +103,6 @@ def expand_defaults(exp: Experiment) -> Experiment:
     data["initial"] = {**defaults(InitialConditions), **data["initial"]}
     ctrl = dict(data["controller"])
     name = ctrl.get("name")
-    if name == "neuro":
-        from mrms.control.neuro import NeuroSyncConfig
-
-        base = defaults(NeuroSyncConfig)
-    else:
-        from mrms.control.baselines import (
-            ConventionalController,
-            OracleController,
-            PDController,
-        )
-
-        cls = {"pd": PDController, "conventional": ConventionalController,
-               "oracle": OracleController}[str(name)]
-        base = {p.name: p.default for p in inspect.signature(cls).parameters.values()
-                if p.default is not inspect.Parameter.empty}
-    base = {k: v for k, v in base.items() if v is not None}
+    base = {k: v for k, v in controller_class(name).parameters().items() if v is not None}
     data["controller"] = {"name": name, **base, **{k: v for k, v in ctrl.items() if k != "name"}}
     return Experiment.from_dict(data)

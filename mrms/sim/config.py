@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError
 
 __all__ = ["INTEGRATORS", "LEADER_MODES", "InitialConditions", "LeaderConfig", "SimConfig"]
@@ -14,14 +14,6 @@ __all__ = ["INTEGRATORS", "LEADER_MODES", "InitialConditions", "LeaderConfig", "
 INTEGRATORS: tuple[str, ...] = ("rk4", "euler")
 #: How the leader moves.
 LEADER_MODES: tuple[str, ...] = ("computed-torque", "kinematic")
-
-
-def _pos(key: str, value: Any, *, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(f"{key} must be a finite number, got {value!r}")
-    if value < 0 or (value == 0 and not allow_zero):
-        raise ConfigError(f"{key} must be {'>= 0' if allow_zero else '> 0'}, got {value}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -48,19 +40,14 @@ class SimConfig:
     progress: bool | None = None
 
     def __post_init__(self) -> None:
-        _pos("sim.duration", self.duration)
-        _pos("sim.dt", self.dt)
+        _v.real(self.duration, "sim.duration", 0, low_open=True)
+        _v.real(self.dt, "sim.dt", 0, low_open=True)
         if self.dt > self.duration:
             raise ConfigError(f"sim.dt ({self.dt}) must not exceed sim.duration ({self.duration})")
-        if self.integrator not in INTEGRATORS:
-            raise ConfigError(
-                f"sim.integrator must be one of {list(INTEGRATORS)}, got {self.integrator!r}"
-            )
-        if (isinstance(self.record_every, bool) or not isinstance(self.record_every, int)
-                or self.record_every < 1):
-            raise ConfigError(
-                f"sim.record_every must be an integer >= 1, got {self.record_every!r}")
-        _pos("sim.divergence_bound", self.divergence_bound)
+        _v.choice(self.integrator, "sim.integrator", INTEGRATORS)
+        object.__setattr__(self, "record_every",
+                           _v.integer(self.record_every, "sim.record_every", 1))
+        _v.real(self.divergence_bound, "sim.divergence_bound", 0, low_open=True)
         if self.n_steps > 50_000_000:
             raise ConfigError(f"sim.duration / sim.dt = {self.n_steps} steps is more than 5e7")
 
@@ -94,10 +81,9 @@ class LeaderConfig:
     kd: float = 40.0
 
     def __post_init__(self) -> None:
-        if self.mode not in LEADER_MODES:
-            raise ConfigError(f"leader.mode must be one of {list(LEADER_MODES)}, got {self.mode!r}")
-        _pos("leader.kp", self.kp)
-        _pos("leader.kd", self.kd)
+        _v.choice(self.mode, "leader.mode", LEADER_MODES)
+        _v.real(self.kp, "leader.kp", 0, low_open=True)
+        _v.real(self.kd, "leader.kd", 0, low_open=True)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dictionary."""
@@ -124,10 +110,9 @@ class InitialConditions:
     velocity: float = 0.0
 
     def __post_init__(self) -> None:
-        _pos("initial.offset", self.offset, allow_zero=True)
-        _pos("initial.velocity", self.velocity, allow_zero=True)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"initial.seed must be an integer >= 0, got {self.seed!r}")
+        _v.real(self.offset, "initial.offset", 0)
+        _v.real(self.velocity, "initial.velocity", 0)
+        object.__setattr__(self, "seed", _v.integer(self.seed, "initial.seed", 0))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dictionary."""

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms import _validate as _v
 from mrms.control.base import Controller, TeamState
 from mrms.errors import ConfigError, DimensionError, SimulationDiverged
 from mrms.results.provenance import arm_sources, run_provenance
@@ -97,16 +98,14 @@ class Simulator:
         threads: int | None = None,
         compiled: bool | None = None,
     ) -> None:
-        if mode not in MODES:
-            raise ConfigError(f"Simulator mode must be one of {list(MODES)}, got {mode!r}")
+        _v.choice(mode, "Simulator mode", MODES)
         if threads is None:
             raw = os.environ.get("MRMS_THREADS", "1")
             try:
                 threads = int(raw)
             except ValueError:
                 raise ConfigError(f"MRMS_THREADS must be an integer >= 1, got {raw!r}") from None
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-            raise ConfigError(f"Simulator threads must be an integer >= 1, got {threads!r}")
+        threads = _v.integer(threads, "Simulator threads", 1)
         if compiled not in (None, True, False):
             raise ConfigError(f"Simulator compiled must be None, True or False, got {compiled!r}")
         self.mode = mode

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError
 from mrms.scenarios.experiment import Experiment
 from mrms.scenarios.high_dof import (
@@ -98,9 +99,7 @@ class StudySettings:
 
     def __post_init__(self) -> None:
         for key in ("duration", "dt"):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
-                raise ConfigError(f"study {key} must be a number > 0, got {v!r}")
+            _v.real(getattr(self, key), f"study {key}", 0.0, low_open=True)
         bad = [c for c in self.controllers if c not in CONTROLLERS]
         if bad or not self.controllers:
             raise ConfigError(f"study controllers must be among {list(CONTROLLERS)}, "
@@ -153,8 +152,7 @@ def dof_cases(settings: StudySettings, dofs: Sequence[int] = DOFS) -> list[Case]
     """``chain-N`` teams of 4 followers on ``paper5``, one case per N and law."""
     cases = []
     for n_dof in dofs:
-        if isinstance(n_dof, bool) or not isinstance(n_dof, int) or not 1 <= n_dof <= 64:
-            raise ConfigError(f"DOF must be an integer in 1..64 (chain-N), got {n_dof!r}")
+        _v.integer(n_dof, "DOF (chain-N)", 1, 64)
         for ctrl in settings.controllers:
             arm = f"chain-{n_dof}"
             exp = _experiment(f"dof-{arm}-{ctrl}", arm, {"preset": "paper5"}, ctrl,
@@ -168,12 +166,9 @@ def team_cases(settings: StudySettings, sizes: Sequence[int] = TEAM_SIZES,
     """UR5 teams of n followers on each topology, one case per n, topology and law."""
     cases = []
     for topo in topologies:
-        if topo not in TEAM_TOPOLOGIES:
-            raise ConfigError(f"team topology must be one of {list(TEAM_TOPOLOGIES)}, "
-                              f"got {topo!r}")
+        _v.choice(topo, "team topology", TEAM_TOPOLOGIES)
     for n in sizes:
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise ConfigError(f"team size must be an integer >= 1, got {n!r}")
+        _v.integer(n, "team size", 1)
         for topo in topologies:
             spec: dict[str, Any] = ({"generator": "random-tree", "n": n, "seed": TREE_SEED}
                                     if topo == "random-tree" else {"generator": "chain", "n": n})

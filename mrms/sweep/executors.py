@@ -39,6 +39,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError
 from mrms.sweep.runner import _ignore_sigint, one_line, run_point
 
@@ -88,11 +89,9 @@ class LocalExecutor:
     """
 
     def __init__(self, workers: int | None = None, *, max_retries: int = 2) -> None:
-        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                    or workers < 1):
-            raise ConfigError(f"--workers must be an integer >= 1, got {workers!r}")
-        if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
-            raise ConfigError(f"--retries must be an integer >= 0, got {max_retries!r}")
+        if workers is not None:
+            workers = _v.integer(workers, "--workers", 1)
+        max_retries = _v.integer(max_retries, "--retries", 0)
         self.workers = workers or default_workers()
         self.max_retries = max_retries
 

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError
 from mrms.scenarios.experiment import Experiment, apply_override, parse_value
 
@@ -193,12 +194,10 @@ class Sweep:
         dup = sorted({k for k in keys if keys.count(k) > 1})
         if dup:
             raise ConfigError(f"--grid: keys given more than once: {dup}")
-        if self.seeds is not None and (isinstance(self.seeds, bool)
-                                       or not isinstance(self.seeds, int) or self.seeds < 1):
-            raise ConfigError(f"--seeds must be an integer >= 1, got {self.seeds!r}")
-        if self.base_seed is not None and (isinstance(self.base_seed, bool) or not isinstance(
-                self.base_seed, int) or self.base_seed < 0):
-            raise ConfigError(f"--base-seed must be an integer >= 0, got {self.base_seed!r}")
+        if self.seeds is not None:
+            _v.integer(self.seeds, "--seeds", 1)
+        if self.base_seed is not None:
+            _v.integer(self.base_seed, "--base-seed", 0)
         if self.n_runs > MAX_RUNS:
             raise ConfigError(f"the sweep has {self.n_runs} runs; at most {MAX_RUNS}")
 

@@ -24,7 +24,6 @@ edge list without raising.
 
 from __future__ import annotations
 
-import math
 import numbers
 from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
@@ -33,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mrms import _validate as _v
 from mrms.errors import DimensionError, TopologyError
 from mrms.team._draw import LAYOUTS, draw_topology
 
@@ -40,7 +40,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["LAYOUTS", "PRESETS", "Topology", "unreachable_followers"]
+__all__ = ["GENERATORS", "LAYOUTS", "PRESETS", "Topology", "unreachable_followers"]
 
 #: Names accepted by :meth:`Topology.preset`.
 PRESETS: tuple[str, ...] = ("paper5", "paper9")
@@ -101,20 +101,19 @@ _PRESET_EDGES: dict[str, tuple[tuple[int, int], ...]] = {
 }
 
 
+#: ``topology.generator`` values of an experiment -> :class:`Topology` class methods.
+GENERATORS: dict[str, str] = {
+    "chain": "chain", "star": "star", "ring": "ring", "balanced-tree": "balanced_tree",
+    "random-tree": "random_spanning_tree", "k-nearest": "k_nearest",
+}
+
+
 # --------------------------------------------------------------------------- validation
-
-
-def _is_int(value: object) -> bool:
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
 
 
 def _check_count(name: str, value: object, minimum: int) -> int:
     """Return ``value`` as int, or raise TopologyError if it is not an int >= minimum."""
-    if not _is_int(value):
-        raise TopologyError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    if int(value) < minimum:  # type: ignore[call-overload]
-        raise TopologyError(f"{name} must be an integer >= {minimum}, got {value}")
-    return int(value)  # type: ignore[call-overload]
+    return _v.integer(value, _v.key("topology", name), minimum, error=TopologyError)
 
 
 def _split_edge(edge: object, default_weight: float) -> tuple[object, object, object]:
@@ -162,11 +161,8 @@ def _normalize_edges(
 
     for j, i, _ in raw:
         for node in (j, i):
-            if not _is_int(node) or int(node) < 0:  # type: ignore[call-overload]
-                raise TopologyError(
-                    f"edge ({j!r}, {i!r}): node indices must be non-negative integers "
-                    f"(0 = leader, 1..n = followers), got {node!r}"
-                )
+            _v.integer(node, f"edge ({j!r}, {i!r}): node index (0 = leader, 1..n = followers)",
+                       0, error=TopologyError)
     if n_followers is None:
         if not raw:
             raise TopologyError("cannot infer n_followers from an empty edge list; pass it")
@@ -195,11 +191,7 @@ def _normalize_edges(
         if (j, i) in seen:
             raise TopologyError(f"{name} appears twice; each edge may be given once")
         seen.add((j, i))
-        if isinstance(w_raw, bool) or not isinstance(w_raw, numbers.Real):
-            raise TopologyError(f"{name}: weight must be a positive finite number, got {w_raw!r}")
-        w = float(w_raw)
-        if not (math.isfinite(w) and w > 0.0):
-            raise TopologyError(f"{name}: weight must be a positive finite number, got {w_raw!r}")
+        w = _v.real(w_raw, f"{name}: weight", 0.0, low_open=True, error=TopologyError)
         out.append((j, i, w))
     return n, tuple(sorted(out))
 
@@ -402,15 +394,10 @@ class Topology:
         Raises:
             TopologyError: If keys are missing or unknown, or the graph is invalid.
         """
-        if not isinstance(data, Mapping):
-            raise TopologyError(f"topology data must be a mapping, got {type(data).__name__}")
-        keys = {"n_followers", "edges"}
-        missing, unknown = keys - set(data), set(data) - keys
-        if missing or unknown:
-            raise TopologyError(
-                f"topology data has missing keys {sorted(missing)} and unknown keys "
-                f"{sorted(map(str, unknown))}; expected exactly ['edges', 'n_followers']"
-            )
+        key = _v.key("topology")
+        data = _v.table(data, key, error=TopologyError)
+        _v.known_keys(data, key, ("n_followers", "edges"), error=TopologyError)
+        _v.required_keys(data, key, ("n_followers", "edges"), error=TopologyError)
         return cls.from_edges(data["edges"], n_followers=data["n_followers"])
 
     @classmethod
@@ -424,8 +411,7 @@ class Topology:
         Raises:
             TopologyError: For an unknown name; the message lists :data:`PRESETS`.
         """
-        if name not in _PRESET_EDGES:
-            raise TopologyError(f"unknown topology preset {name!r}; available: {list(PRESETS)}")
+        _v.choice(name, _v.key("topology", "preset"), PRESETS, error=TopologyError)
         return cls.from_edges(_PRESET_EDGES[name])
 
     # ------------------------------------------------------------------ generators
@@ -433,13 +419,13 @@ class Topology:
     @classmethod
     def chain(cls, n: int) -> Topology:
         """Chain ``0 -> 1 -> 2 -> ... -> n`` (depth ``n``)."""
-        n = _check_count("chain: n (number of followers)", n, 1)
+        n = _check_count("n (number of followers)", n, 1)
         return cls.from_edges([(k - 1, k) for k in range(1, n + 1)], n)
 
     @classmethod
     def star(cls, n: int) -> Topology:
         """Every follower receives from the leader only (depth 1)."""
-        n = _check_count("star: n (number of followers)", n, 1)
+        n = _check_count("n (number of followers)", n, 1)
         return cls.from_edges([(0, k) for k in range(1, n + 1)], n)
 
     @classmethod
@@ -448,7 +434,7 @@ class Topology:
 
         For ``n = 1`` this is just ``0 -> 1``.
         """
-        n = _check_count("ring: n (number of followers)", n, 1)
+        n = _check_count("n (number of followers)", n, 1)
         edges = [(0, 1)] + [(k, k + 1) for k in range(1, n)]
         if n >= 2:
             edges.append((n, 1))
@@ -461,8 +447,8 @@ class Topology:
         Nodes ``1..branching`` hear the leader, the next ``branching**2`` hear them,
         and so on; ``branching=1`` is :meth:`chain`.
         """
-        n = _check_count("balanced_tree: n (number of followers)", n, 1)
-        branching = _check_count("balanced_tree: branching", branching, 1)
+        n = _check_count("n (number of followers)", n, 1)
+        branching = _check_count("branching", branching, 1)
         return cls.from_edges([((k - 1) // branching, k) for k in range(1, n + 1)], n)
 
     @classmethod
@@ -485,8 +471,8 @@ class Topology:
         Raises:
             TopologyError: For invalid ``n``, ``extra_edges`` or a ``None`` seed.
         """
-        n = _check_count("random_spanning_tree: n (number of followers)", n, 1)
-        extra_edges = _check_count("random_spanning_tree: extra_edges", extra_edges, 0)
+        n = _check_count("n (number of followers)", n, 1)
+        extra_edges = _check_count("extra_edges", extra_edges, 0)
         if extra_edges > n * (n - 1):
             raise TopologyError(
                 f"random_spanning_tree: extra_edges={extra_edges} exceeds the {n * (n - 1)} "
@@ -514,8 +500,8 @@ class Topology:
         Raises:
             TopologyError: Unless ``n >= 1`` and ``1 <= k <= n``.
         """
-        n = _check_count("k_nearest: n (number of followers)", n, 1)
-        k = _check_count("k_nearest: k (neighbours per follower)", k, 1)
+        n = _check_count("n (number of followers)", n, 1)
+        k = _check_count("k (neighbours per follower)", k, 1)
         if k > n:
             raise TopologyError(
                 f"k_nearest: k={k} exceeds n={n}; use 1 <= k <= n (k = n already connects "
@@ -604,12 +590,13 @@ class Topology:
         return int(self._dist.max())
 
     def _check_follower(self, i: int) -> int:
-        if not _is_int(i) or not 1 <= int(i) <= self.n_followers:
+        try:
+            return _v.integer(i, "follower", 1, self.n_followers, error=TopologyError)
+        except TopologyError:
             raise TopologyError(
                 f"follower {i!r} does not exist; followers are 1..{self.n_followers} "
                 "(the leader, node 0, is described by listens_to_leader)"
-            )
-        return int(i)
+            ) from None
 
     def in_neighbors(self, i: int) -> tuple[int, ...]:
         """Followers that follower ``i`` receives from (1-based ids, leader excluded).

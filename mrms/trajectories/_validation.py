@@ -1,8 +1,9 @@
-"""Argument checks shared by the trajectory classes (internal).
+"""Conversions and shape checks shared by the trajectory classes (internal).
 
-Every helper names the owning class and the parameter in its message, gives
-the valid range or the expected shape, and raises :class:`ConfigError` for
-bad values or :class:`DimensionError` for bad shapes.
+Range checks are :mod:`mrms._validate`'s; the key of an argument is
+``Owner.name`` (:func:`arg_key`), or under the experiment's ``trajectory``
+scope ``trajectory.name``. Bad values raise :class:`ConfigError`, bad shapes
+:class:`DimensionError`.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError, DimensionError
 
 __all__: list[str] = []
@@ -19,15 +21,25 @@ __all__: list[str] = []
 FloatArray = NDArray[np.float64]
 
 
+def arg_key(owner: str, name: str) -> str:
+    """The key path of argument ``name`` of ``owner`` (``"Sinusoid.omega"``; under an
+    active :func:`mrms._validate.scope`, e.g. ``"trajectory.omega"``)."""
+    return _v.key(owner, name)
+
+
 def as_float_array(owner: str, name: str, value: ArrayLike) -> FloatArray:
-    """Convert ``value`` to a fresh float64 array or raise ConfigError."""
-    if isinstance(value, (str, bytes)):
-        raise ConfigError(f"{owner}: {name!r} must be numeric; got the string {value!r}")
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{owner}: {name!r} must be numeric (a number or an array of "
-                          f"numbers); got {value!r}") from exc
+    """Convert ``value`` to a fresh float64 array (NaN and inf pass: limits may be
+    unbounded; range checks are :func:`mrms._validate.reals`) or raise ConfigError."""
+    return _v.array(value, arg_key(owner, name))
+
+
+def vector(owner: str, name: str, value: ArrayLike, minimum: int = 1,
+           what: str = "m,) with m >= 1") -> FloatArray:
+    """A 1-D float array of at least ``minimum`` entries (shape ``(what``)."""
+    arr = as_float_array(owner, name, value)
+    if arr.ndim != 1 or arr.shape[0] < minimum:
+        raise DimensionError(f"{arg_key(owner, name)} must have shape ({what}, got shape "
+                             f"{shape_text(arr.shape)}")
     return arr
 
 
@@ -45,46 +57,20 @@ def broadcast(owner: str, name: str, arr: FloatArray, shape: tuple[int, ...],
         name: Parameter name.
         arr: The converted array.
         shape: Required shape.
-        allowed: Text describing the accepted shapes, if not "a scalar or ``shape``".
+        allowed: Text describing the accepted shapes, if not "a number or ``shape``".
     """
     if arr.ndim == 0:
         return np.full(shape, float(arr))
     if arr.shape != shape:
-        what = allowed or f"a scalar or an array of shape {shape_text(shape)}"
-        raise DimensionError(f"{owner}: {name!r} must be {what}; got shape "
+        what = allowed or f"a number or an array of shape {shape_text(shape)}"
+        raise DimensionError(f"{arg_key(owner, name)} must be {what}, got shape "
                              f"{shape_text(arr.shape)}")
     return arr
 
 
-def require_finite(owner: str, name: str, arr: FloatArray) -> None:
-    """Raise ConfigError naming the first non-finite entry."""
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        raise ConfigError(f"{owner}: {name!r} must be finite; got "
-                          f"{_first(name, arr, bad)}")
-
-
-def require_positive(owner: str, name: str, arr: FloatArray) -> None:
-    """Raise ConfigError unless every entry is finite and > 0."""
-    bad = ~(np.isfinite(arr) & (arr > 0.0))
-    if bad.any():
-        raise ConfigError(f"{owner}: {name!r} must be finite and > 0 (valid range "
-                          f"(0, inf)); got {_first(name, arr, bad)}")
-
-
-def require_nonnegative(owner: str, name: str, arr: FloatArray) -> None:
-    """Raise ConfigError unless every entry is finite and >= 0."""
-    bad = ~(np.isfinite(arr) & (arr >= 0.0))
-    if bad.any():
-        raise ConfigError(f"{owner}: {name!r} must be finite and >= 0 (valid range "
-                          f"[0, inf)); got {_first(name, arr, bad)}")
-
-
 def require_dof(owner: str, dof: object) -> int:
     """Check an explicit number of joints (a positive int)."""
-    if isinstance(dof, bool) or not isinstance(dof, (int, np.integer)) or dof < 1:
-        raise ConfigError(f"{owner}: 'dof' must be an integer >= 1; got {dof!r}")
-    return int(dof)
+    return _v.integer(dof, arg_key(owner, "dof"), 1)
 
 
 def readonly(arr: FloatArray) -> FloatArray:
@@ -94,13 +80,14 @@ def readonly(arr: FloatArray) -> FloatArray:
 
 
 def check_time(owner: str, t: float) -> float:
-    """Return ``t`` as a float; ConfigError if it is not a finite number."""
+    """Return ``t`` as a float; ConfigError if it is not a finite number (every step:
+    cheaper than :func:`mrms._validate.real`)."""
     try:
         tf = float(t)
     except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{owner}: time 't' must be a finite number; got {t!r}") from exc
+        raise ConfigError(f"{owner}: time t must be a finite number, got {t!r}") from exc
     if not math.isfinite(tf):
-        raise ConfigError(f"{owner}: time 't' must be a finite number; got {tf!r}")
+        raise ConfigError(f"{owner}: time t must be a finite number, got {tf!r}")
     return tf
 
 
@@ -108,9 +95,9 @@ def check_times(owner: str, ts: ArrayLike) -> FloatArray:
     """Validate a 1-D array of finite sample times, shape ``(T,)``."""
     arr = as_float_array(owner, "ts", ts)
     if arr.ndim != 1:
-        raise DimensionError(f"{owner}: 'ts' must be a 1-D array of times, shape (T,); "
+        raise DimensionError(f"{arg_key(owner, 'ts')} must be a 1-D array of times, shape (T,), "
                              f"got shape {shape_text(arr.shape)}")
-    require_finite(owner, "ts", arr)
+    _v.reals(arr, arg_key(owner, "ts"), empty=True)
     return arr
 
 
@@ -119,13 +106,5 @@ def check_out(owner: str, dof: int, pos: FloatArray, vel: FloatArray,
     """Check the output buffers of ``evaluate_into`` (cheap: shapes only)."""
     for name, buf in (("pos", pos), ("vel", vel), ("acc", acc)):
         if buf.shape != (dof,):
-            raise DimensionError(f"{owner}.evaluate_into: {name!r} must have shape "
-                                 f"{shape_text((dof,))}; got {shape_text(buf.shape)}")
-
-
-def _first(name: str, arr: FloatArray, bad: NDArray[np.bool_]) -> str:
-    if arr.ndim == 0:
-        return f"{name} = {float(arr)!r}"
-    idx = tuple(int(i) for i in np.argwhere(bad)[0])
-    where = ", ".join(str(i) for i in idx)
-    return f"{name}[{where}] = {float(arr[idx])!r}"
+            raise DimensionError(f"{owner}.evaluate_into: {name} must have shape "
+                                 f"{shape_text((dof,))}, got {shape_text(buf.shape)}")

@@ -14,23 +14,86 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-from collections.abc import Mapping
+import inspect
+from collections.abc import Callable, Mapping
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError
 from mrms.trajectories._validation import FloatArray
 
-__all__ = ["Trajectory", "trajectory_from_dict"]
+__all__ = [
+    "Trajectory",
+    "TrajectoryKind",
+    "check_trajectory_dict",
+    "register_kind",
+    "trajectory_from_dict",
+    "trajectory_kinds",
+]
 
 _T = TypeVar("_T", bound="Trajectory")
 
-# kind -> class; filled by Trajectory.__init_subclass__. Importing any module
-# of this package runs mrms/trajectories/__init__.py first, which imports every
-# concrete kind, so the registry is complete whenever this module is usable.
-_KINDS: dict[str, type[Trajectory]] = {}
+
+@dataclasses.dataclass(frozen=True)
+class TrajectoryKind:
+    """One ``kind`` of an experiment's ``trajectory`` table (see :func:`register_kind`).
+
+    Attributes:
+        name: The ``kind`` value.
+        keys: The table's other keys (constructor arguments), in order.
+        required: The keys that must be given.
+        build: ``build(params, arm)`` makes the trajectory from the table without
+            ``kind`` (``arm``: the leader's :class:`~mrms.robots.Arm`, or None).
+        needs_arm: ``build`` needs the arm (home pose, limits).
+        check: For kinds that need the arm: ``check(params)`` validates what can
+            be validated without it (None: nothing).
+        description: One line for messages and listings.
+    """
+
+    name: str
+    keys: tuple[str, ...]
+    required: tuple[str, ...]
+    build: Callable[[dict[str, Any], Any], Trajectory]
+    needs_arm: bool = False
+    check: Callable[[dict[str, Any]], None] | None = None
+    description: str = ""
+
+
+# kind -> how to build it; filled by Trajectory.__init_subclass__ (one entry per
+# concrete class) and by register_kind (recipes such as "paper" and "around-home").
+# Importing any module of this package runs mrms/trajectories/__init__.py first, which
+# imports every module that registers a kind, so the registry is complete whenever this
+# module is usable.
+_KINDS: dict[str, TrajectoryKind] = {}
+
+
+def register_kind(kind: TrajectoryKind) -> None:
+    """Add a trajectory kind (a recipe on top of the classes, e.g. ``"paper"``).
+
+    Raises:
+        TypeError: ``kind.name`` is taken by another class or recipe.
+    """
+    _v.register(_KINDS, kind.name, kind, "trajectory kind",
+                lambda a, b: a.description == b.description)
+
+
+def trajectory_kinds() -> dict[str, TrajectoryKind]:
+    """Every registered kind, sorted by name."""
+    return {k: _KINDS[k] for k in sorted(_KINDS)}
+
+
+def _class_kind(cls: type[Trajectory]) -> TrajectoryKind:
+    params = [p for p in inspect.signature(cls.__init__).parameters.values()
+              if p.name != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    return TrajectoryKind(
+        name=cls.kind, keys=tuple(p.name for p in params),
+        required=tuple(p.name for p in params if p.default is inspect.Parameter.empty),
+        build=lambda params, arm: cls(**params),
+        description=f"{cls.__module__}.{cls.__qualname__}",
+    )
 
 
 class Trajectory(abc.ABC):
@@ -48,15 +111,10 @@ class Trajectory(abc.ABC):
     kind: ClassVar[str]
     dof: int
 
-    def __init_subclass__(cls, **kwargs: Any) -> None:
+    def __init_subclass__(cls, register: bool = True, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        kind = cls.__dict__.get("kind")
-        if kind is None:
-            return
-        if kind in _KINDS and _KINDS[kind].__qualname__ != cls.__qualname__:
-            raise TypeError(f"trajectory kind {kind!r} is already used by "
-                            f"{_KINDS[kind].__qualname__}")
-        _KINDS[kind] = cls
+        if register and cls.__dict__.get("kind") is not None:
+            register_kind(_class_kind(cls))
 
     def evaluate(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Position, velocity and acceleration at time ``t`` [s].
@@ -136,54 +194,70 @@ class Trajectory(abc.ABC):
         Raises:
             ConfigError: On a wrong kind, an unknown key or a missing key.
         """
-        if not isinstance(d, Mapping):
-            raise ConfigError(f"{cls.__name__}.from_dict: expected a mapping (table); "
-                              f"got {type(d).__name__}")
-        kwargs = dict(d)
-        kind = kwargs.pop("kind", cls.kind)
+        key = cls.__name__
+        data = _v.table(d, key)
+        kind = data.setdefault("kind", cls.kind)
         if kind != cls.kind:
-            raise ConfigError(f"{cls.__name__}.from_dict: 'kind' must be {cls.kind!r}; "
-                              f"got {kind!r}")
-        params = [f for f in dataclasses.fields(cls) if f.init]  # type: ignore[arg-type]
-        names = [f.name for f in params]
-        for key in kwargs:
-            if key not in names:
-                raise ConfigError(f"trajectory kind {cls.kind!r}: unknown key {key!r}; "
-                                  f"valid keys: {', '.join(['kind', *names])}")
-        for f in params:
-            required = (f.default is dataclasses.MISSING
-                        and f.default_factory is dataclasses.MISSING)
-            if required and f.name not in kwargs:
-                raise ConfigError(f"trajectory kind {cls.kind!r}: missing key {f.name!r}")
-        return cls(**kwargs)
+            raise ConfigError(f"{key}.kind must be {cls.kind!r}, got {kind!r}")
+        out = trajectory_from_dict(data, key=key)
+        assert isinstance(out, cls)
+        return out
 
 
-def trajectory_from_dict(d: Mapping[str, Any]) -> Trajectory:
-    """Rebuild any trajectory from :meth:`Trajectory.to_dict` output.
+def _params(d: Mapping[str, Any], key: str) -> tuple[TrajectoryKind, dict[str, Any]]:
+    """The registered kind of table ``d`` and its other keys, validated."""
+    if not isinstance(d, Mapping):
+        raise ConfigError(f"{key} must be a table with a 'kind' key, got {type(d).__name__}")
+    kinds = trajectory_kinds()
+    if "kind" not in d:
+        raise ConfigError(f"{key}: missing key 'kind'; valid kinds: {list(kinds)}")
+    kind = kinds[_v.choice(d["kind"], _v.join(key, "kind"), kinds)]
+    params = {k: v for k, v in d.items() if k != "kind"}
+    _v.known_keys(params, key, ("kind", *kind.keys), where=f"for kind {kind.name!r}")
+    _v.required_keys(params, key, kind.required, where=f"for kind {kind.name!r}")
+    return kind, params
+
+
+def trajectory_from_dict(d: Mapping[str, Any], arm: Any = None, *,
+                         key: str = "trajectory") -> Trajectory:
+    """Build a trajectory from its table: :meth:`Trajectory.to_dict` output or a recipe.
 
     Args:
-        d: Mapping with a ``"kind"`` key naming the family and the
-            constructor arguments of that family.
+        d: Mapping with a ``"kind"`` key (one of :func:`trajectory_kinds`: the classes'
+            kinds and recipes such as ``"paper"`` and ``"around-home"``) and that
+            kind's other keys.
+        arm: The leader's arm, for kinds that need it (``"around-home"``) or check
+            it (``"paper"``: two joints).
+        key: Key path of the table in messages.
 
     Returns:
         The trajectory.
 
     Raises:
-        ConfigError: If ``"kind"`` is missing or unknown (the message lists
-            the kinds), or a key is unknown or missing (the message names it).
+        ConfigError: ``"kind"`` missing or unknown (the message lists every kind and
+            suggests the closest), a key unknown or missing, a bad value (named by its
+            key path), or a kind that needs an arm without one.
     """
-    kinds = ", ".join(sorted(_KINDS))
-    if not isinstance(d, Mapping):
-        raise ConfigError(f"trajectory: expected a mapping (table) with a 'kind' key; "
-                          f"got {type(d).__name__}")
-    if "kind" not in d:
-        raise ConfigError(f"trajectory: missing key 'kind'; valid kinds: {kinds}")
-    kind = d["kind"]
-    if not isinstance(kind, str) or kind not in _KINDS:
-        raise ConfigError(f"trajectory: unknown kind {kind!r}; valid kinds: {kinds}")
-    return _KINDS[kind].from_dict(d)
+    kind, params = _params(d, key)
+    if kind.needs_arm and arm is None:
+        raise ConfigError(f"{key}: kind {kind.name!r} is built from the leader's arm "
+                          "(home pose and limits); pass the arm")
+    with _v.at(key):
+        return kind.build(params, arm)
 
 
+def check_trajectory_dict(d: Mapping[str, Any], *, key: str = "trajectory") -> None:
+    """Every check of :func:`trajectory_from_dict` that needs no arm.
+
+    Raises:
+        ConfigError: As :func:`trajectory_from_dict`.
+    """
+    kind, params = _params(d, key)
+    with _v.at(key):
+        if not kind.needs_arm:
+            kind.build(params, None)
+        elif kind.check is not None:
+            kind.check(params)
 def _plain(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()

@@ -26,26 +26,27 @@ The limits are those of :class:`mrms.robots.arm.Arm` (``lower_limits``,
 
 from __future__ import annotations
 
+import inspect
 import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError, DimensionError
 from mrms.trajectories._validation import (
     FloatArray,
+    arg_key,
     as_float_array,
     broadcast,
     readonly,
-    require_finite,
-    require_nonnegative,
-    require_positive,
-    shape_text,
+    vector,
 )
+from mrms.trajectories.base import TrajectoryKind, register_kind
 from mrms.trajectories.sinusoid import Sinusoid
 
 __all__ = ["AmplitudeBudget", "amplitude_budget", "around_home"]
@@ -92,6 +93,13 @@ class AmplitudeBudget:
                 f"{self.amplitude[i]:.6g} ({self.binding[i]} limit)" for i in self.clipped]
 
 
+def _check_path(owner: str, omega: ArrayLike, amplitude: ArrayLike, margin: float) -> None:
+    """Range checks of the path parameters of :func:`amplitude_budget` (any shape)."""
+    _v.reals(omega, arg_key(owner, "omega"), 0.0, low_open=True)
+    _v.reals(amplitude, arg_key(owner, "amplitude"), 0.0)
+    _v.real(margin, arg_key(owner, "margin"), 0.0, 1.0, low_open=True)
+
+
 def amplitude_budget(
     center: ArrayLike,
     lower: ArrayLike,
@@ -131,12 +139,9 @@ def amplitude_budget(
         DimensionError: Shapes that disagree with ``center``.
     """
     owner = "around_home"
-    c = as_float_array(owner, "center", center)
-    if c.ndim != 1 or c.shape[0] < 1:
-        raise DimensionError(f"{owner}: 'center' must have shape (m,) with m >= 1; got "
-                             f"shape {shape_text(c.shape)}")
+    c = vector(owner, "center", center)
     m = c.shape[0]
-    require_finite(owner, "center", c)
+    _v.reals(c, arg_key(owner, "center"))
 
     def vec(name: str, value: ArrayLike) -> FloatArray:
         return broadcast(owner, name, as_float_array(owner, name, value), (m,))
@@ -146,18 +151,16 @@ def amplitude_budget(
     vlim = np.where(np.isnan(v := vec("velocity_limit", velocity_limit)), np.inf, v)
     om = vec("omega", omega)
     req = vec("amplitude", amplitude)
-    require_positive(owner, "omega", om)
-    require_nonnegative(owner, "amplitude", req)
-    if not (isinstance(margin, (int, float, np.floating)) and 0.0 < margin <= 1.0):
-        raise ConfigError(f"{owner}: 'margin' must be in (0, 1]; got {margin!r}")
+    _check_path(owner, om, req, margin)
     if np.any(vlim < 0.0):
         i = int(np.argmax(vlim < 0.0))
-        raise ConfigError(f"{owner}: 'velocity_limit' must be >= 0 (inf or NaN for "
-                          f"unbounded); got velocity_limit[{i}] = {float(vlim[i])!r}")
+        key = arg_key(owner, "velocity_limit")
+        raise ConfigError(f"{key} must be >= 0 (inf or NaN for unbounded), got "
+                          f"{key}[{i}] = {float(vlim[i])!r}")
     names = None if joint_names is None else tuple(str(n) for n in joint_names)
     if names is not None and len(names) != m:
-        raise DimensionError(f"{owner}: 'joint_names' must have {m} entries (one per "
-                             f"joint of 'center'); got {len(names)}")
+        raise DimensionError(f"{arg_key(owner, 'joint_names')} must have {m} entries (one "
+                             f"per joint of the centre), got {len(names)}")
 
     for i in range(m):
         limits = f"[lower={float(lo[i])!r}, upper={float(up[i])!r}]"
@@ -227,9 +230,7 @@ def around_home(
         ConfigError: See :func:`amplitude_budget`; also an unknown ``pattern``.
         DimensionError: See :func:`amplitude_budget`.
     """
-    if pattern not in PATTERNS:
-        raise ConfigError(f"around_home: unknown pattern {pattern!r}; valid patterns: "
-                          f"{', '.join(PATTERNS)}")
+    _v.choice(pattern, arg_key("around_home", "pattern"), PATTERNS)
     budget = amplitude_budget(center, lower, upper, velocity_limit, omega=omega,
                               amplitude=amplitude, margin=margin, joint_names=joint_names)
     for line in budget.describe():
@@ -261,3 +262,20 @@ def _inside(c: FloatArray, amp: FloatArray, lo: FloatArray, up: FloatArray) -> F
 def _joint(i: int, names: tuple[str, ...] | None) -> str:
     """``joint[2]`` or ``joint[2] ('elbow')`` (0-based index) for messages."""
     return f"joint[{i}]" if names is None else f"joint[{i}] ({names[i]!r})"
+
+
+_AROUND_HOME_DEFAULTS = {k: p.default for k, p in inspect.signature(around_home).parameters.items()
+                         if k in ("omega", "amplitude", "margin")}
+
+
+def _around_home_kind(params: dict[str, Any], arm: Any) -> Sinusoid:
+    """``kind = "around-home"``: :func:`around_home` of the leader's arm."""
+    return around_home(arm.s_home, arm.lower_limits, arm.upper_limits, arm.velocity_limits,
+                       joint_names=list(arm.joint_names), **params)
+
+
+register_kind(TrajectoryKind(
+    name="around-home", keys=("omega", "amplitude", "margin"), required=(),
+    build=_around_home_kind, needs_arm=True,
+    check=lambda p: _check_path("around_home", **{**_AROUND_HOME_DEFAULTS, **p}),
+    description="a sinusoid around the arm's home inside its limits (around_home)"))

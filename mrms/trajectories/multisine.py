@@ -13,19 +13,19 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mrms.errors import ConfigError, DimensionError
+from mrms import _validate as _v
+from mrms.errors import DimensionError
 from mrms.trajectories._validation import (
     FloatArray,
+    arg_key,
     as_float_array,
     broadcast,
     check_out,
     check_time,
     check_times,
     readonly,
-    require_finite,
-    require_nonnegative,
-    require_positive,
     shape_text,
+    vector,
 )
 from mrms.trajectories.base import Trajectory
 
@@ -79,24 +79,24 @@ class MultiSine(Trajectory):
         owner = type(self).__name__
         amp = as_float_array(owner, "amplitudes", amplitudes)
         if amp.ndim != 2 or amp.shape[0] < 1 or amp.shape[1] < 1:
-            raise DimensionError(f"{owner}: 'amplitudes' must have shape (m, K) with "
-                                 f"m >= 1 joints and K >= 1 terms; got shape "
+            raise DimensionError(f"{arg_key(owner, 'amplitudes')} must have shape (m, K) with "
+                                 f"m >= 1 joints and K >= 1 terms, got shape "
                                  f"{shape_text(amp.shape)}")
         m, k = amp.shape
-        require_finite(owner, "amplitudes", amp)
+        _v.reals(amp, arg_key(owner, "amplitudes"))
         c = broadcast(owner, "center", as_float_array(owner, "center", center), (m,))
-        require_finite(owner, "center", c)
+        _v.reals(c, arg_key(owner, "center"))
         om = as_float_array(owner, "omegas", omegas)
         if om.shape == (k,):
             om = np.broadcast_to(om, (m, k)).copy()
         elif om.shape != (m, k):
-            raise DimensionError(f"{owner}: 'omegas' must have shape {shape_text((k,))} or "
-                                 f"{shape_text((m, k))} to match 'amplitudes'; got shape "
-                                 f"{shape_text(om.shape)}")
-        require_positive(owner, "omegas", om)
+            raise DimensionError(f"{arg_key(owner, 'omegas')} must have shape "
+                                 f"{shape_text((k,))} or {shape_text((m, k))} to match the "
+                                 f"amplitudes, got shape {shape_text(om.shape)}")
+        _v.reals(om, arg_key(owner, "omegas"), 0.0, low_open=True)
         ph = broadcast(owner, "phases", as_float_array(owner, "phases", phases), (m, k),
-                       allowed=f"a scalar or an array of shape {shape_text((m, k))}")
-        require_finite(owner, "phases", ph)
+                       allowed=f"a number or an array of shape {shape_text((m, k))}")
+        _v.reals(ph, arg_key(owner, "phases"))
         for name, value in (("center", c), ("amplitudes", amp), ("omegas", om),
                             ("phases", ph), ("_aw", amp * om), ("_aww", amp * om * om)):
             object.__setattr__(self, name, readonly(value))
@@ -131,18 +131,14 @@ class MultiSine(Trajectory):
                 wrong shape.
         """
         owner = f"{cls.__name__}.random"
-        c = as_float_array(owner, "center", center)
-        if c.ndim != 1 or c.shape[0] < 1:
-            raise DimensionError(f"{owner}: 'center' must have shape (m,) with m >= 1; "
-                                 f"got shape {shape_text(c.shape)}")
+        c = vector(owner, "center", center)
         m = c.shape[0]
         bound = broadcast(owner, "amplitude_bound",
                           as_float_array(owner, "amplitude_bound", amplitude_bound), (m,))
-        require_nonnegative(owner, "amplitude_bound", bound)
-        require_positive(owner, "omega_max", as_float_array(owner, "omega_max", omega_max))
-        if (isinstance(n_terms, bool) or not isinstance(n_terms, (int, np.integer))
-                or n_terms < 1):
-            raise ConfigError(f"{owner}: 'n_terms' must be an integer >= 1; got {n_terms!r}")
+        _v.reals(bound, arg_key(owner, "amplitude_bound"), 0.0)
+        _v.reals(as_float_array(owner, "omega_max", omega_max), arg_key(owner, "omega_max"),
+                 0.0, low_open=True)
+        n_terms = _v.integer(n_terms, arg_key(owner, "n_terms"), 1)
         rng = np.random.default_rng(seed)
         shape = (m, int(n_terms))
         amplitudes = bound[:, None] / n_terms * rng.random(shape)

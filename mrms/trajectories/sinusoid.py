@@ -13,13 +13,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mrms.errors import DimensionError
+from mrms import _validate as _v
+from mrms.errors import ConfigError, DimensionError
 from mrms.trajectories._validation import (
     FloatArray,
+    arg_key,
     as_float_array,
     broadcast,
     check_out,
@@ -27,11 +30,9 @@ from mrms.trajectories._validation import (
     check_times,
     readonly,
     require_dof,
-    require_finite,
-    require_positive,
     shape_text,
 )
-from mrms.trajectories.base import Trajectory
+from mrms.trajectories.base import Trajectory, TrajectoryKind, register_kind
 
 __all__ = ["Sinusoid"]
 
@@ -89,8 +90,8 @@ class Sinusoid(Trajectory):
         arrays = {n: as_float_array(owner, n, v) for n, v in args.items()}
         for n, arr in arrays.items():
             if arr.ndim > 1:
-                raise DimensionError(f"{owner}: {n!r} must be a scalar or a 1-D array of "
-                                     f"shape (m,); got shape {shape_text(arr.shape)}")
+                raise DimensionError(f"{arg_key(owner, n)} must be a number or a 1-D array of "
+                                     f"shape (m,), got shape {shape_text(arr.shape)}")
         sizes = [arr.shape[0] for arr in arrays.values() if arr.ndim == 1]
         if dof is not None:
             m = require_dof(owner, dof)
@@ -98,10 +99,11 @@ class Sinusoid(Trajectory):
             m = sizes[0] if sizes else 1
             if m < 1:
                 raise DimensionError(f"{owner}: the array arguments must have shape (m,) "
-                                     f"with m >= 1 joints; got shape (0,)")
+                                     f"with m >= 1 joints, got shape (0,)")
         for n, arr in arrays.items():
             full = broadcast(owner, n, arr, (m,))
-            (require_positive if n == "omega" else require_finite)(owner, n, full)
+            _v.reals(full, arg_key(owner, n), *((0.0,) if n == "omega" else ()),
+                     low_open=n == "omega")
             object.__setattr__(self, n, readonly(full))
         object.__setattr__(self, "dof", m)
         object.__setattr__(self, "_aw", readonly(self.amplitude * self.omega))
@@ -166,3 +168,17 @@ class Sinusoid(Trajectory):
         return (sin * self.amplitude + self.center, np.cos(angle) * self._aw,
                 sin * self._naww)
 
+
+def _paper_kind(params: dict[str, Any], arm: Any) -> Sinusoid:
+    """``kind = "paper"``: :meth:`Sinusoid.paper` (``omega`` [rad/s]), for 2-joint arms."""
+    omega = _v.real(params.get("omega", PAPER_OMEGA), _v.key("paper", "omega"), 0.0,
+                    low_open=True)
+    if arm is not None and arm.nv != 2:
+        raise ConfigError(f"trajectory kind 'paper' is for 2-joint arms; {arm.name} has "
+                          f"{arm.nv} joints (use kind 'around-home')")
+    return Sinusoid.paper(omega=omega)
+
+
+register_kind(TrajectoryKind(
+    name="paper", keys=("omega",), required=(), build=_paper_kind,
+    description="the paper's 2-joint leader (Sinusoid.paper)"))

@@ -25,16 +25,18 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError, DimensionError
 from mrms.trajectories._validation import (
     FloatArray,
+    arg_key,
     as_float_array,
     check_out,
     check_time,
     check_times,
     readonly,
-    require_finite,
     shape_text,
+    vector,
 )
 from mrms.trajectories.base import Trajectory
 
@@ -77,24 +79,21 @@ class ViaPoints(Trajectory):
     # A hand-written __init__ so arguments are typed ArrayLike, attributes arrays.
     def __init__(self, times: ArrayLike, points: ArrayLike) -> None:
         owner = type(self).__name__
-        t = as_float_array(owner, "times", times)
+        t = vector(owner, "times", times, 2, "K,) with K >= 2 via points")
         p = as_float_array(owner, "points", points)
-        if t.ndim != 1 or t.shape[0] < 2:
-            raise DimensionError(f"{owner}: 'times' must have shape (K,) with K >= 2 via "
-                                 f"points; got shape {shape_text(t.shape)}")
         k = t.shape[0]
         if p.ndim != 2 or p.shape[0] != k or p.shape[1] < 1:
-            raise DimensionError(f"{owner}: 'points' must have shape ({k}, m) (one row per "
-                                 f"entry of 'times', m >= 1 joints); got shape "
+            raise DimensionError(f"{arg_key(owner, 'points')} must have shape ({k}, m) (one "
+                                 f"row per time, m >= 1 joints), got shape "
                                  f"{shape_text(p.shape)}")
-        require_finite(owner, "times", t)
-        require_finite(owner, "points", p)
+        _v.reals(t, arg_key(owner, "times"))
+        _v.reals(p, arg_key(owner, "points"))
         steps = np.diff(t)
         if np.any(steps <= 0.0):
             i = int(np.argmax(steps <= 0.0))
-            raise ConfigError(f"{owner}: 'times' must be strictly increasing; got "
-                              f"times[{i}] = {float(t[i])!r} >= "
-                              f"times[{i + 1}] = {float(t[i + 1])!r}")
+            key = arg_key(owner, "times")
+            raise ConfigError(f"{key} must be strictly increasing, got {key}[{i}] = "
+                              f"{float(t[i])!r} >= {key}[{i + 1}] = {float(t[i + 1])!r}")
         coef = _quintic_coefficients(t, p)
         dcoef = coef[:, :-1] * np.arange(5, 0, -1)[None, :, None]
         ddcoef = dcoef[:, :-1] * np.arange(4, 0, -1)[None, :, None]

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mrms.errors import ConfigError
+from mrms import _validate as _v
 from mrms.viz.server import DEFAULT_HOST
 
 __all__ = ["LiveView"]
@@ -65,9 +65,7 @@ class LiveView:
                  trails: bool = True, fps: float = 30, geometry: str = "light",
                  host: str = DEFAULT_HOST, port: int | None = None,
                  open_browser: bool = False) -> None:
-        if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not (
-                math.isfinite(fps) and fps > 0):
-            raise ConfigError(f"live view fps must be a positive number, got {fps!r}")
+        _v.real(fps, "live view fps", 0.0, low_open=True)
         import meshcat
 
         from mrms.viz._scene import TeamScene

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError, ResultFileError
 from mrms.viz.colors import COLOR_MODES, LEADER_COLOR, error_colors, follower_colors
 from mrms.viz.server import DEFAULT_HOST
@@ -299,17 +300,9 @@ def _check_options(*, color_by: str, speed: float, fps: float, trails: bool, lay
     from mrms.viz._scene import GEOMETRY_KINDS
     from mrms.viz.layout import LAYOUTS
 
-    if layout not in LAYOUTS:
-        raise ConfigError(f"layout must be one of {list(LAYOUTS)}, got {layout!r}")
-    if geometry not in GEOMETRY_KINDS:
-        raise ConfigError(f"geometry must be one of {list(GEOMETRY_KINDS)}, got {geometry!r}")
-    if color_by not in COLOR_MODES:
-        raise ConfigError(f"color_by must be one of {list(COLOR_MODES)}, got {color_by!r}")
-    if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not (
-            math.isfinite(speed) and speed > 0):
-        raise ConfigError(f"speed must be a positive number (1 = real time), got {speed!r}")
-    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not (
-            math.isfinite(fps) and 0 < fps <= _MAX_FPS):
-        raise ConfigError(f"fps must be a number in (0, {_MAX_FPS:g}], got {fps!r}")
-    if not isinstance(trails, bool):
-        raise ConfigError(f"trails must be True or False, got {trails!r}")
+    _v.choice(layout, "layout", LAYOUTS)
+    _v.choice(geometry, "geometry", GEOMETRY_KINDS)
+    _v.choice(color_by, "color_by", COLOR_MODES)
+    _v.real(speed, "speed (1 = real time)", 0.0, low_open=True)
+    _v.real(fps, "fps", 0.0, _MAX_FPS, low_open=True)
+    _v.boolean(trails, "trails")

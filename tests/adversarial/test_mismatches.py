@@ -37,9 +37,9 @@ def test_gain_shape_mismatch(paper_arm) -> None:
 
 
 def test_negative_gain_is_refused() -> None:
-    with pytest.raises(ConfigError, match=r"controller.kp must be > 0"):
+    with pytest.raises(ConfigError, match=r"controller.kp must be a finite number > 0"):
         NeuroSyncController(kp=-1.0)
-    with pytest.raises(ConfigError, match=r"controller.kv must be > 0"):
+    with pytest.raises(ConfigError, match=r"controller.kv must be a finite number > 0"):
         NeuroSyncController(kv=np.nan)
 
 

@@ -94,23 +94,23 @@ def test_dt_and_set_overrides_reach_the_run(capsys, tmp_path: Path):
 
 
 @pytest.mark.parametrize(("sets", "match"), [
-    (["controller.kp=-1"], r"^mrms: error: controller\.kp must be > 0 and finite, got -1\n$"),
+    (["controller.kp=-1"], r"^mrms: error: controller\.kp must be a finite number > 0, got -1\n$"),
     (["controller.kp=\"abc\""], r"^mrms: error: controller\.kp must be a number or a list of "
                                 r"numbers, got 'abc'\n$"),
     (["controller.kp=[1, 2, 3]"], r"controller\.kp must be a number, 2 values"),
-    (["controller.foo=1"], r"controller: unknown keys \['foo'\]; valid: \['kp', 'kv'"),
+    (["controller.foo=1"], r"controller: unknown key 'foo' for 'neuro'; valid keys: \['kp', 'kv'"),
     (["controller=oracle", "controller.h_factor=1"],
-     r"controller: unknown keys \['h_factor'\] for 'oracle'; valid: \['kp', 'kv', 'mode', "
+     r"controller: unknown key 'h_factor' for 'oracle'; valid keys: \['kp', 'kv', 'mode', "
      r"'sweeps'\]"),
-    (["controller=bogus"], r"--set controller: must be one of \['neuro', 'pd', 'conventional', "
-                           r"'oracle'\], got 'bogus'"),
-    (["foo=1"], r"--set foo: unknown key 'foo'; valid top-level keys: \['name', 'arms'"),
-    (["sim.nope=1"], r"sim: unknown keys \['nope'\]; valid: \['duration', 'dt'"),
-    (["sim.dt=-0.001"], r"sim\.dt must be > 0, got -0\.001"),
-    (["sim.dt=fast"], r"sim\.dt must be a finite number, got 'fast'"),
+    (["controller=bogus"], r"--set controller must be one of \['conventional', 'neuro', 'oracle', "
+                           r"'pd'\], got 'bogus'"),
+    (["foo=1"], r"--set foo: unknown key 'foo'; valid keys: \['name', 'arms'"),
+    (["sim.nope=1"], r"sim: unknown key 'nope'; valid keys: \['duration', 'dt'"),
+    (["sim.dt=-0.001"], r"sim\.dt must be a finite number > 0, got -0\.001"),
+    (["sim.dt=fast"], r"sim\.dt must be a finite number > 0, got 'fast'"),
     (["sim.integrator=rk45"], r"sim\.integrator must be one of \['rk4', 'euler'\], got 'rk45'"),
-    (["topology.preset=paper7"], r"unknown topology preset 'paper7'; available: \['paper5', "
-                                 r"'paper9'\]"),
+    (["topology.preset=paper7"], r"topology\.preset must be one of \['paper5', 'paper9'\], "
+                                 r"got 'paper7' \(did you mean 'paper9'\?\)"),
     (["controller.rate=half"], r"controller\.rate must be one of \['direct', 'inverse'\]"),
     (["leader.mode=teleport"], r"leader\.mode must be one of"),
     (["controller.kp=NaN"], r"controller\.kp must be finite, got nan"),
@@ -134,15 +134,16 @@ def test_unknown_scenario(capsys):
     assert code == EXIT_ERROR
     from mrms.scenarios import scenario_names
 
-    assert err == (f"mrms: error: unknown scenario 'paper-case7'; built-in scenarios: "
+    assert err == (f"mrms: error: unknown scenario 'paper-case7' (did you mean 'paper-case3'?); "
+                   f"built-in scenarios: "
                    f"{', '.join(scenario_names())} (or pass an experiment file)\n")
     assert "paper-case1, paper-case2, paper-case3, paper-case4-low, paper-case4-high" in err
 
 
 @pytest.mark.parametrize(("flag", "value", "match"), [
-    ("--dt", "0", r"sim\.dt must be > 0, got 0\.0"),
+    ("--dt", "0", r"sim\.dt must be a finite number > 0, got 0\.0"),
     ("--dt", "1.0", r"sim\.dt \(1\.0\) must not exceed sim\.duration \(0\.02\)"),
-    ("--duration", "-1", r"sim\.duration must be > 0, got -1\.0"),
+    ("--duration", "-1", r"sim\.duration must be a finite number > 0, got -1\.0"),
 ])
 def test_bad_flags(capsys, flag, value, match):
     args = ["paper-case1", "--quiet", flag, value]

@@ -215,7 +215,7 @@ def test_learning_rate_rejects_bad_gamma(gamma: object) -> None:
 
 def test_learning_rate_rejects_unknown_convention() -> None:
     with pytest.raises(
-        ConfigError, match=r"convention must be one of 'direct', 'inverse', got 'paper'"
+        ConfigError, match=r"convention must be one of \['direct', 'inverse'\], got 'paper'"
     ):
         learning_rate(20.0, "paper")  # type: ignore[arg-type]
 
@@ -228,9 +228,10 @@ def test_error_paths() -> None:
         paper_literal_projection(theta, np.zeros((2, 3, 5)), 1.0)
     with pytest.raises(DimensionError, match=r"radius must be a number or have shape \(B=2,\)"):
         projected_update(theta, theta, np.ones(3))
-    with pytest.raises(ConfigError, match=r"radius \(M_theta\) must be finite and > 0"):
+    with pytest.raises(ConfigError, match=r"radius must be a finite number > 0, got 0\.0"):
         projected_update(theta, theta, 0.0)
-    with pytest.raises(ConfigError, match=r"radius \(M_theta\) must be finite and > 0"):
+    with pytest.raises(ConfigError, match=r"radius must be finite numbers > 0, "
+                                          r"got radius\[1\] = nan"):
         clip_to_ball(theta, np.array([1.0, np.nan]))
     with pytest.raises(DimensionError, match=r"out must not share memory with theta"):
         projected_update(theta, theta.copy(), 1.0, out=theta)

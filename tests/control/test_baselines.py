@@ -139,10 +139,12 @@ def test_describe():
 
 
 @pytest.mark.parametrize(("make", "match"), [
-    (lambda: PDController(kp=-2.0), r"controller\.kp must be > 0 and finite, got -2\.0"),
-    (lambda: OracleController(kv=0.0), r"controller\.kv must be > 0 and finite"),
+    (lambda: PDController(kp=-2.0), r"controller\.kp must be a finite number > 0, got -2\.0"),
+    (lambda: OracleController(kv=0.0), r"controller\.kv must be a finite number > 0, got 0\.0"),
     (lambda: PDController(kp="2"), r"controller\.kp must be a number or a list of numbers"),
-    (lambda: OracleController(kp=[1.0, float("inf")]), r"controller\.kp must be > 0 and finite"),
+    (lambda: OracleController(kp=[1.0, float("inf")]),
+        r"controller\.kp must be finite numbers > 0, "
+        r"got controller\.kp\[1\] = inf"),
     (lambda: ConventionalController(h_factor=-0.1),
      r"controller\.h_factor must be a finite number >= 0, got -0\.1"),
     (lambda: ConventionalController(leader_acc_factor=True),

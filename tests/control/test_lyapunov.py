@@ -161,12 +161,16 @@ def test_residual_set_radius() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"kp": 0.0, "kv": 1.0}, r"kp must be finite and > 0 everywhere, got kp\[0, 0\] = 0\.0"),
+        ({"kp": 0.0, "kv": 1.0},
+            r"kp must be finite numbers > 0, "
+            r"got kp\[0, 0\] = 0\.0 \(follower 1, joint index 0\)"),
         ({"kp": [[1.0, -2.0]], "kv": 1.0}, r"kp\[0, 1\] = -2\.0 \(follower 1, joint index 1\)"),
-        ({"kp": 1.0, "kv": np.nan}, r"kv must be finite and > 0"),
-        ({"kp": 1.0, "kv": 1.0, "q_p": np.inf}, r"q_p must be finite and > 0"),
-        ({"kp": 1.0, "kv": 1.0, "q_v": -1.0}, r"q_v must be finite and > 0"),
-        ({"kp": 1.0, "kv": 1.0, "q_pv": np.nan}, r"q_pv must be finite everywhere"),
+        ({"kp": 1.0, "kv": np.nan}, r"kv must be finite numbers > 0"),
+        ({"kp": 1.0, "kv": 1.0, "q_p": np.inf}, r"q_p must be finite numbers > 0"),
+        ({"kp": 1.0, "kv": 1.0, "q_v": -1.0}, r"q_v must be finite numbers > 0"),
+        ({"kp": 1.0, "kv": 1.0, "q_pv": np.nan},
+            r"q_pv must be finite numbers, "
+            r"got q_pv\[0, 0\] = nan"),
         ({"kp": 1.0, "kv": 1.0, "q_pv": 2.0}, r"Q block .* must be positive definite"),
         ({"kp": "x", "kv": 1.0}, r"kp must be a number or an \(n, m\) array"),
     ],

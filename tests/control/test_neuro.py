@@ -268,14 +268,16 @@ def test_config_from_kwargs_and_replace():
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [
-    ({"kp": -1.0}, r"controller\.kp must be > 0 and finite, got -1\.0"),
-    ({"kv": 0}, r"controller\.kv must be > 0 and finite"),
+    ({"kp": -1.0}, r"controller\.kp must be a finite number > 0, got -1\.0"),
+    ({"kv": 0}, r"controller\.kv must be a finite number > 0, got 0"),
     ({"kp": "abc"}, r"controller\.kp must be a number or a list of numbers, got 'abc'"),
     ({"kp": True}, r"controller\.kp must be a number or a list of numbers, got True"),
-    ({"kp": [1.0, float("nan")]}, r"controller\.kp must be > 0 and finite"),
-    ({"gamma_f": 0.0}, r"controller\.gamma_f must be > 0, got 0\.0"),
-    ({"gamma_l": "20"}, r"controller\.gamma_l must be a finite number, got '20'"),
-    ({"m_theta_f": -1.0}, r"controller\.m_theta_f must be > 0"),
+    ({"kp": [1.0, float("nan")]},
+        r"controller\.kp must be finite numbers > 0, "
+        r"got controller\.kp\[1\] = nan"),
+    ({"gamma_f": 0.0}, r"controller\.gamma_f must be a finite number > 0, got 0\.0"),
+    ({"gamma_l": "20"}, r"controller\.gamma_l must be a finite number > 0, got '20'"),
+    ({"m_theta_f": -1.0}, r"controller\.m_theta_f must be a finite number > 0"),
     ({"q_p": float("inf")}, r"controller\.q_p must be a finite number"),
     ({"rate": "half"}, r"controller\.rate must be one of \['direct', 'inverse'\], got 'half'"),
     ({"nn_input": "x"}, r"controller\.nn_input must be one of \['error', 'state', 'both'\]"),

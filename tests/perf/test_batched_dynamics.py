@@ -112,7 +112,7 @@ def test_row_dynamics_refuses_bad_arguments(model_sets) -> None:
 
 
 @dataclass(frozen=True)
-class _Spring(Uncertainty):
+class _Spring(Uncertainty, register=False):
     """A torque model PlantBatch cannot stack: a joint spring (per-plant fallback)."""
 
     stiffness: float = 2.0

@@ -123,5 +123,5 @@ def test_relative_friction_round_trip_and_errors() -> None:
     with pytest.raises(ConfigError, match=r"joint-friction\.relative_to must be one of "
                                           r"\['absolute', 'inertia', 'effort'\], got 'mass'"):
         JointFriction(relative_to="mass")
-    with pytest.raises(ConfigError, match=r"uncertainty\[0\]: joint-friction\.relative_to"):
+    with pytest.raises(ConfigError, match=r"uncertainty\[0\]\.relative_to"):
         uncertainty_from_dict({"kind": "joint-friction", "relative_to": 3}, key="uncertainty[0]")

@@ -245,31 +245,39 @@ def test_list_parameters_are_stored_as_tuples() -> None:
 @pytest.mark.parametrize(
     ("build", "message"),
     [
-        (lambda: InertialScaling(0.0), r"inertial-scaling\.factor must be > 0, got 0\.0"),
+        (lambda: InertialScaling(0.0), r"inertial-scaling\.factor must be a finite number > 0, "
+                                       r"got 0\.0"),
         (lambda: InertialScaling(math.nan), r"inertial-scaling\.factor must be a finite number"),
-        (lambda: InertialScaling("0.8"), r"inertial-scaling\.factor must be a finite number, "
+        (lambda: InertialScaling("0.8"), r"inertial-scaling\.factor must be a finite number > 0, "
                                          r"got '0\.8'"),
         (lambda: InertialScaling(True), r"inertial-scaling\.factor must be a finite number"),
-        (lambda: RandomInertial(-0.1), r"random-inertial\.scale must be >= 0"),
-        (lambda: RandomInertial(0.5), r"random-inertial\.scale must be < 0\.5, got 0\.5"),
-        (lambda: TipPayload(mass=0.0), r"tip-payload\.mass must be > 0"),
-        (lambda: TipPayload(radius=-0.1), r"tip-payload\.radius must be >= 0"),
+        (lambda: RandomInertial(-0.1), r"random-inertial\.scale must be a finite number in \[0, "
+                                       r"0\.5\), got -0\.1"),
+        (lambda: RandomInertial(0.5), r"random-inertial\.scale must be a finite number in \[0, "
+                                      r"0\.5\), got 0\.5"),
+        (lambda: TipPayload(mass=0.0), r"tip-payload\.mass must be a finite number > 0"),
+        (lambda: TipPayload(radius=-0.1), r"tip-payload\.radius must be a finite number >= 0"),
         (lambda: TipPayload(offset=(0.0, 0.0)), r"tip-payload\.offset must be 3 finite numbers"),
         (lambda: TipPayload(offset=(0.0, math.inf, 0.0)), r"tip-payload\.offset must be 3 finite"),
         (lambda: TipPayload(offset=0.1), r"tip-payload\.offset must be 3 finite numbers \[m\], "
                                          r"got 0\.1"),
         (lambda: TipPayload(offset=("a", 0, 0)), r"tip-payload\.offset must be 3 finite numbers"),
-        (lambda: TipPayload(frame=7), r"tip-payload\.frame must be a frame name, got 7"),
-        (lambda: JointFriction(viscous=-1.0), r"joint-friction\.viscous must be finite and >= 0"),
-        (lambda: JointFriction(coulomb=(0.1, math.nan)), r"joint-friction\.coulomb must be finite"),
+        (lambda: TipPayload(frame=7), r"tip-payload\.frame must be a string, got 7"),
+        (lambda: JointFriction(viscous=-1.0), r"joint-friction\.viscous must be a finite number "
+                                              r">= 0"),
+        (lambda: JointFriction(coulomb=(0.1, math.nan)), r"joint-friction\.coulomb must be "
+                                                         r"finite numbers >= 0"),
         (lambda: JointFriction(viscous="abc"), r"joint-friction\.viscous must be a number or a "
-                                               r"list of numbers \(one per joint\), got 'abc'"),
-        (lambda: JointFriction(smoothing=0.0), r"joint-friction\.smoothing must be > 0"),
-        (lambda: JointFriction(spread=1.0), r"joint-friction\.spread must be < 1, got 1\.0"),
+                                               r"flat list of numbers, got 'abc'"),
+        (lambda: JointFriction(smoothing=0.0), r"joint-friction\.smoothing must be a finite "
+                                               r"number > 0"),
+        (lambda: JointFriction(spread=1.0), r"joint-friction\.spread must be a finite number in "
+                                            r"\[0, 1\), got 1\.0"),
         (lambda: Disturbance("square"), r"disturbance\.signal must be one of \['sinusoid', "
                                         r"'noise'\], got 'square'"),
-        (lambda: Disturbance(amplitude=-1.0), r"disturbance\.amplitude must be >= 0"),
-        (lambda: Disturbance(frequency=0.0), r"disturbance\.frequency must be > 0"),
+        (lambda: Disturbance(amplitude=-1.0), r"disturbance\.amplitude must be a finite number "
+                                              r">= 0"),
+        (lambda: Disturbance(frequency=0.0), r"disturbance\.frequency must be a finite number > 0"),
         (lambda: Disturbance(n_terms=0), r"disturbance\.n_terms must be an integer >= 1, got 0"),
         (lambda: Disturbance(n_terms=2.5), r"disturbance\.n_terms must be an integer >= 1"),
     ],
@@ -290,14 +298,14 @@ def test_bad_parameters_name_the_key(build, message: str) -> None:
                               r"'tip-payload'\], got 'gravity'"),
         ({"kind": ["inertial-scaling"]}, r"uncertainty\[3\]\.kind must be one of"),
         ({"kind": "inertial-scaling", "scale": 0.8},
-         r"uncertainty\[3\]: unknown keys \['scale'\] for kind 'inertial-scaling'; "
-         r"valid: \['factor'\]"),
+         r"uncertainty\[3\]: unknown key 'scale' for kind 'inertial-scaling'; "
+         r"valid keys: \['factor'\]"),
         ({"kind": "inertial-scaling", "factor": -1},
-         r"uncertainty\[3\]: inertial-scaling\.factor must be > 0, got -1"),
+         r"uncertainty\[3\]\.factor must be a finite number > 0, got -1"),
         ({"kind": "tip-payload", "offset": [0, 0]},
-         r"uncertainty\[3\]: tip-payload\.offset must be 3 finite numbers"),
+         r"uncertainty\[3\]\.offset must be 3 finite numbers"),
         ({"kind": "joint-friction", "viscous": [0.1, "x"]},
-         r"uncertainty\[3\]: joint-friction\.viscous must be a number or a list of numbers"),
+         r"uncertainty\[3\]\.viscous must be a number or a flat list of numbers"),
     ],
 )
 def test_from_dict_errors_name_the_key(d, message: str) -> None:

@@ -143,12 +143,12 @@ def test_explicit_parameters_and_name() -> None:
 
 @pytest.mark.parametrize("bad", [0, -3, MAX_LINKS + 1, 3.0, 2.5, True, "4", None])
 def test_bad_n_links(bad: object) -> None:
-    with pytest.raises(ConfigError, match=r"chain length must be an integer in 1\.\.64, got"):
+    with pytest.raises(ConfigError, match=r"chain length must be an integer in \[1, 64\], got"):
         chain_urdf(bad)  # type: ignore[arg-type]
 
 
 def test_bad_n_links_message_names_value() -> None:
-    with pytest.raises(ConfigError, match=r"^chain length must be an integer in 1\.\.64, got 0$"):
+    with pytest.raises(ConfigError, match=r"^chain length must be an integer in \[1, 64\], got 0$"):
         chain_urdf(0)
 
 

@@ -128,7 +128,7 @@ def test_name_and_gravity_overrides(chain3: Path) -> None:
 
 @pytest.mark.parametrize("gravity", [-1.0, math.nan, math.inf])
 def test_bad_gravity_is_a_config_error(chain3: Path, gravity: float) -> None:
-    with pytest.raises(ConfigError, match=r"gravity must be a finite magnitude >= 0"):
+    with pytest.raises(ConfigError, match=r"gravity must be a finite number >= 0 \[m/s²\]"):
         load_arm(chain3, gravity=gravity)
 
 

@@ -114,8 +114,8 @@ def test_controller_switch_keeps_gains_and_drops_the_rest():
 
 
 @pytest.mark.parametrize(("override", "match"), [
-    ("controller.name=mpc", r"controller\.name must be one of \['neuro', 'pd', "
-                            r"'conventional', 'oracle'\], got 'mpc'"),
+    ("controller.name=mpc", r"controller\.name must be one of \['conventional', 'neuro', "
+                            r"'oracle', 'pd'\], got 'mpc'"),
     ("seed=-3", r"seed must be an integer >= 0, got -3"),
     ("sim.duration=Infinity", r"sim\.duration must be finite, got inf"),
     ("uncertainty=5", r"uncertainty must be a list of tables, got 5"),
@@ -129,12 +129,12 @@ def test_experiment_errors(override, match):
 @pytest.mark.parametrize(("override", "match"), [
     ('topology={"generator": "mesh", "n": 3}', r"topology\.generator must be one of "
                                                r"\['balanced-tree', 'chain'"),
-    ('topology={"preset": "paper5", "n": 3}', r"topology: unknown keys \['n'\] next to 'preset'"),
+    ('topology={"preset": "paper5", "n": 3}', r"topology: unknown key 'n' next to 'preset'"),
     ('topology={"n": 3}', r"topology needs 'preset', 'generator' or 'edges'"),
-    ('trajectory={"kind": "paper", "amp": 1}', r"trajectory: unknown keys \['amp'\] for kind "
-                                               r"'paper' \(valid: omega\)"),
-    ("initial.spread=1", r"initial: unknown keys \['spread'\]"),
-    ("leader.kp=0", r"leader\.kp must be > 0, got 0"),
+    ('trajectory={"kind": "paper", "amp": 1}', r"trajectory: unknown key 'amp' for kind "
+                                               r"'paper'; valid keys: \['kind', 'omega'\]"),
+    ("initial.spread=1", r"initial: unknown key 'spread'"),
+    ("leader.kp=0", r"leader\.kp must be a finite number > 0, got 0"),
 ])
 def test_build_errors(override, match):
     exp = get_scenario("paper-case1").with_overrides([override])

@@ -122,15 +122,17 @@ def _sub(text: str, old: str, new: str) -> str:
 # (label, old, new, message regex); each row is one class of config error.
 MUTATIONS = [
     # out of range
-    ("range-controller", "kp = 2.0", "kp = -1", r"controller\.kp must be > 0.*got -1"),
-    ("range-sim", "dt = 0.001", "dt = -0.001", r"sim\.dt must be > 0, got -0\.001"),
+    ("range-controller", "kp = 2.0", "kp = -1", r"controller\.kp must be a finite number > "
+                                                r"0.*got -1"),
+    ("range-sim", "dt = 0.001", "dt = -0.001", r"sim\.dt must be a finite number > 0, got -0\.001"),
     ("range-sim-relation", "duration = 20.0", "duration = 0.0001",
      r"sim\.dt \(0\.001\) must not exceed sim\.duration"),
-    ("range-gamma", "gamma_f = 20.0", "gamma_f = 0", r"controller\.gamma_f must be > 0, got 0"),
+    ("range-gamma", "gamma_f = 20.0", "gamma_f = 0", r"controller\.gamma_f must be a finite "
+                                                     r"number > 0, got 0"),
     ("range-uncertainty", "factor = 0.8", "factor = -0.8",
-     r"uncertainty\[0\]\.factor must be > 0"),
+     r"uncertainty\[0\]\.factor must be a finite number > 0"),
     ("range-trajectory", "omega = 1.5707963267948966", "omega = -1",
-     r"trajectory\.omega must be finite and > 0"),
+     r"trajectory\.omega must be a finite number > 0"),
     ("range-seed", "seed = 0", "seed = -1", r"seed must be an integer >= 0, got -1"),
     ("range-rbf", "kv = 10.0", "kv = 10.0\nrbf_f = { n_nodes = 0 }",
      r"controller\.rbf_f\.n_nodes must be an integer >= 1"),
@@ -145,41 +147,43 @@ MUTATIONS = [
     ("type-int", "record_every = 10", "record_every = 2.5",
      r"sim\.record_every must be an integer >= 1, got 2\.5"),
     ("type-bool", "duration = 20.0", "duration = true",
-     r"sim\.duration must be a finite number, got True"),
+     r"sim\.duration must be a finite number > 0, got True"),
     ("type-seed", "seed = 0", "seed = 1.5", r"seed must be an integer >= 0, got 1\.5"),
     ("type-name", 'name = "paper-case1"', "name = 3", r"name must be a string, got 3"),
     ("type-date", "dt = 0.001", "dt = 1979-05-27",
      r"sim\.dt must be a number, string, boolean, array or table, got the date/time"),
     ("type-arm", '"paper-2link"', "3", r"arms\[0\] must be an arm name, a URDF path or a table"),
-    ("type-rbf", "kv = 10.0", "kv = 10.0\nrbf_f = 3", r"controller\.rbf_f must be a table"),
+    ("type-rbf", "kv = 10.0", "kv = 10.0\nrbf_f = 3", r"controller\.rbf_f must be an RBFSpec, a "
+                                                      r"table of its fields or None"),
     ("type-table", "kp = 2.0", "kp = { a = 1 }",
      r"controller\.kp must be a number.*got \{'a': 1\}"),
     ("type-subtable", 'preset = "paper5"', 'preset = "paper5"\n[controller.x]',
-     r"controller: unknown keys \['x'\]"),
+     r"controller: unknown key 'x'"),
     # unknown keys
     ("unknown-top", 'name = "paper-case1"', 'name = "paper-case1"\nfoo = 1',
-     r"unknown keys \['foo'\]; valid top-level keys"),
-    ("unknown-controller", "kp = 2.0", "kpp = 2.0", r"controller: unknown keys \['kpp'\]"),
-    ("unknown-sim", "dt = 0.001", "dtt = 0.001", r"sim: unknown keys \['dtt'\]"),
+     r"unknown key 'foo'; valid keys: \['name', 'arms'"),
+    ("unknown-controller", "kp = 2.0", "kpp = 2.0", r"controller: unknown key 'kpp'"),
+    ("unknown-sim", "dt = 0.001", "dtt = 0.001", r"sim: unknown key 'dtt'"),
     ("unknown-uncertainty", "factor = 0.8", "factr = 0.8",
-     r"uncertainty\[0\].*unknown keys \['factr'\]"),
+     r"uncertainty\[0\].*unknown key 'factr'"),
     ("unknown-rbf", "kv = 10.0", "kv = 10.0\nrbf_f = { nodes = 3 }",
-     r"controller\.rbf_f: unknown keys \['nodes'\]"),
+     r"controller\.rbf_f: unknown key 'nodes'"),
     ("unknown-trajectory", "omega = 1.5707963267948966", "omega = 1.0\nphase = 1",
-     r"trajectory: unknown keys \['phase'\] for kind 'paper'"),
+     r"trajectory: unknown key 'phase' for kind 'paper'"),
     ("unknown-topology", 'preset = "paper5"', 'preset = "paper5"\nn = 3',
-     r"topology: unknown keys \['n'\] next to 'preset'"),
+     r"topology: unknown key 'n' next to 'preset'"),
     ("unknown-arm-key", '"paper-2link",', '{ urdf = "paper-2link", lock = [] },',
-     r"arms\[0\]: unknown keys \['lock'\]"),
+     r"arms\[0\]: unknown key 'lock'"),
     # unknown choices
     ("choice-controller", 'name = "neuro"', 'name = "bogus"',
-     r"controller\.name must be one of \['neuro', 'pd', 'conventional', 'oracle'\]"),
+     r"controller\.name must be one of \['conventional', 'neuro', 'oracle', 'pd'\]"),
     ("choice-uncertainty", 'kind = "inertial-scaling"', 'kind = "bogus"',
      r"uncertainty\[0\]\.kind must be one of \[.*'inertial-scaling'"),
     ("choice-trajectory", 'kind = "paper"', 'kind = "bogus"',
      r"trajectory\.kind must be one of \['around-home', .*'paper'"),
     ("choice-preset", 'preset = "paper5"', 'preset = "paper7"',
-     r"topology\.preset: unknown preset 'paper7'; available: \['paper5', 'paper9'\]"),
+     r"topology\.preset must be one of \['paper5', 'paper9'\], got 'paper7' "
+     r"\(did you mean 'paper9'\?\)"),
     ("choice-rate", "gamma_f = 20.0", 'gamma_f = 20.0\nrate = "fast"',
      r"controller\.rate must be one of \['direct', 'inverse'\]"),
     ("choice-integrator", 'integrator = "rk4"', 'integrator = "rk5"',
@@ -288,7 +292,7 @@ def test_cli_reports_one_line_with_key_path(tmp_path: Path, base_text: str, caps
     assert main(["config", "show", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.strip().splitlines() == [
-        f"mrms: error: {path}: controller.kp must be > 0 and finite, got -1"]
+        f"mrms: error: {path}: controller.kp must be a finite number > 0, got -1"]
 
 
 def test_check_experiment_needs_no_arm() -> None:

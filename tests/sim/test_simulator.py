@@ -152,15 +152,15 @@ def test_rerunning_a_simulator_is_bit_identical(team):
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [
-    ({"duration": 0.0}, r"sim\.duration must be > 0, got 0"),
-    ({"dt": -1e-3}, r"sim\.dt must be > 0"),
+    ({"duration": 0.0}, r"sim\.duration must be a finite number > 0, got 0"),
+    ({"dt": -1e-3}, r"sim\.dt must be a finite number > 0"),
     ({"dt": float("nan")}, r"sim\.dt must be a finite number"),
-    ({"dt": "1e-3"}, r"sim\.dt must be a finite number, got '1e-3'"),
+    ({"dt": "1e-3"}, r"sim\.dt must be a finite number > 0, got '1e-3'"),
     ({"duration": 0.1, "dt": 0.2}, r"sim\.dt \(0\.2\) must not exceed sim\.duration \(0\.1\)"),
     ({"integrator": "rk45"}, r"sim\.integrator must be one of \['rk4', 'euler'\], got 'rk45'"),
     ({"record_every": 0}, r"sim\.record_every must be an integer >= 1, got 0"),
     ({"record_every": 2.0}, r"sim\.record_every must be an integer >= 1, got 2\.0"),
-    ({"divergence_bound": 0}, r"sim\.divergence_bound must be > 0"),
+    ({"divergence_bound": 0}, r"sim\.divergence_bound must be a finite number > 0"),
     ({"duration": 1e5, "dt": 1e-6}, r"more than 5e7"),
 ])
 def test_sim_config_errors(kwargs, match):
@@ -171,9 +171,9 @@ def test_sim_config_errors(kwargs, match):
 @pytest.mark.parametrize(("cls", "kwargs", "match"), [
     (LeaderConfig, {"mode": "teleport"}, r"leader\.mode must be one of \['computed-torque', "
                                          r"'kinematic'\], got 'teleport'"),
-    (LeaderConfig, {"kp": -1.0}, r"leader\.kp must be > 0"),
+    (LeaderConfig, {"kp": -1.0}, r"leader\.kp must be a finite number > 0"),
     (LeaderConfig, {"kd": True}, r"leader\.kd must be a finite number"),
-    (InitialConditions, {"offset": -0.1}, r"initial\.offset must be >= 0"),
+    (InitialConditions, {"offset": -0.1}, r"initial\.offset must be a finite number >= 0"),
     (InitialConditions, {"seed": -1}, r"initial\.seed must be an integer >= 0"),
     (InitialConditions, {"velocity": float("inf")}, r"initial\.velocity must be a finite"),
 ])

@@ -68,13 +68,14 @@ def test_controller_specs_share_gains() -> None:
 
 
 def test_errors_name_the_bad_value() -> None:
-    with pytest.raises(ConfigError, match=r"DOF must be an integer in 1\.\.64 \(chain-N\), got 65"):
+    with pytest.raises(ConfigError, match=r"DOF \(chain-N\) must be an integer in \[1, 64\], got "
+                                          r"65"):
         dof_cases(QUICK, dofs=(65,))
     with pytest.raises(ConfigError, match=r"team topology must be one of .*got 'ring'"):
         team_cases(QUICK, topologies=("ring",))
     with pytest.raises(ConfigError, match=r"study controllers must be among"):
         StudySettings(duration=1.0, dt=1e-3, controllers=("lqr",))
-    with pytest.raises(ConfigError, match=r"study dt must be a number > 0, got 0"):
+    with pytest.raises(ConfigError, match=r"study dt must be a finite number > 0, got 0"):
         StudySettings(duration=1.0, dt=0)
 
 

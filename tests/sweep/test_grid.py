@@ -99,14 +99,15 @@ def test_without_seeds_the_experiment_keeps_its_own(base) -> None:
 
 
 def test_check_names_bad_keys_and_values(base) -> None:
-    with pytest.raises(ConfigError, match=r"^--grid controller\.kpp=1: controller: unknown keys "
-                                          r"\['kpp'\]"):
+    with pytest.raises(ConfigError, match=r"^--grid controller\.kpp=1: controller: unknown key "
+                                          r"'kpp' \(did you mean 'kp'\?\)"):
         Sweep(base, (parse_grid("controller.kpp=1,2"),)).check()
-    with pytest.raises(ConfigError, match=r"^--grid sim\.dtt=0\.1: sim: unknown keys \['dtt'\]"):
+    with pytest.raises(ConfigError, match=r"^--grid sim\.dtt=0\.1: sim: unknown key 'dtt'"):
         Sweep(base, (parse_grid("sim.dtt=0.1"),)).check()
     with pytest.raises(ConfigError, match=r"^--grid bogus\.x=1: .*unknown key 'bogus'"):
         Sweep(base, (parse_grid("bogus.x=1"),)).check()
-    with pytest.raises(ConfigError, match=r"^--grid controller\.kp=-1: controller\.kp must be > 0"):
+    with pytest.raises(ConfigError, match=r"^--grid controller\.kp=-1: controller\.kp must be a "
+                                          r"finite number > 0"):
         Sweep(base, (parse_grid("controller.kp=2,-1"), parse_grid("controller.kv=5"))).check()
     with pytest.raises(ConfigError, match=r"^--grid sim\.integrator=rk5: sim\.integrator must be"):
         Sweep(base, (parse_grid("sim.integrator=rk4,rk5"),)).check()

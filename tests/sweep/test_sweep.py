@@ -172,11 +172,12 @@ def test_bad_grid_fails_before_any_run(tmp_path: Path, capsys) -> None:
     assert main(["sweep", "paper-case1", *SETS, "--grid", "controller.kpp=1,2",
                  "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "--grid controller.kpp=1: controller: unknown keys ['kpp']" in err
+    assert "--grid controller.kpp=1: controller: unknown key 'kpp' (did you mean 'kp'?)" in err
     assert not out.exists()
     assert main(["sweep", "paper-case1", *SETS, "--grid", "controller.kp=-1,2",
                  "--out", str(out)]) == 2
-    assert "--grid controller.kp=-1: controller.kp must be > 0" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--grid controller.kp=-1: controller.kp must be a finite number > 0" in err
     assert not out.exists()
 
 

@@ -107,11 +107,11 @@ def test_presets_listed() -> None:
         ([(0, 1), (1, 1)], None, r"edge \(1, 1\) is a self loop"),
         ([(0, 1), (1, 0)], None, r"edge \(1, 0\) points into the leader"),
         ([(0, 1), (1, 5)], 2, r"edge \(1, 5\): node 5 is out of range.*1\.\.2"),
-        ([(0, 1), (-1, 1)], 2, r"non-negative integers.*got -1"),
-        ([(0, 1), (0.0, 2)], 2, r"non-negative integers.*got 0\.0"),
-        ([(0, 1), (True, 2)], 2, r"non-negative integers.*got True"),
+        ([(0, 1), (-1, 1)], 2, r"must be an integer >= 0, got -1"),
+        ([(0, 1), (0.0, 2)], 2, r"must be an integer >= 0, got 0\.0"),
+        ([(0, 1), (True, 2)], 2, r"must be an integer >= 0, got True"),
         ([(0, 1), (0, 1)], None, r"edge \(0, 1\) appears twice"),
-        ([(0, 1, 0.0)], None, r"edge \(0, 1\): weight must be a positive finite number, got 0\.0"),
+        ([(0, 1, 0.0)], None, r"edge \(0, 1\): weight must be a finite number > 0, got 0\.0"),
         ([(0, 1, -2)], None, r"edge \(0, 1\): weight must be .*got -2"),
         ([(0, 1, float("nan"))], None, r"edge \(0, 1\): weight must be .*got nan"),
         ([(0, 1, float("inf"))], None, r"edge \(0, 1\): weight must be .*got inf"),
@@ -151,12 +151,13 @@ def test_weights_argument() -> None:
 @pytest.mark.parametrize(
     ("call", "match"),
     [
-        (lambda: Topology.chain(0), r"chain: n \(number of followers\) must be an integer >= 1"),
-        (lambda: Topology.star(-1), r"star: n .* >= 1, got -1"),
-        (lambda: Topology.ring(2.0), r"ring: n .* >= 1, got 2\.0"),
-        (lambda: Topology.balanced_tree(0), r"balanced_tree: n .* >= 1"),
-        (lambda: Topology.balanced_tree(5, 0), r"balanced_tree: branching .* >= 1, got 0"),
-        (lambda: Topology.random_spanning_tree(0, 1), r"random_spanning_tree: n .* >= 1"),
+        (lambda: Topology.chain(0), r"topology\.n \(number of followers\) must be an integer >= 1"),
+        (lambda: Topology.star(-1), r"topology\.n \(number of followers\) .* >= 1, got -1"),
+        (lambda: Topology.ring(2.0), r"topology\.n \(number of followers\) .* >= 1, got 2\.0"),
+        (lambda: Topology.balanced_tree(0), r"topology\.n \(number of followers\) .* >= 1"),
+        (lambda: Topology.balanced_tree(5, 0), r"topology\.branching .* >= 1, got 0"),
+        (lambda: Topology.random_spanning_tree(0, 1), r"topology\.n \(number of followers\) .* "
+                                                      r">= 1"),
         (
             lambda: Topology.random_spanning_tree(3, 1, extra_edges=-1),
             r"extra_edges must be an integer >= 0",
@@ -169,8 +170,8 @@ def test_weights_argument() -> None:
             lambda: Topology.random_spanning_tree(3, None),  # type: ignore[arg-type]
             r"seed must be an int or numpy Generator",
         ),
-        (lambda: Topology.k_nearest(0, 1), r"k_nearest: n .* >= 1"),
-        (lambda: Topology.k_nearest(3, 0), r"k_nearest: k \(neighbours per follower\) .* >= 1"),
+        (lambda: Topology.k_nearest(0, 1), r"topology\.n \(number of followers\) .* >= 1"),
+        (lambda: Topology.k_nearest(3, 0), r"topology\.k \(neighbours per follower\) .* >= 1"),
         (lambda: Topology.k_nearest(3, 4), r"k_nearest: k=4 exceeds n=3; use 1 <= k <= n"),
     ],
 )
@@ -180,7 +181,7 @@ def test_generator_parameter_errors(call: object, match: str) -> None:
 
 
 def test_unknown_preset_lists_presets() -> None:
-    match = r"unknown topology preset 'paper7'; available: \['paper5', 'paper9'\]"
+    match = r"topology\.preset must be one of \['paper5', 'paper9'\], got 'paper7'"
     with pytest.raises(TopologyError, match=match):
         Topology.preset("paper7")
 
@@ -226,9 +227,9 @@ def test_query_and_layout_errors() -> None:
         t.draw(layout="spring")
     with pytest.raises(DimensionError, match=r"rhs must have shape \(4,\) or \(4, k\).*\(3,\)"):
         t.solve_H(np.ones(3))
-    with pytest.raises(TopologyError, match=r"missing keys \['edges'\]"):
+    with pytest.raises(TopologyError, match=r"topology: missing key 'edges'"):
         Topology.from_dict({"n_followers": 2})
-    with pytest.raises(TopologyError, match=r"unknown keys \['m'\]"):
+    with pytest.raises(TopologyError, match=r"unknown key 'm'"):
         Topology.from_dict({"n_followers": 1, "edges": [[0, 1, 1.0]], "m": 2})
 
 

@@ -100,5 +100,5 @@ def test_a_dead_server_stops_drawing_but_not_the_run():
 
 def test_bad_fps_is_refused():
     arm = load_arm("paper-2link")
-    with pytest.raises(ConfigError, match="live view fps must be a positive number"):
+    with pytest.raises(ConfigError, match="live view fps must be a finite number > 0"):
         LiveView([arm, arm], fps=0)

@@ -219,11 +219,11 @@ def test_bad_options_name_the_valid_choices(paper_run):
         ({"color_by": "speed"}, r"color_by must be one of \['index', 'error', 'material'\]"),
         ({"layout": "grid"}, r"layout must be one of \['row', 'circle'\]"),
         ({"geometry": "mesh"}, r"geometry must be one of \['light', 'visual', 'collision'\]"),
-        ({"speed": 0}, r"speed must be a positive number"),
-        ({"speed": float("inf")}, r"speed must be a positive number"),
-        ({"fps": 0}, r"fps must be a number in \(0, 240\]"),
-        ({"fps": 1000}, r"fps must be a number in \(0, 240\]"),
-        ({"trails": "yes"}, r"trails must be True or False"),
+        ({"speed": 0}, r"speed \(1 = real time\) must be a finite number > 0, got 0"),
+        ({"speed": float("inf")}, r"speed \(1 = real time\) must be a finite number > 0"),
+        ({"fps": 0}, r"fps must be a finite number in \(0, 240\], got 0"),
+        ({"fps": 1000}, r"fps must be a finite number in \(0, 240\], got 1000"),
+        ({"trails": "yes"}, r"trails must be true or false, got 'yes'"),
         ({"spacing": -1.0}, r"spacing must be a positive number of metres"),
     ]
     for options, message in cases:
