@@ -7,8 +7,13 @@ variants that reach what the built-ins do not (the ``pd``/``oracle``/``conventio
 laws, distributed consensus, other network inputs and layouts, an active projection,
 a kinematic leader with disturbances, a 16-joint chain, the per-plant friction
 fallback, two threads) -- saves each result with :meth:`mrms.Result.save`, and prints
-one SHA-256 digest per case over every array in the saved ``result.npz`` (name, dtype,
-shape and bytes; the metadata is left out: it holds the wall time).
+one SHA-256 digest per case over the result arrays (``mrms.results.ARRAY_KEYS``) in the
+saved ``result.npz`` (name, dtype, shape and bytes; the metadata and the random
+``save_id`` are left out: they hold the wall time and per-save identifiers).
+
+``fast`` cases run the Python fast loop (``compiled=False``); where the compiled
+extension (``mrms.sim._native_ext``, issue 20) is built, ``compiled`` cases run it too,
+on every case it covers (the others are left out and said so).
 
 Usage (from the repository root, in the project's venv)::
 
@@ -20,9 +25,11 @@ Usage (from the repository root, in the project's venv)::
 
 ``compare`` takes digest files or git revisions (anything ``git rev-parse`` knows;
 ``WORKTREE`` is the working tree with its uncommitted changes, the default second
-side). A revision is exported with ``git archive`` into a temporary folder and the
-cases run there in a subprocess whose ``PYTHONPATH`` puts that copy of ``mrms`` first
-(so the installed editable package is not used; checked). The exit code is 0 when
+side). A revision is exported with ``git archive`` into a temporary folder (and its
+compiled extension built there with ``setup.py build_ext --inplace`` when it has a
+``setup.py``, unless ``--no-native``) and the cases run there in a subprocess whose
+``PYTHONPATH`` puts that copy of ``mrms`` first (so the installed editable package is
+not used; checked). The exit code is 0 when
 every case common to both sides is bit-identical, 1 otherwise; the last line reads
 ``bit-identical: N scenarios`` (the number of built-in scenarios covered) or lists
 the cases that differ and in which arrays.
@@ -64,6 +71,8 @@ class Case:
     integrator: str
     changes: Callable[[Any], dict[str, Any]] | None = None
     threads: int = 1
+    #: fast mode only: run the compiled extension (True) or the Python loop (False)
+    compiled: bool = False
 
 
 def _neuro(change: dict[str, Any]) -> Callable[[Any], dict[str, Any]]:
@@ -142,13 +151,24 @@ def cases() -> list[Case]:
                                 change))
     for name in ("panda9", "mixed6"):
         out.append(Case(f"{name}/euler/fast-2threads", name, "fast", "euler", threads=2))
-    return out
+    compiled = [dataclasses.replace(c, label=c.label[:-len("/fast")] + "/compiled",
+                                    compiled=True)
+                for c in out if c.label.endswith("/fast")]
+    return out + compiled
+
+
+def _native_available() -> bool:
+    try:
+        from mrms.sim import _native
+    except ImportError:
+        return False
+    return bool(_native.available()[0])
 
 
 def _array_digests(npz_path: Path) -> dict[str, str]:
     import numpy as np
 
-    from mrms.results import ARRAY_KEYS
+    from mrms.results.result import ARRAY_KEYS  # (also in revisions before its re-export)
 
     out: dict[str, str] = {}
     with np.load(npz_path, allow_pickle=False) as npz:
@@ -170,8 +190,9 @@ def _combined(arrays: dict[str, str]) -> str:
     return h.hexdigest()
 
 
-def run_case(case: Case, duration: float, workdir: Path) -> dict[str, Any]:
-    """Run ``case`` and digest its saved result file."""
+def run_case(case: Case, duration: float, workdir: Path) -> dict[str, Any] | None:
+    """Run ``case`` and digest its saved result file (None: the compiled loop does not
+    cover this case)."""
     from mrms.errors import SimulationDiverged
     from mrms.scenarios.build import build_simulator
     from mrms.scenarios.builtin import get_scenario
@@ -183,6 +204,15 @@ def run_case(case: Case, duration: float, workdir: Path) -> dict[str, Any]:
     exp = dataclasses.replace(exp, sim=sim_cfg, **changes)
     sim = build_simulator(exp, progress=False)
     sim.mode, sim.threads = case.mode, case.threads
+    if hasattr(sim, "compiled"):  # issue 20's engine choice; older revisions have none
+        sim.compiled = case.compiled
+    elif case.compiled:
+        return None
+    if case.compiled:
+        from mrms.sim import _native
+
+        if _native.plan(sim, sim.threads).reason:
+            return None
     diverged = False
     try:
         result = sim.run()
@@ -208,9 +238,16 @@ def digest(duration: float, only: str | None, quiet: bool = False) -> dict[str, 
     import mrms
 
     results: dict[str, Any] = {}
+    native = _native_available()
     with tempfile.TemporaryDirectory(prefix="mrms-bitid-") as tmp:
         for case in _selected(only):
+            if case.compiled and not native:
+                continue
             entry = run_case(case, duration, Path(tmp))
+            if entry is None:
+                if not quiet:
+                    print(f"{'(not compiled)':16}  {case.label}", flush=True)
+                continue
             results[case.label] = entry
             if not quiet:
                 print(f"{entry['digest'][:16]}  {case.label}", flush=True)
@@ -239,7 +276,20 @@ def _export(rev: str, dest: Path) -> str:
     return commit
 
 
-def _digest_of(side: str, duration: float, only: str | None, tmp: Path) -> dict[str, Any]:
+def _build_native(src: Path) -> None:
+    """Build the compiled extension of an exported revision in place (if it has one)."""
+    if not (src / "setup.py").is_file():
+        return
+    print(f"building the compiled extension in {src} ...", flush=True)
+    proc = subprocess.run([sys.executable, "setup.py", "-q", "build_ext", "--inplace"],
+                          cwd=str(src), capture_output=True, text=True)
+    if proc.returncode != 0:
+        print(f"warning: the extension did not build; its cases are left out\n"
+              f"{proc.stderr[-2000:]}", flush=True)
+
+
+def _digest_of(side: str, duration: float, only: str | None, tmp: Path,
+               native: bool = True) -> dict[str, Any]:
     """Digests of one side: a JSON file of :func:`digest`, a git revision, or WORKTREE."""
     path = Path(side)
     if path.is_file():
@@ -250,6 +300,8 @@ def _digest_of(side: str, duration: float, only: str | None, tmp: Path) -> dict[
         src = tmp / f"rev-{len(list(tmp.iterdir()))}"
         src.mkdir()
         label = _export(side, src)
+        if native:
+            _build_native(src)
     out = tmp / f"{src.name}.json"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(src), *filter(None, [os.environ.get("PYTHONPATH")])])}
@@ -281,6 +333,11 @@ def compare(a: dict[str, Any], b: dict[str, Any]) -> tuple[list[str], list[str],
     return same, differ, one_sided
 
 
+def _engines(labels: list[str]) -> str:
+    n = sum(label.endswith("/compiled") for label in labels)
+    return f"; {n} of them on the compiled loop" if n else "; compiled loop not compared"
+
+
 def _scenarios_of(labels: list[str]) -> int:
     return len({label.split("/")[0].split("+")[0] for label in labels})
 
@@ -295,7 +352,7 @@ def _iter_lines(same: list[str], differ: list[str], one_sided: list[str]) -> Ite
                f"({len(same)} identical)")
     else:
         yield (f"bit-identical: {_scenarios_of(same)} scenarios ({len(same)} cases: modes, "
-               "integrators, laws and variants)")
+               f"integrators, laws and variants{_engines(same)})")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -310,6 +367,8 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--duration", type=float, default=DEFAULT_DURATION,
                        help="simulated time per case [s] (default %(default)s)")
         p.add_argument("--only", help="comma-separated substrings of case labels")
+    p_c.add_argument("--no-native", action="store_true",
+                     help="do not build the compiled extension of exported revisions")
     p_d.add_argument("--json", help="also write the digests to this file")
     p_d.add_argument("--quiet", action="store_true", help=argparse.SUPPRESS)
     p_d.add_argument("--expect-source", help=argparse.SUPPRESS)
@@ -335,8 +394,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{_scenarios_of(list(data['cases']))} scenarios, from {data['source']}")
         return 0
     with tempfile.TemporaryDirectory(prefix="mrms-bitid-") as tmp:
-        da = _digest_of(args.a, args.duration, args.only, Path(tmp))
-        db = _digest_of(args.b, args.duration, args.only, Path(tmp))
+        da = _digest_of(args.a, args.duration, args.only, Path(tmp), not args.no_native)
+        db = _digest_of(args.b, args.duration, args.only, Path(tmp), not args.no_native)
     if da.get("duration") != db.get("duration"):
         print(f"warning: durations differ ({da.get('duration')} vs {db.get('duration')})")
     lines = list(_iter_lines(*compare(da, db)))

@@ -45,7 +45,8 @@ def test_digests_repeat_and_a_change_is_reported(tool, tmp_path: Path, capsys) -
     a.write_text(json.dumps(first))
     assert tool.main(["compare", str(a), str(a)]) == 0
     assert capsys.readouterr().out.strip().endswith(
-        "bit-identical: 1 scenarios (2 cases: modes, integrators, laws and variants)")
+        "bit-identical: 1 scenarios (2 cases: modes, integrators, laws and variants; "
+        "compiled loop not compared)")
     # one flipped array digest: that case and that array are named, exit code 1
     entry = second["cases"]["paper-case1/euler/fast"]
     entry["arrays"]["tau"] = "0" * 64
