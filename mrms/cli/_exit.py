@@ -16,6 +16,9 @@ name                        code  meaning
 ``EXIT_INTERNAL``           70    a bug in mrms (``EX_SOFTWARE``); rerun with
                                   ``MRMS_DEBUG=1`` for the traceback
 ``EXIT_INTERRUPTED``        130   interrupted (Ctrl-C: 128 + SIGINT)
+``EXIT_TERMINATED``         143   stopped by SIGTERM (128 + SIGTERM), cleaned up as
+                                  for Ctrl-C: a sweep's workers stopped, no
+                                  half-written output left, ``--resume`` works
 ==========================  ====  ==================================================
 
 A diverged run inside a sweep or the paper reproduction is a result (status
@@ -24,10 +27,16 @@ A diverged run inside a sweep or the paper reproduction is a result (status
 
 from __future__ import annotations
 
+import contextlib
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from typing import Any
 
 __all__ = ["EXIT_DIVERGED", "EXIT_ERROR", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OK",
-           "EXIT_RUNS_FAILED", "runs_failed"]
+           "EXIT_RUNS_FAILED", "EXIT_TERMINATED", "Terminated", "runs_failed",
+           "sigterm_unwinds"]
 
 EXIT_OK = 0
 EXIT_ERROR = 2
@@ -35,6 +44,33 @@ EXIT_RUNS_FAILED = 3
 EXIT_DIVERGED = 4
 EXIT_INTERNAL = 70
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM received: unwinds like Ctrl-C (every ``finally`` and clean-up runs)."""
+
+
+@contextlib.contextmanager
+def sigterm_unwinds() -> Iterator[None]:
+    """Inside the block SIGTERM raises :class:`Terminated` in the main thread.
+
+    Without it SIGTERM ends the process at once: a sweep's pool is not shut
+    down, temporary output folders stay behind. Outside the main thread (where
+    Python cannot set handlers) the block changes nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def runs_failed(n_failed: int, n_runs: int, first: str, where: str) -> int:

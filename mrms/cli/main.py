@@ -3,7 +3,7 @@
 Every library error (:class:`mrms.MrmsError`) prints one line,
 ``mrms: error: <message>``, and exits with status 2; no traceback.
 Set ``MRMS_DEBUG=1`` to see tracebacks. The exit statuses (0, 2, 3 for
-failed runs of a sweep, 4 for a diverged run, 70, 130) are defined and
+failed runs of a sweep, 4 for a diverged run, 70, 130, 143) are defined and
 explained in :mod:`mrms.cli._exit`. Subcommands live in
 ``mrms/cli/cmd_*.py`` modules, each with a ``register(subparsers)``.
 """
@@ -26,11 +26,14 @@ from mrms.cli._exit import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     EXIT_RUNS_FAILED,
+    EXIT_TERMINATED,
+    Terminated,
+    sigterm_unwinds,
 )
 from mrms.errors import MrmsError, SimulationDiverged
 
 __all__ = ["EXIT_DIVERGED", "EXIT_ERROR", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OK",
-           "EXIT_RUNS_FAILED", "main"]
+           "EXIT_RUNS_FAILED", "EXIT_TERMINATED", "main"]
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -63,7 +66,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     debug = bool(os.environ.get("MRMS_DEBUG"))
     try:
-        return int(args.func(args))
+        with sigterm_unwinds():
+            return int(args.func(args))
     except SimulationDiverged as exc:
         if debug:
             raise
@@ -77,6 +81,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `mrms robots | head`
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
         return EXIT_OK
+    except Terminated:
+        print("mrms: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("mrms: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -19,16 +19,24 @@ that was in flight is retried *alone* (so the culprit is known), and a run
 whose worker died in each of its ``1 + max_retries`` attempts (the last
 ones alone; at least one alone, so a run is never blamed for a neighbour)
 is recorded as an error.
+Workers die with the sweep, however it ends (SIGKILL included): each
+watches the sweep process (:mod:`mrms.sweep._watchdog`); with the workers
+gone the fork server and the resource tracker exit too.
 
 Dask (:class:`DaskExecutor`): ``dask.distributed.Client(address)`` and
 ``client.submit(run_point, payload)``; Dask itself reschedules the runs of
 a lost worker (``distributed.scheduler.allowed-failures``) and reports
-``KilledWorker`` when it gives up. Dask workers unpickle what they are sent:
+``KilledWorker`` when it gives up. The sweep starts no process of its own
+here; interrupted (Ctrl-C, SIGTERM) it cancels the runs it has queued, and
+killed (SIGKILL) its connection closes, so the scheduler forgets them (a run
+already executing on a worker finishes: Dask cannot interrupt a task, and its
+result is dropped). Dask workers unpickle what they are sent:
 keep the scheduler on a private network or use TLS (see docs/guide.md).
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import os
@@ -41,7 +49,8 @@ from typing import Any, Protocol
 
 from mrms import _validate as _v
 from mrms.errors import ConfigError
-from mrms.sweep.runner import _ignore_sigint, one_line, run_point
+from mrms.sweep._watchdog import parent_token
+from mrms.sweep.runner import _worker_init, one_line, run_point
 
 __all__ = ["DaskExecutor", "Executor", "LocalExecutor", "default_workers"]
 
@@ -104,7 +113,8 @@ class LocalExecutor:
             ctx.set_forkserver_preload(_PRELOAD if FORKSERVER_PRELOAD_USES_PARENT_PATH else [])
         else:  # pragma: no cover - not POSIX
             ctx = multiprocessing.get_context("spawn")
-        return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_ignore_sigint)
+        return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_worker_init,
+                                   initargs=parent_token())
 
     def run(self, payloads: Iterable[dict[str, Any]]) -> Iterator[dict[str, Any]]:
         """Outcomes in completion order; see the class docstring for dying workers."""
@@ -255,17 +265,28 @@ class DaskExecutor:
                 return fut
 
             first = [submit() for _ in range(min(window, len(todo)))]
+            live = set(first)
             stream = as_completed(first)
-            for fut in stream:
-                p = owner.pop(fut.key)
-                try:
-                    out = fut.result()
-                except Exception as exc:  # KilledWorker, lost connection, ...
-                    out = _failed(p, one_line(exc))
-                fut.release()
-                if todo:
-                    stream.add(submit())
-                yield out
+            finished = False
+            try:
+                for fut in stream:
+                    live.discard(fut)
+                    p = owner.pop(fut.key)
+                    try:
+                        out = fut.result()
+                    except Exception as exc:  # KilledWorker, lost connection, ...
+                        out = _failed(p, one_line(exc))
+                    fut.release()
+                    if todo:
+                        nxt = submit()
+                        live.add(nxt)
+                        stream.add(nxt)
+                    yield out
+                finished = True
+            finally:
+                if not finished and live:  # interrupted (Ctrl-C, SIGTERM): nothing left queued
+                    with contextlib.suppress(Exception):
+                        client.cancel(list(live))
         finally:
             if self.client is None:
                 client.close()

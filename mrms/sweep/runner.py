@@ -8,7 +8,8 @@ Fault injection for tests: ``MRMS_SWEEP_FAULT=kill:3,7`` makes the worker
 process running point 3 or 7 kill itself with SIGKILL (every attempt);
 ``kill-once:3`` only on the first attempt, remembered by a marker file in
 ``MRMS_SWEEP_FAULT_DIR``; ``hold:3,7`` makes the worker block until it is
-signalled (so a test can interrupt or kill a sweep that cannot have finished).
+signalled (so a test can interrupt or kill a sweep that cannot have finished),
+after writing its PID to ``MRMS_SWEEP_FAULT_DIR/holding-P`` when that is set.
 """
 
 from __future__ import annotations
@@ -36,6 +37,9 @@ def _maybe_fault(point: int) -> None:
     if point not in {int(x) for x in rest.split(",") if x.strip()}:
         return
     if mode == "hold":
+        folder = os.environ.get("MRMS_SWEEP_FAULT_DIR")
+        if folder:  # tells a test that this worker exists and holds the point
+            (Path(folder) / f"holding-{point}").write_text(str(os.getpid()))
         while True:  # until SIGTERM/SIGKILL (workers ignore SIGINT)
             signal.pause()
     if mode == "kill-once":
@@ -96,5 +100,16 @@ def _save(result: Any, folder: str) -> None:
 
 
 def _ignore_sigint() -> None:
-    """Worker initializer: Ctrl-C is the parent's to handle."""
+    """Ctrl-C is the parent's to handle."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _worker_init(parent_pid: int, parent_start: str | None) -> None:
+    """Local-pool worker initializer: ignore Ctrl-C, die with the sweep process.
+
+    See :mod:`mrms.sweep._watchdog` for why a watchdog and not a parent-death signal.
+    """
+    from mrms.sweep._watchdog import watch_parent
+
+    _ignore_sigint()
+    watch_parent(parent_pid, parent_start)
