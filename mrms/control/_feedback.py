@@ -99,6 +99,12 @@ class ConsensusSolver:
         self._tau3 = np.zeros((n, m))
         self._acc = np.zeros((n, m))
 
+    @property
+    def h_inv(self) -> FloatArray | None:
+        """Centralized mode: the ``(n, n)`` inverse of H formed once (read it, do not
+        write it); distributed mode: None (there is no H⁻¹, only neighbour sweeps)."""
+        return self._h_inv
+
     def reset(self) -> None:
         """Forget the warm start (distributed mode)."""
         self._tau3[:] = 0.0

@@ -26,6 +26,7 @@ The results equal the law's ``compute`` up to rounding (``tests/perf``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -33,6 +34,7 @@ from numpy.typing import NDArray
 
 from mrms.control import adaptive as _ad
 from mrms.control._features import FUSED_PER_JOINT_MAX_DOF, FusedFeatures, PerJointFeatures
+from mrms.control._memory import joined
 
 if TYPE_CHECKING:  # pragma: no cover
     from mrms.control.base import TeamState
@@ -82,21 +84,6 @@ def compact_weights(ctl: NeuroSyncController, adaptive: dict[str, FloatArray]
     return {"theta_f": np.ascontiguousarray(blocks), "theta_l": adaptive["theta_l"]}
 
 
-def _adjacent(a: FloatArray, b: FloatArray) -> bool:
-    """True when C-contiguous ``b`` starts where C-contiguous ``a`` ends in memory."""
-    return (a.flags.c_contiguous and b.flags.c_contiguous
-            and a.ctypes.data + a.nbytes == b.ctypes.data)
-
-
-def _joined(a: FloatArray, b: FloatArray) -> FloatArray | None:
-    """One flat view over adjacent ``a`` and ``b`` (same buffer), else None."""
-    if not (_adjacent(a, b) and np.shares_memory(a, b) is False and a.base is not None
-            and a.base is b.base):
-        return None
-    return np.lib.stride_tricks.as_strided(a.reshape(-1), shape=(a.size + b.size,),
-                                           strides=(a.itemsize,), writeable=True)
-
-
 def _uniform(*arrays: FloatArray) -> bool:
     """True when every row of every ``(n, m)`` array is the same."""
     return all(bool(np.all(a == a[0])) for a in arrays)
@@ -116,6 +103,10 @@ class NeuroKernel:
     ``[H⁻¹; r_f Hᵀ; −r_l bᵀ] E``.
     """
 
+    path: str
+    evaluate: Callable[[float], None]
+    leader_estimate: FloatArray | None
+
     def __init__(self, ctl: NeuroSyncController, state: TeamState,
                  adaptive: dict[str, FloatArray], tau: FloatArray,
                  d_adaptive: dict[str, FloatArray], threads: int = 1,
@@ -130,8 +121,8 @@ class NeuroKernel:
         n_joint = net_f.centers.shape[1] if self.per_joint else net_f.n_features
         # the leader estimator as row n of the followers' arrays: same node count and
         # weight sets adjacent in memory (as in the simulator's state vector)
-        th_all = _joined(theta_f, theta_l)
-        d_all = _joined(d_adaptive["theta_f"], d_adaptive["theta_l"])
+        th_all = joined(theta_f, theta_l)
+        d_all = joined(d_adaptive["theta_f"], d_adaptive["theta_l"])
         self.stacked = (n_joint == net_l.n_features and th_all is not None
                         and d_all is not None)
         if self.direct:
@@ -173,7 +164,8 @@ class NeuroKernel:
         self._cf_zero = not np.any(np.array(net_f.input_center))
         self._cl_halves = (self._cl[:m], self._cl[m:])
         self._xl_halves = (self._xl_block[:m], self._xl_block[m:])
-        self._leader_x = _joined(state.q_leader, state.v_leader) if not ctl._wrap else None
+        self._leader_x = (joined(state.q_leader, state.v_leader) if not ctl.unwraps_angles
+                          else None)
         self.mode = c.nn_input
         self.e = _errors_view(state, n, m)
         if self.e is None:
@@ -197,12 +189,12 @@ class NeuroKernel:
         H = np.asarray(ctl.team.topology.H, dtype=float)
         mix = np.vstack([ctl.rate_f * H.T, -ctl.rate_l * ctl.b[None, :]])
         blocks = ctl.blocks
-        self.short = (ctl.solver._h_inv is not None
+        self.short = (ctl.solver.h_inv is not None
                       and _uniform(ctl.kp, ctl.kv, blocks.p12, blocks.p22))
         if self.short:
             eye = np.eye(m)
-            assert ctl.solver._h_inv is not None
-            self._stack = np.vstack([ctl.solver._h_inv, mix])      # (2n+1, n)
+            assert ctl.solver.h_inv is not None
+            self._stack = np.vstack([ctl.solver.h_inv, mix])      # (2n+1, n)
             self._he = np.zeros((2 * n + 1, 2 * m))
             self._kmat = np.vstack([eye * ctl.kp[0], eye * ctl.kv[0]])          # (2m, m)
             self._pmat = np.vstack([eye * blocks.p12[0], eye * blocks.p22[0]])  # (2m, m)
@@ -214,7 +206,7 @@ class NeuroKernel:
                                     np.concatenate([blocks.p12, blocks.p22], axis=1)])
             self._gx = np.zeros((2, n, 2 * m))
         self._solve = ctl.solver.solve
-        self._h_inv = ctl.solver._h_inv
+        self._h_inv = ctl.solver.h_inv
         self._rnea = (ctl.nominal.bind(state.q, state.v, self._acc, tau, threads)
                       if acceleration is None else _nothing)
         self.theta_f, self.theta_l = theta_f, theta_l
@@ -223,23 +215,27 @@ class NeuroKernel:
         self._gate = tuple(r * r * (1.0 - _ad.BOUNDARY_RTOL) ** 2 * (1.0 - _GATE_RTOL)
                            for r in self._radius)
         # one norm for both weight sets when they are adjacent and share the radius
-        self._both: Any = (_joined(self.theta_f, self.theta_l)
+        self._both: Any = (joined(self.theta_f, self.theta_l)
                       if self._radius[0] == self._radius[1] else None)
-        self._wrap = ctl._wrap
-        self._call = self._closure() or self._general
-        #: the fastest callable with the effect of ``self(t)``
-        self.function = self._call
-        if self._both is not None:
-            self.project = self._project
+        self._wrap = ctl.unwraps_angles
+        self._weights = {"theta_f": theta_f, "theta_l": theta_l}
+        closure = self._closure()
+        #: :attr:`mrms.control.kernel.Kernel.evaluate`: the closure of the common case or
+        #: the general method
+        self.evaluate = closure or self._general
+        #: :attr:`mrms.control.kernel.Kernel.path`
+        self.path = ("neuro/closure" if closure is not None else "neuro/general") + (
+            "+direct-features" if self.direct else "")
 
-    def _project(self) -> None:
-        """:meth:`NeuroSyncController.project` of this kernel's weights (one norm first)."""
+    def project(self) -> None:
+        """:meth:`NeuroSyncController.project` of this kernel's weights (one norm first
+        when both weight sets are adjacent and share the radius)."""
         both = self._both
-        if np.vdot(both, both) > self._radius[0] ** 2 * (1.0 - 1e-9):
-            self.ctl.project({"theta_f": self.theta_f, "theta_l": self.theta_l})
+        if both is None or np.vdot(both, both) > self._radius[0] ** 2 * _ad.CLIP_GATE:
+            self.ctl.project(self._weights)
 
     def __call__(self, t: float) -> None:
-        self._call(t)
+        self.evaluate(t)
 
     def _closure(self, clip_on_entry: bool = False) -> Any:
         """The common case (error inputs, one gain set, centralized, no continuous
@@ -280,7 +276,7 @@ class NeuroKernel:
         per_joint = self.per_joint
         rf, rl = self._radius
         gf, gl = self._gate
-        clip_gate = rf * rf * (1.0 - 1e-9)
+        clip_gate = rf * rf * _ad.CLIP_GATE
         clip = self.ctl.project
         weights = {"theta_f": theta_f, "theta_l": theta_l}
         # np.dot: the same BLAS products as np.matmul with less per-call overhead
@@ -331,13 +327,13 @@ class NeuroKernel:
 
         return call
 
-    def enable_clip_on_entry(self) -> bool:
+    def clip_on_entry(self) -> bool:
         """Make every call start with the clip of :meth:`NeuroSyncController.project`
         (for the kernel of the state the integrator steps); False if not possible."""
         fn = self._closure(clip_on_entry=True)
         if fn is None:
             return False
-        self._call = self.function = fn
+        self.evaluate = fn
         return True
 
     def _inputs(self) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -350,10 +346,9 @@ class NeuroKernel:
         s_l = st.s_leader
         s = st.s
         if self._wrap:
-            ctl = self.ctl
-            s_l = ctl._s_home + ctl._arm.difference(ctl._q_home, st.q_leader)
+            s_l = self.ctl.network_coordinates(st.q_leader)
             if self.mode != "error":
-                s = ctl._s_home + ctl._arm.difference(ctl._q_home, st.q)
+                s = self.ctl.network_coordinates(st.q)
         if self.mode == "error":
             return e, s_l, st.v_leader
         x = self._x
@@ -435,17 +430,25 @@ class PDKernel:
     τ = RNEA0(q, q̇, H⁻¹(−Kp E_p − Kv E_v)) with one batched RNEA.
     """
 
+    #: :attr:`mrms.control.kernel.Kernel.path`
+    path: str = "pd"
+    evaluate: Callable[[float], None]
+    leader_estimate: FloatArray | None
+
     def __init__(self, ctl: PDController, state: TeamState, tau: FloatArray,
                  threads: int = 1, acceleration: FloatArray | None = None) -> None:
         n, m = state.v.shape
         self.state, self.m = state, m
+        #: the law keeps no estimate of the leader's acceleration
+        self.leader_estimate = None
+        self.evaluate = self.__call__
         self.e = _errors_view(state, n, m)
         self._gains = np.concatenate([ctl.kp, ctl.kv], axis=1)
         self._gx = np.zeros((n, 2 * m))
         self._rhs = np.zeros((n, m))
         self._tau3 = acceleration if acceleration is not None else np.zeros((n, m))
         self._solve = ctl.solver.solve
-        self._h_inv = ctl.solver._h_inv
+        self._h_inv = ctl.solver.h_inv
         self._rnea = (ctl.nominal.bind(state.q, state.v, self._tau3, tau, threads)
                       if acceleration is None else _nothing)
 
@@ -463,6 +466,13 @@ class PDKernel:
         else:
             self._solve(rhs, self._tau3)
         self._rnea()
+
+    def project(self) -> None:
+        """Nothing to project (no adaptive state)."""
+
+    def clip_on_entry(self) -> bool:
+        """Not needed (no adaptive state): False."""
+        return False
 
 
 def kernel_supported(ctl: Any) -> bool:

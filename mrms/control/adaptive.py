@@ -68,6 +68,7 @@ from mrms.errors import DimensionError
 
 __all__ = [
     "BOUNDARY_RTOL",
+    "CLIP_GATE",
     "clip_to_ball",
     "learning_rate",
     "paper_literal_projection",
@@ -80,6 +81,10 @@ _CONVENTIONS: tuple[str, ...] = ("direct", "inverse")
 
 #: Relative tolerance below the radius at which a weight counts as "on the boundary".
 BOUNDARY_RTOL: float = 1e-9
+#: A weight set with ``‖θ‖² <= CLIP_GATE · M²`` is certainly inside its ball, so
+#: :func:`clip_to_ball` (which rescales when ``‖θ‖² > M²``) can be skipped without
+#: computing its norms again; the margin covers the rounding of the two sums.
+CLIP_GATE: float = 1.0 - 1e-9
 
 
 def learning_rate(gamma: float, convention: RateConvention) -> float:

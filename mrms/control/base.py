@@ -12,10 +12,12 @@ Shapes (``n`` followers, ``m`` joints per arm, see ``docs/conventions.md``):
 ``q`` ``(n, nq)``, ``v``/``e_p``/``e_v``/``tau`` ``(n, m)``, leader vectors
 ``(m,)`` (``(nq,)`` for its configuration).
 
-Fast path: a law may also offer :meth:`Controller.kernel`, the same
-computation bound once to fixed arrays that the simulator refills in place
-(no per-call checks, views or allocations). The simulator's default mode
-uses it when present and falls back to :meth:`Controller.compute`.
+Fast path: :meth:`Controller.kernel` binds the law once to fixed arrays that
+the simulator refills in place and returns a :class:`~mrms.control.kernel.Kernel`
+(the written interface between laws and fast loops, :mod:`mrms.control.kernel`).
+The default is :class:`~mrms.control.kernel.ComputeKernel` (:meth:`compute` on the
+bound arrays); a law may return a faster one (no per-call checks, views or
+allocations).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from __future__ import annotations
 import dataclasses
 import inspect
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -34,6 +36,7 @@ from mrms import _validate as _v
 from mrms.errors import ConfigError
 
 if TYPE_CHECKING:  # pragma: no cover
+    from mrms.control.kernel import Kernel
     from mrms.team.team import Team
 
 __all__ = ["Controller", "TeamState", "controller_class", "controller_from_dict",
@@ -170,23 +173,27 @@ class Controller(ABC):
         *,
         threads: int = 1,
         acceleration: FloatArray | None = None,
-    ) -> Callable[[float], None] | None:
-        """Optional fast path: :meth:`compute` bound to these arrays.
+    ) -> Kernel | None:
+        """:meth:`compute` bound to these arrays, as a :class:`~mrms.control.kernel.Kernel`.
 
-        Returns a function ``f(t)`` with the effect of
-        ``compute(state, adaptive, tau, d_adaptive)`` for the *current contents*
-        of the arrays given here (the caller refills ``state``'s arrays and
-        ``adaptive`` in place before each call; ``state.t`` may be stale, use
-        ``t``), or None when the law has no fast path (the default). ``threads``
-        is the number of OpenMP threads batched Pinocchio calls may use.
+        ``kernel.evaluate(t)`` has the effect of ``compute(state, adaptive, tau,
+        d_adaptive)`` for the *current contents* of the arrays given here (the
+        caller refills ``state``'s arrays and ``adaptive`` in place before each
+        call; ``state.t`` may be stale, use ``t``). ``threads`` is the number of
+        OpenMP threads batched Pinocchio calls may use. The default is a
+        :class:`~mrms.control.kernel.ComputeKernel`.
 
         ``acceleration``: an ``(n, m)`` array; a law whose torque is one nominal
         RNEA, ``τ_i = RNEA0(q_i, q̇_i, a_i)``, may then write the commanded
         accelerations ``a_i`` there and leave ``tau`` to the caller (who batches
         that RNEA with others); ``state.a_leader`` is not available to it then.
-        A law that cannot returns None for such a request.
+        A law that cannot returns None for such a request (the default).
         """
-        return None
+        if acceleration is not None:
+            return None
+        from mrms.control.kernel import ComputeKernel
+
+        return ComputeKernel(self, state, adaptive, tau, d_adaptive)
 
     def kernel_state(self, adaptive: dict[str, FloatArray]) -> dict[str, FloatArray]:
         """The adaptive state in the layout :meth:`kernel` integrates (default: as is).

@@ -38,6 +38,7 @@ from mrms.control._feedback import (
 from mrms.control.base import Controller, TeamState
 
 if TYPE_CHECKING:  # pragma: no cover
+    from mrms.control.kernel import Kernel
     from mrms.team.team import Team
 
 __all__ = ["ConsensusConfig", "ConventionalConfig", "ConventionalController", "OracleController",
@@ -157,7 +158,7 @@ class PDController(_Consensus):
 
     def kernel(self, state: TeamState, adaptive: dict[str, FloatArray], tau: FloatArray,
                d_adaptive: dict[str, FloatArray], *, threads: int = 1,
-               acceleration: FloatArray | None = None) -> Any:
+               acceleration: FloatArray | None = None) -> Kernel | None:
         """:meth:`compute` bound to these arrays (one batched nominal RNEA)."""
         from mrms.control._kernels import PDKernel
 

@@ -39,11 +39,13 @@ from mrms.control._feedback import (
     check_positive,
     gain_array,
 )
+from mrms.control._memory import joined
 from mrms.control.base import Controller, TeamState
 from mrms.control.rbf import RBFNetwork, RBFSpec
 from mrms.errors import ConfigError
 
 if TYPE_CHECKING:  # pragma: no cover
+    from mrms.control.kernel import Kernel
     from mrms.team.team import Team
 
 __all__ = ["NN_INPUTS", "NeuroSyncConfig", "NeuroSyncController"]
@@ -191,14 +193,25 @@ class NeuroSyncController(Controller):
         }
 
     # ------------------------------------------------------------- the law
+    @property
+    def unwraps_angles(self) -> bool:
+        """True when the networks see continuous joints unwrapped around the home pose
+        (:meth:`network_coordinates`) instead of :attr:`TeamState.s` (after :meth:`bind`)."""
+        return bool(self._wrap)
+
+    def network_coordinates(self, q: FloatArray) -> FloatArray:
+        """The joint coordinates the networks see for configurations ``q`` (``(nq,)`` or
+        ``(n, nq)``): ``s_home + (q ⊖ q_home)``, continuous at ±π (see :meth:`bind`)."""
+        return self._s_home + self._arm.difference(self._q_home, q)
+
     def _inputs(self, st: TeamState) -> None:
         m = st.v.shape[1]
         mode = self.config.nn_input
         s, s_leader = st.s, st.s_leader
         if self._wrap:
-            s_leader = self._s_home + self._arm.difference(self._q_home, st.q_leader)
+            s_leader = self.network_coordinates(st.q_leader)
             if mode != "error":
-                s = self._s_home + self._arm.difference(self._q_home, st.q)
+                s = self.network_coordinates(st.q)
         x = self._x
         if mode in ("error", "both"):
             x[:, :m], x[:, m:2 * m] = st.e_p, st.e_v
@@ -253,17 +266,19 @@ class NeuroSyncController(Controller):
         *,
         threads: int = 1,
         acceleration: FloatArray | None = None,
-    ) -> Any:
+    ) -> Kernel | None:
         """:meth:`compute` bound to these arrays (:mod:`mrms.control._kernels`).
 
         With per-joint follower networks the weights are the compact blocks of
-        :meth:`kernel_state`. None when the leader estimator has per-joint
-        networks (that takes :meth:`compute`).
+        :meth:`kernel_state`. A leader estimator with per-joint networks has no
+        fast kernel: then :meth:`compute` runs (:class:`~mrms.control.kernel.ComputeKernel`;
+        None for an ``acceleration`` request).
         """
         from mrms.control._kernels import NeuroKernel, kernel_supported
 
         if not kernel_supported(self):
-            return None
+            return super().kernel(state, adaptive, tau, d_adaptive, threads=threads,
+                                  acceleration=acceleration)
         return NeuroKernel(self, state, adaptive, tau, d_adaptive, threads, acceleration)
 
     def kernel_state(self, adaptive: dict[str, FloatArray]) -> dict[str, FloatArray]:
@@ -283,15 +298,13 @@ class NeuroSyncController(Controller):
         rf, rl = self.config.m_theta_f, self.config.m_theta_l
         cache = getattr(self, "_project_cache", None)
         if cache is None or cache[0] is not theta_f or cache[1] is not theta_l:
-            from mrms.control._kernels import _joined
-
-            both = _joined(theta_f, theta_l) if rf == rl else None
+            both = joined(theta_f, theta_l) if rf == rl else None
             self._project_cache = cache = (theta_f, theta_l, both)
         both = cache[2]
-        if both is not None and np.vdot(both, both) <= rf * rf * (1.0 - 1e-9):
+        if both is not None and np.vdot(both, both) <= rf * rf * _ad.CLIP_GATE:
             return
         for theta, radius in ((theta_f, rf), (theta_l, rl)):
-            if np.vdot(theta, theta) > radius * radius * (1.0 - 1e-9):
+            if np.vdot(theta, theta) > radius * radius * _ad.CLIP_GATE:
                 _ad.clip_to_ball(theta, radius)
 
     def leader_acceleration_estimate(

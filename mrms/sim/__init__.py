@@ -1,6 +1,7 @@
 """Fixed-step closed-loop simulation of leader-follower teams."""
 
 from mrms.sim.config import INTEGRATORS, LEADER_MODES, InitialConditions, LeaderConfig, SimConfig
+from mrms.sim.loop import Loop, LoopSetup
 from mrms.sim.simulator import Simulator, simulate
 
 __all__ = [
@@ -8,6 +9,8 @@ __all__ = [
     "LEADER_MODES",
     "InitialConditions",
     "LeaderConfig",
+    "Loop",
+    "LoopSetup",
     "SimConfig",
     "Simulator",
     "simulate",

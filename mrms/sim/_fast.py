@@ -21,8 +21,9 @@ One evaluation of the closed loop writes ``k`` for one stage buffer ``y``:
    ``c = q̈_d + kp q_d + kd q̇_d`` from a table of the desired trajectory
    precomputed in chunks (one vectorized ``Trajectory.sample`` per 512 steps);
 2. ``[E_p, E_v] = [−b, H] @ [[q_l, q̇_l]; [Q, Q̇]]``, one product (11);
-3. the law's kernel (:meth:`Controller.kernel`) writes the commanded accelerations
-   (or, without a kernel, :meth:`Controller.compute` the torques);
+3. the law's :class:`~mrms.control.kernel.Kernel` (:meth:`Controller.kernel`) writes
+   the commanded accelerations (a kernel that cannot, e.g. ``compute`` of a law without
+   a fast path, writes the torques and the leader keeps its own Pinocchio calls);
 4. one batched nominal RNEA for the leader and every follower, then every arm's
    true acceleration (friction and disturbances as whole-team array operations, ABA
    batched where plants share a model) through :class:`mrms.plant.batch.PlantBatch`.
@@ -43,12 +44,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mrms.control.base import TeamState
+from mrms.control.kernel import ComputeKernel, Kernel
 from mrms.plant.batch import PlantBatch, RowDynamics
+from mrms.sim._divergence import bound_gate, diverged_error, first_violation
+from mrms.sim.loop import LoopSetup
+from mrms.team.sync_error import SyncErrors
 
 __all__ = ["CHUNK", "FastLoop"]
 
 if TYPE_CHECKING:  # pragma: no cover
-    from mrms.sim.simulator import Simulator
+    from mrms.errors import SimulationDiverged
+    from mrms.sim._recorder import Recorder
 
 FloatArray = NDArray[np.float64]
 
@@ -79,7 +85,7 @@ class _Stage:
                                v_leader=self.V[0], s_leader=s_l, a_leader=self.Ka[0],
                                e_p=e[:, :m], e_v=e[:, m:], e=e)
         ctl = loop.controller
-        kern = None
+        kern: Kernel | None
         if loop.merged:
             # the law writes commanded accelerations; one RNEA for leader and followers
             kern = ctl.kernel(self.state, self.adaptive, loop.tau, self.d_adaptive,
@@ -92,51 +98,53 @@ class _Stage:
         else:
             kern = ctl.kernel(self.state, self.adaptive, loop.tau, self.d_adaptive,
                               threads=loop.threads)
+            if kern is None:  # a law written against the old interface (None: no fast path)
+                kern = ComputeKernel(ctl, self.state, self.adaptive, loop.tau, self.d_adaptive)
             self.plants = loop.plants.bind(self.Q[1:], self.V[1:], loop.tau, self.Ka[1:])
             self.leader_rnea = loop.leader_rnea.bind(self.Q[:1], self.V[:1],
                                                      loop.a_cmd[None, :], loop.tau_l[None, :])
             self.leader_plant = loop.leader_plant.bind(self.Q[:1], self.V[:1],
                                                        loop.tau_l[None, :], self.Ka[:1])
-        if kern is None:
-            st, ad, dad, tau = self.state, self.adaptive, self.d_adaptive, loop.tau
-
-            def compute(t: float) -> None:
-                st.t = t
-                ctl.compute(st, ad, tau, dad)
-
-            kern = compute
         #: True when the kernel itself projects the weights at the start of each call
         #: (the base stage only: that is the state the integrator just stepped)
-        enable = getattr(kern, "enable_clip_on_entry", None)
-        self.clips = bool(base and enable is not None and enable())
+        self.clips = bool(base and kern.clip_on_entry())
         self.kernel = kern
-        self.control: Callable[[float], None] = getattr(kern, "function", kern)
+        self.control: Callable[[float], None] = kern.evaluate
         #: the law's estimate of the leader acceleration at the last call, if the kernel keeps it
-        self.leader_estimate: FloatArray | None = getattr(kern, "leader_estimate", None)
-        self.project = getattr(kern, "project", None)
+        self.leader_estimate: FloatArray | None = kern.leader_estimate
         self.evaluate = loop.evaluator(self)
 
 
 class FastLoop:
-    """Runs :class:`Simulator` in its default (fast) mode; see the module docstring.
+    """The simulator's default (fast) loop in Python; a :class:`mrms.sim.loop.Loop`.
+
+    See the module docstring. The law runs through its
+    :class:`~mrms.control.kernel.Kernel`; :attr:`path` reports which kernel,
+    leader batching, integrator and projection the run took.
 
     Args:
-        sim: The simulator (its team, controller, trajectory and settings).
-        threads: OpenMP threads for batched Pinocchio calls.
+        setup: The run (:class:`~mrms.sim.loop.LoopSetup`; a
+            :class:`~mrms.sim.simulator.Simulator` is accepted too).
+        threads: OpenMP threads for batched Pinocchio calls (default: the setup's).
     """
 
-    def __init__(self, sim: Simulator, threads: int = 1) -> None:
-        team = sim.team
-        self.sim = sim
+    def __init__(self, setup: Any, threads: int | None = None) -> None:
+        self.setup = setup = LoopSetup.of(setup, threads)
+        team = setup.team
         self.team = team
         self.arm = team.leader
-        self.controller = sim.controller
-        self.threads = threads
+        self.controller = setup.controller
+        self.cfg, self.leader_cfg = setup.sim, setup.leader_cfg
+        self.threads = threads = setup.threads
         n, m, nq = team.n_followers, team.nv, team.nq
         self.n, self.m, self.nq = n, m, nq
         self.manifold = nq != m
-        self.rk4 = sim.sim.integrator == "rk4"
-        self.kinematic = sim.leader_cfg.mode == "kinematic"
+        self.rk4 = setup.sim.integrator == "rk4"
+        self.kinematic = setup.leader_cfg.mode == "kinematic"
+        #: the errors (11) on the manifold (continuous joints) through ``q ⊖ q_j``
+        self.errors = SyncErrors(team.leader, team.topology) if self.manifold else None
+        #: :attr:`mrms.sim.loop.Loop.path`, filled by :meth:`run`
+        self.path: dict[str, str] = {"engine": "python"}
         self.arm_size = (n + 1) * (nq + m)
         self.karm_size = (n + 1) * 2 * m
         # shared (stage-independent) work arrays; row 0 of the team arrays is the leader
@@ -162,7 +170,7 @@ class FastLoop:
             self.rnea_all = RowDynamics([team.leader.model, *(a.model for a in team.followers)],
                                         "rnea", threads)
             self.plants_all = PlantBatch([team.leader_plant, *team.plants], threads)
-        cfg = sim.leader_cfg
+        cfg = setup.leader_cfg
         # a_cmd = q̈_d + kp (q_d − q) + kd (q̇_d − q̇) = c(t) − [q, q̇] @ [kp I; kd I]
         self._leader_gain = np.vstack([cfg.kp * np.eye(m), cfg.kd * np.eye(m)])
         self._layout: list[tuple[str, tuple[int, ...], int]] = []
@@ -183,7 +191,6 @@ class FastLoop:
         n_stages = 4 if self.rk4 else 1
         self._tmp = np.zeros(self.karm_size + size)
         self._acc = np.zeros(self.karm_size + size)
-        self._abs = np.zeros(self.arm_size)
         self._kv_tmp = np.zeros((self.n + 1, self.m))
         try:
             self.stages = self._make_stages(n_stages, size)
@@ -225,13 +232,13 @@ class FastLoop:
     # ---------------------------------------------------- desired trajectory
     def _table(self, k0: int, count: int) -> None:
         """Desired leader values at the stage times of steps ``k0 .. k0 + count - 1``."""
-        dt = self.sim.sim.dt
+        dt = self.cfg.dt
         t1 = np.arange(k0, k0 + count, dtype=float) * dt
         times = [t1, t1 + 0.5 * dt, t1 + dt] if self.rk4 else [t1]
-        arm, cfg = self.arm, self.sim.leader_cfg
+        arm, cfg = self.arm, self.leader_cfg
         tables = []
         for ts in times:
-            s, v, a = self.sim.trajectory.sample(ts)
+            s, v, a = self.setup.trajectory.sample(ts)
             q = arm.from_coordinates(s) if self.manifold else s
             if self.kinematic or self.manifold:
                 c = a
@@ -299,23 +306,18 @@ class FastLoop:
             Ka[0] = ad_t[row]
             self.tau_l[:] = self.team.leader_plant.inverse_dynamics(t, stage.Q[0], stage.V[0],
                                                                     ad_t[row])
-        else:
-            a_cmd = self.a_cmd
-            if self.manifold:
-                cfg = self.sim.leader_cfg
-                err = self.arm.difference(stage.Q[0], qd_t[row])
-                np.add(ad_t[row], cfg.kp * err, out=a_cmd)
-                a_cmd += cfg.kd * (vd_t[row] - stage.V[0])
-            else:
-                np.matmul(Y[0], self._leader_gain, out=a_cmd)
-                np.subtract(c_t[row], a_cmd, out=a_cmd)
+        else:  # a tracking leader comes here only with continuous joints (see evaluator)
+            a_cmd, cfg = self.a_cmd, self.leader_cfg
+            err = self.arm.difference(stage.Q[0], qd_t[row])
+            np.add(ad_t[row], cfg.kp * err, out=a_cmd)
+            a_cmd += cfg.kd * (vd_t[row] - stage.V[0])
             if not self.merged:
                 stage.leader_rnea()
                 stage.leader_plant(t)
         np.copyto(self.v, stage.V)
         e = self.e
-        if self.manifold:
-            errors = self.sim.errors
+        if self.errors is not None:
+            errors = self.errors
             m = self.m
             errors.position(stage.Q[1:], stage.Q[0], e[:, :m])
             errors.velocity(stage.V[1:], stage.V[0], e[:, m:])
@@ -335,12 +337,9 @@ class FastLoop:
 
     # ----------------------------------------------------------- stepping
     def _axpy(self, base: _Stage, c: float, k: FloatArray, out: _Stage) -> None:
-        """``out.y = base.y ⊕ c k`` (configurations on the manifold)."""
+        """``out.y = base.y ⊕ c k`` with configurations on the manifold (continuous
+        joints; without them RK4 runs on stacked rows, :meth:`_rk4_stacked`)."""
         tmp = self._tmp
-        if not self.manifold:
-            np.multiply(k, c, out=tmp)
-            np.add(base.y, tmp, out=out.y)
-            return
         A, K = self.arm_size, self.karm_size
         K2 = tmp[:K].reshape(self.n + 1, 2 * self.m)
         kk = k[:K].reshape(self.n + 1, 2 * self.m)
@@ -409,20 +408,14 @@ class FastLoop:
         np.multiply(s3.k, 2, out=tmp)
         np.add(acc, tmp, out=acc)
         np.add(acc, s4.k, out=acc)
-        w = dt / 6.0
-        if not self.manifold:
-            np.multiply(acc, w, out=acc)
-            np.add(s1.y, acc, out=s1.y)
-            return
-        self._axpy(s1, w, acc, s1)
+        self._axpy(s1, dt / 6.0, acc, s1)
 
     # ---------------------------------------------------------------- run
     def run(self, ql: FloatArray, vl: FloatArray, Q: FloatArray, V: FloatArray,
-            ad: dict[str, FloatArray], rec: Any, bar: Any) -> tuple[float, Any]:
-        """Integrate from the initial state; returns (last time, divergence or None)."""
-        from mrms.sim.simulator import _check
-
-        sim, cfg = self.sim, self.sim.sim
+            ad: dict[str, FloatArray], rec: Recorder, bar: Any
+            ) -> tuple[float, SimulationDiverged | None]:
+        """Integrate from the initial state (see :meth:`mrms.sim.loop.Loop.run`)."""
+        cfg = self.cfg
         dt, n_steps, every = cfg.dt, cfg.n_steps, cfg.record_every
         bound = cfg.divergence_bound
         ad = self.controller.kernel_state(ad)
@@ -431,23 +424,17 @@ class FastLoop:
         s1.Q[0], s1.V[0], s1.Q[1:], s1.V[1:] = ql, vl, Q, V
         for key, arr in ad.items():
             s1.adaptive[key][...] = arr
-        ctl, arm, observer = self.controller, self.arm, sim.observer
-        # the base stage's kernel projects at the start of its next call, or offers the
-        # projection of its own weights; else the law's project()
-        kproject = s1.project
-        project: Callable[[dict[str, FloatArray]], None]
+        ctl, arm, observer = self.controller, self.arm, self.setup.observer
+        # the base stage's kernel projects at the start of its next call (clip on entry),
+        # else its project() follows every step
+        project: Callable[[], None]
         if s1.clips:
-            def project(ad: dict[str, FloatArray]) -> None:
+            def project() -> None:
                 pass
-        elif kproject is not None:
-            def project(ad: dict[str, FloatArray]) -> None:
-                kproject()
         else:
-            project = ctl.project  # type: ignore[assignment]
-        abs_buf, Y1 = self._abs, s1.y[:self.arm_size]
-        amax = np.maximum.reduce
-        vdot = np.vdot
-        bound2 = bound * bound
+            project = s1.kernel.project
+        Y1 = s1.y[:self.arm_size]
+        within = bound_gate(Y1, bound)
         evaluate = s1.evaluate
         estimate = s1.leader_estimate
         if self.rk4 and self._stack is not None:
@@ -470,6 +457,14 @@ class FastLoop:
 
             def step(t: float, row: int) -> None:
                 euler(s1, dt)
+        self.path = {
+            "engine": "python",
+            "kernel": s1.kernel.path,
+            "leader": "merged" if self.merged else "separate",
+            "integrator": ("rk4" if self.rk4 else "euler")
+                          + ("-stacked" if self._stack is not None else "-manifold"),
+            "projection": "clip-on-entry" if s1.clips else "kernel",
+        }
         diverged = None
         t = 0.0
         k0_next = k0 = 0
@@ -489,18 +484,15 @@ class FastLoop:
                                 s1.Ka[0], al_est, s1.adaptive)
                 if observer is not None:
                     observer(t, rec.q[rec.k - 1])
-            # every |entry| <= ‖Y‖₂: the exact test only when the norm could exceed the bound
-            # (NaN and inf fail the comparison too)
-            if not vdot(Y1, Y1) <= bound2 and not amax(np.absolute(Y1, out=abs_buf)) <= bound:
-                bad = _check(s1.Q[0], s1.V[0], s1.Q[1:], s1.V[1:], arm, bound)
+            if not within():
+                bad = first_violation(s1.Q[0], s1.V[0], s1.Q[1:], s1.V[1:], arm, bound)
                 if bad is not None:
-                    diverged = sim._diverged(t, bad)
+                    diverged = diverged_error(t, bad)
                     break
             if k == n_steps:
                 break
             step(t, row)
-            project(s1.adaptive)
+            project()
             if bar is not None and k % 200 == 0:
                 bar.update(min(200, n_steps - k))
         return t, diverged
-

@@ -43,6 +43,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms.sim.loop import LoopSetup
+
 if TYPE_CHECKING:  # pragma: no cover
     from mrms.sim.simulator import Simulator
 
@@ -205,7 +207,7 @@ def _sparse(a: FloatArray) -> tuple[list[int], list[float]]:
     return ints, a[rows, cols].astype(float).tolist()
 
 
-def _law(sim: Simulator) -> tuple[int, Any]:
+def _law(sim: Simulator | LoopSetup) -> tuple[int, Any]:
     from mrms.control.baselines import PDController
     from mrms.control.neuro import NeuroSyncController
 
@@ -221,7 +223,7 @@ def _law(sim: Simulator) -> tuple[int, Any]:
                       "(pd and neuro do)")
 
 
-def specification(sim: Simulator, threads: int, received: bool = False
+def specification(sim: Simulator | LoopSetup, threads: int, received: bool = False
                   ) -> tuple[NDArray[np.int64], FloatArray]:
     """The packed specification of ``sim``'s run (see ``module.cpp``'s ``parse``).
 
@@ -327,7 +329,7 @@ def specification(sim: Simulator, threads: int, received: bool = False
     return np.array(ints, dtype=np.int64), np.array(floats, dtype=float)
 
 
-def plan(sim: Simulator, threads: int = 1) -> Plan:
+def plan(sim: Simulator | LoopSetup, threads: int = 1) -> Plan:
     """Whether ``sim``'s default mode runs compiled, and if not, why."""
     if os.environ.get("MRMS_COMPILED", "1") == "0":
         return Plan("python", "MRMS_COMPILED=0")
@@ -355,10 +357,13 @@ class NativeLoop:
         Unsupported: The run is not covered (the message says what is not).
     """
 
-    def __init__(self, sim: Simulator, threads: int = 1, received: bool = False,
+    def __init__(self, sim: Simulator | LoopSetup, threads: int = 1, received: bool = False,
                  spec: tuple[NDArray[np.int64], FloatArray] | None = None) -> None:
+        sim = LoopSetup.of(sim, threads)
         ints, floats = spec if spec is not None else specification(sim, threads, received)
         self.sim = sim
+        #: :attr:`mrms.sim.loop.Loop.path`
+        self.path: dict[str, str] = {"engine": "compiled"}
         team = sim.team
         n, m, nq = team.n_followers, team.nv, team.nq
         self.n, self.m, self.nq = n, m, nq
@@ -432,7 +437,7 @@ class NativeLoop:
     def run(self, ql: FloatArray, vl: FloatArray, Q: FloatArray, V: FloatArray,
             ad: dict[str, FloatArray], rec: Any, bar: Any) -> tuple[float, Any]:
         """Integrate from the initial state; returns (last time, divergence or None)."""
-        from mrms.sim.simulator import _check
+        from mrms.sim._divergence import Violation, diverged_error, first_violation
 
         sim, cfg = self.sim, self.sim.sim
         dt, n_steps, every = cfg.dt, cfg.n_steps, cfg.record_every
@@ -469,11 +474,11 @@ class NativeLoop:
             if status == 2:
                 rows = self.stage_states[0]
                 nq = self.nq
-                bad = _check(rows[0, :nq], rows[0, nq:], rows[1:, :nq], rows[1:, nq:],
-                             sim.team.leader, cfg.divergence_bound)
+                bad = first_violation(rows[0, :nq], rows[0, nq:], rows[1:, :nq], rows[1:, nq:],
+                                      sim.team.leader, cfg.divergence_bound)
                 if bad is None:  # pragma: no cover - the tests are the same
-                    bad = (0, "?", "non-finite state")
-                diverged = sim._diverged(k * dt, bad)
+                    bad = Violation(0, "?", "non-finite state")
+                diverged = diverged_error(k * dt, bad)
                 return k * dt, diverged
             if status == 1:
                 return k * dt, None

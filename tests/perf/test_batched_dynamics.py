@@ -232,8 +232,10 @@ def test_per_joint_leader_estimator_has_no_kernel() -> None:
     state = _team_state(team, np.random.default_rng(SEED))
     ad = ctl.initial_state()
     assert ctl.kernel_state(ad) is ad
-    assert ctl.kernel(state, ad, np.zeros((4, 6)), {k: np.zeros_like(v) for k, v in ad.items()}) \
-        is None
+    d_ad = {k: np.zeros_like(v) for k, v in ad.items()}
+    # no fast kernel: compute() on the bound arrays, and no commanded-acceleration variant
+    assert ctl.kernel(state, ad, np.zeros((4, 6)), d_ad).path == "compute"
+    assert ctl.kernel(state, ad, np.zeros((4, 6)), d_ad, acceleration=np.zeros((4, 6))) is None
 
 
 @pytest.mark.parametrize("mode", ["centralized", "distributed"])

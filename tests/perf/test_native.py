@@ -156,11 +156,15 @@ def test_switches(monkeypatch) -> None:
     sim = build_simulator(_short("paper-case1"), progress=False)
     result = sim.run()
     assert (sim.engine, sim.engine_reason) == ("compiled", "")
-    assert result.metadata["engine"] == {"name": "compiled", "reason": ""}
+    assert result.metadata["engine"] == {"name": "compiled", "reason": "",
+                                         "path": {"engine": "compiled"}}
     sim.compiled = False
     result = sim.run()
     assert (sim.engine, sim.engine_reason) == ("python", "compiled=False")
-    assert result.metadata["engine"] == {"name": "python", "reason": "compiled=False"}
+    assert result.metadata["engine"] == {
+        "name": "python", "reason": "compiled=False",
+        "path": {"engine": "python", "kernel": "neuro/closure", "leader": "merged",
+                 "integrator": "rk4-stacked", "projection": "clip-on-entry"}}
     sim.compiled = None
     monkeypatch.setenv("MRMS_COMPILED", "0")
     sim.run()

@@ -1,0 +1,89 @@
+"""The recording buffers of a run: one sample every ``record_every`` steps, in the
+layout of :class:`~mrms.results.Result`."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from mrms.results.result import Result
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mrms.team.team import Team
+
+__all__ = ["Recorder"]
+
+
+class Recorder:
+    """Preallocated recording buffers (the file layout of :class:`~mrms.results.Result`).
+
+    Loops fill one sample with :meth:`record` (arm by arm) or :meth:`record_team` (team
+    arrays); :meth:`result` makes the :class:`~mrms.results.Result` of what was recorded.
+    """
+
+    def __init__(self, n_rec: int, n: int, m: int, nq: int) -> None:
+        self.k = 0
+        self.t = np.zeros(n_rec)
+        self.q = np.zeros((n_rec, n + 1, nq))
+        self.dq = np.zeros((n_rec, n + 1, m))
+        self.tau = np.zeros((n_rec, n + 1, m))
+        self.e_p = np.zeros((n_rec, n, m))
+        self.e_v = np.zeros((n_rec, n, m))
+        self.q_desired = np.zeros((n_rec, nq))
+        self.leader_acc = np.zeros((n_rec, m))
+        self.leader_acc_est = np.zeros((n_rec, m))
+        self.theta_f_norm = np.zeros((n_rec, n))
+        self.theta_l_norm = np.zeros(n_rec)
+
+    def record(self, t, ql, vl, Q, V, tau_l, tau, st, qd, al, al_est, ad):  # type: ignore[no-untyped-def]
+        k = self.k
+        self.t[k] = t
+        self.q[k, 0], self.q[k, 1:] = ql, Q
+        self.dq[k, 0], self.dq[k, 1:] = vl, V
+        self.tau[k, 0], self.tau[k, 1:] = tau_l, tau
+        self.e_p[k], self.e_v[k] = st.e_p, st.e_v
+        self._record_rest(k, qd, al, al_est, ad)
+
+    def record_team(self, t, Q, V, tau, e, qd, al, al_est, ad):  # type: ignore[no-untyped-def]
+        """:meth:`record` from team arrays with the leader in row 0 and ``e = [E_p, E_v]``."""
+        k = self.k
+        self.t[k] = t
+        self.q[k] = Q
+        self.dq[k] = V
+        self.tau[k] = tau
+        m = self.e_p.shape[2]
+        self.e_p[k] = e[:, :m]
+        self.e_v[k] = e[:, m:]
+        self._record_rest(k, qd, al, al_est, ad)
+
+    def _record_rest(self, k, qd, al, al_est, ad):  # type: ignore[no-untyped-def]
+        """The leader's desired pose and acceleration, the weight norms; next sample."""
+        self.q_desired[k] = qd
+        self.leader_acc[k] = al
+        self.leader_acc_est[k] = al_est
+        if "theta_f" in ad:
+            row = self.theta_f_norm[k]
+            np.einsum("bpq,bpq->b", ad["theta_f"], ad["theta_f"], out=row)
+            np.sqrt(row, out=row)
+        if "theta_l" in ad:
+            self.theta_l_norm[k] = float(np.sqrt(np.vdot(ad["theta_l"], ad["theta_l"])))
+        self.k += 1
+
+    def result(self, team: Team, metadata: dict[str, Any]) -> Result:
+        k = self.k
+        # a diverged last sample may hold non-finite values: keep only finite samples
+        # (leader_acc_est is NaN by design for laws without an estimate)
+        checked = (self.q, self.dq, self.tau, self.e_p, self.e_v, self.leader_acc,
+                   self.theta_f_norm, self.theta_l_norm)
+        while k > 0 and not all(np.all(np.isfinite(a[k - 1])) for a in checked):
+            k -= 1
+        return Result(
+            t=self.t[:k].copy(), q=self.q[:k].copy(), dq=self.dq[:k].copy(),
+            tau=self.tau[:k].copy(), e_p=self.e_p[:k].copy(), e_v=self.e_v[:k].copy(),
+            H=np.array(team.topology.H, dtype=float), b=team.topology.leader_gains.astype(float),
+            q_desired=self.q_desired[:k].copy(), leader_acc=self.leader_acc[:k].copy(),
+            leader_acc_est=self.leader_acc_est[:k].copy(),
+            theta_f_norm=self.theta_f_norm[:k].copy(), theta_l_norm=self.theta_l_norm[:k].copy(),
+            metadata=metadata,
+        )
