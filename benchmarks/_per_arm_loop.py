@@ -88,7 +88,7 @@ class PerArmLoop:
         sim, team, n = self.sim, self.team, self.n
         cfg = sim.leader_cfg
         sd, vd, acc_d = sim.trajectory.evaluate(t)
-        a_cmd = acc_d + cfg.kp * (sd - ql) + cfg.kd * (vd - vl)
+        a_cmd = acc_d + cfg.kp * (sd - ql) + cfg.kv * (vd - vl)
         tau_l = pin.rnea(self.lmodel, self.ldata, ql, vl, a_cmd)
         al = team.leader_plant.forward_dynamics(t, ql, vl, tau_l)
         Ep = self.H @ Q - self.b[:, None] * ql

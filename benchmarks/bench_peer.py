@@ -6,7 +6,7 @@ model whose bodies carry each arm's *true* (perturbed) inertias, a second MuJoCo
 model with the nominal inertias for the computed torque, and the rest in NumPy
 over the whole team:
 
-* leader: ``a = q̈_d + kp (q_d − q) + kd (q̇_d − q̇)``; followers (39):
+* leader: ``a = q̈_d + kp (q_d − q) + kv (q̇_d − q̇)``; followers (39):
   ``a = H⁻¹(−Kp E_p − Kv E_v)`` with ``[E_p, E_v] = H X − b ⊗ x_l``, folded into two
   small products over the team (``−(H⁻¹ [−b, H]) (X G)``, one gain set);
 * torques ``τ = RNEA0(q, q̇, a)`` for every arm in one ``mj_rne`` on the nominal model
@@ -149,10 +149,10 @@ class Peer:
         kp, kv = np.asarray(ctl.kp), np.asarray(ctl.kv)
         if not (np.all(kp == kp[0]) and np.all(kv == kv[0])):
             raise SystemExit("the peer assumes one set of PD gains for every follower")
-        self.lkp, self.lkd = float(lc.kp), float(lc.kd)
+        self.lkp, self.lkd = float(lc.kp), float(lc.kv)
         # (39) and (11) folded: a_F = H⁻¹(−Kp E_p − Kv E_v) = −(H⁻¹ [−b, H]) (X G), with
         # X = [[q_l, q̇_l]; [Q, Q̇]] and G = [diag(kp); diag(kv)]; the leader's
-        # a_l = c − [q_l, q̇_l] G_l with c = q̈_d + kp q_d + kd q̇_d
+        # a_l = c − [q_l, q̇_l] G_l with c = q̈_d + kp q_d + kv q̇_d
         self.MHb = -np.linalg.solve(H, Hb)
         self.G = np.vstack([np.diag(kp[0]), np.diag(kv[0])])
         self.Gl = np.vstack([self.lkp * np.eye(m), self.lkd * np.eye(m)])

@@ -1,1 +1,3 @@
-"""mrms.cli."""
+"""The command line: ``mrms run``, ``plot``, ``replay``, ``sweep``... (``mrms --help``)."""
+
+__all__: list[str] = []

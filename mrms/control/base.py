@@ -228,7 +228,11 @@ class Controller(ABC):
         return self.describe()
 
 def controller_names() -> tuple[str, ...]:
-    """Names of every registered law (``controller.name``), sorted."""
+    """Names of every registered law (``controller.name``), sorted.
+
+    >>> controller_names()
+    ('conventional', 'neuro', 'oracle', 'pd')
+    """
     return tuple(sorted(_REGISTRY))
 
 
@@ -242,7 +246,16 @@ def controller_class(name: Any, *, key: str = "controller.name") -> type[Control
 
 
 def controller_from_dict(spec: Mapping[str, Any], *, key: str = "controller") -> Controller:
-    """A law from its table ``{"name": NAME, ...parameters}`` (see :meth:`Controller.from_dict`)."""
+    """A law from its table ``{"name": NAME, ...parameters}`` (see :meth:`Controller.from_dict`).
+
+    >>> law = controller_from_dict({"name": "pd", "kp": 3.0})
+    >>> law.name, law.config.kp, law.config.kv
+    ('pd', 3.0, 10.0)
+    >>> controller_from_dict({"name": "pd", "kpp": 3.0})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    mrms.errors.ConfigError: controller: unknown key 'kpp' (did you mean 'kp'?) for 'pd'; ...
+    """
     spec = _v.table(spec, key)
     if "name" not in spec:
         raise ConfigError(f"{key}: missing key 'name'; laws: {list(controller_names())}")

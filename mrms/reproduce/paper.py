@@ -354,6 +354,9 @@ def _report(out: Path, quick: bool, table: list[dict[str, Any]], cases: list[dic
                 k += 1
         lines += [" ".join(row), ""]
     ctrl = exp.controller
+    from mrms.scenarios.build import build_configs
+
+    _, leader_cfg, _ = build_configs(exp, progress=False)
     lines += [
         "## Choices the paper leaves open",
         "",
@@ -374,8 +377,8 @@ def _report(out: Path, quick: bool, table: list[dict[str, Any]], cases: list[dic
         "| initial states | leader on its trajectory at t = 0; follower i at the leader's q(0) "
         "plus a seeded offset of 0.05–0.1 rad per joint (random sign), at the leader's "
         "velocity |",
-        "| leader controller | computed torque on its nominal model, kp = 400, kd = 40 (no "
-        "uncertainty on the leader) |",
+        f"| leader controller | computed torque on its nominal model, kp = {leader_cfg.kp:g}, "
+        f"kv = {leader_cfg.kv:g} (no uncertainty on the leader) |",
         f"| integrator, step | {sim['integrator'].upper()}, dt = {sim['dt']} s, "
         f"{sim['duration']} s, recorded every {sim['record_every']} steps |",
         "| execution mode | centralized (H factorized once); the distributed Jacobi mode gives the "

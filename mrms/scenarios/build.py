@@ -83,10 +83,10 @@ def build_team(exp: Experiment) -> Any:
 
 def build_configs(exp: Experiment, *, progress: bool | None = None) -> tuple[Any, Any, Any]:
     """The :class:`SimConfig`, :class:`LeaderConfig` and :class:`InitialConditions` of ``exp``."""
-    from mrms.sim.config import InitialConditions, LeaderConfig, SimConfig
+    from mrms.sim.config import InitialConditions, LeaderConfig, SimConfig, leader_table
 
     sim = _v.from_table(SimConfig, {**exp.sim, "progress": progress}, "sim")
-    return (sim, _v.from_table(LeaderConfig, exp.leader, "leader"),
+    return (sim, _v.from_table(LeaderConfig, leader_table(exp.leader), "leader"),
             _v.from_table(InitialConditions, exp.initial, "initial"))
 
 

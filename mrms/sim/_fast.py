@@ -17,8 +17,8 @@ through :meth:`Arm.integrate`.
 
 One evaluation of the closed loop writes ``k`` for one stage buffer ``y``:
 
-1. the leader's commanded acceleration ``c(t) − [q_l, q̇_l] @ [kp I; kd I]`` with
-   ``c = q̈_d + kp q_d + kd q̇_d`` from a table of the desired trajectory
+1. the leader's commanded acceleration ``c(t) − [q_l, q̇_l] @ [kp I; kv I]`` with
+   ``c = q̈_d + kp q_d + kv q̇_d`` from a table of the desired trajectory
    precomputed in chunks (one vectorized ``Trajectory.sample`` per 512 steps);
 2. ``[E_p, E_v] = [−b, H] @ [[q_l, q̇_l]; [Q, Q̇]]``, one product (11);
 3. the law's :class:`~mrms.control.kernel.Kernel` (:meth:`Controller.kernel`) writes
@@ -171,8 +171,8 @@ class FastLoop:
                                         "rnea", threads)
             self.plants_all = PlantBatch([team.leader_plant, *team.plants], threads)
         cfg = setup.leader_cfg
-        # a_cmd = q̈_d + kp (q_d − q) + kd (q̇_d − q̇) = c(t) − [q, q̇] @ [kp I; kd I]
-        self._leader_gain = np.vstack([cfg.kp * np.eye(m), cfg.kd * np.eye(m)])
+        # a_cmd = q̈_d + kp (q_d − q) + kv (q̇_d − q̇) = c(t) − [q, q̇] @ [kp I; kv I]
+        self._leader_gain = np.vstack([cfg.kp * np.eye(m), cfg.kv * np.eye(m)])
         self._layout: list[tuple[str, tuple[int, ...], int]] = []
 
     # ------------------------------------------------------------- layout
@@ -243,7 +243,7 @@ class FastLoop:
             if self.kinematic or self.manifold:
                 c = a
             else:
-                c = a + cfg.kp * s + cfg.kd * v
+                c = a + cfg.kp * s + cfg.kv * v
             tables.append((q, v, a, c))
         self._tables[:] = tables  # in place: the stage evaluators hold this list
         self._k0 = k0
@@ -310,7 +310,7 @@ class FastLoop:
             a_cmd, cfg = self.a_cmd, self.leader_cfg
             err = self.arm.difference(stage.Q[0], qd_t[row])
             np.add(ad_t[row], cfg.kp * err, out=a_cmd)
-            a_cmd += cfg.kd * (vd_t[row] - stage.V[0])
+            a_cmd += cfg.kv * (vd_t[row] - stage.V[0])
             if not self.merged:
                 stage.leader_rnea()
                 stage.leader_plant(t)

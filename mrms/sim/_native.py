@@ -255,7 +255,7 @@ def specification(sim: Simulator | LoopSetup, threads: int, received: bool = Fal
     for iq, iv in cont:
         ints += [iq, iv]
     lcfg = sim.leader_cfg
-    floats: list[float] = [float(cfg.dt), float(lcfg.kp), float(lcfg.kd),
+    floats: list[float] = [float(cfg.dt), float(lcfg.kp), float(lcfg.kv),
                            float(cfg.divergence_bound)]
     # joint kinds are read once per nominal model; a plant built from it (same joint
     # tree, layout and placements: the uncertainty models change inertias) reuses them

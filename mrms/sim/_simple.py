@@ -72,7 +72,7 @@ class SimpleLoop:
             self._tau_l[:] = self.setup.team.leader_plant.inverse_dynamics(t, ql, vl, self._ad)
             return self._ad.copy()
         err = self.setup.team.leader.difference(ql, self._qd)
-        a_cmd = self._ad + cfg.kp * err + cfg.kd * (self._vd - vl)
+        a_cmd = self._ad + cfg.kp * err + cfg.kv * (self._vd - vl)
         self._tau_l[:] = pin.rnea(self._lmodel, self._ldata, ql, vl, a_cmd)
         return self.setup.team.leader_plant.forward_dynamics(t, ql, vl, self._tau_l)
 

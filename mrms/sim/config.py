@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -63,31 +64,64 @@ class SimConfig:
         return d
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class LeaderConfig:
     """How the leader follows its desired trajectory.
 
     Attributes:
         mode: ``"computed-torque"``: the leader is a simulated arm under
             computed-torque tracking on its nominal model,
-            ``τ = RNEA0(q, q̇, q̈_d + kp (q_d ⊖ q) + kd (q̇_d − q̇))``;
+            ``τ = RNEA0(q, q̇, q̈_d + kp (q_d ⊖ q) + kv (q̇_d − q̇))``;
             ``"kinematic"``: exact playback of the trajectory.
         kp: Leader position gain [1/s²].
-        kd: Leader velocity gain [1/s].
+        kv: Leader velocity gain [1/s] (``kd`` before issue 17: still accepted, with a
+            :class:`DeprecationWarning`).
     """
 
     mode: str = "computed-torque"
     kp: float = 400.0
-    kd: float = 40.0
+    kv: float = 40.0
 
-    def __post_init__(self) -> None:
+    def __init__(self, mode: str = "computed-torque", kp: float = 400.0,
+                 kv: float | None = None, *, kd: float | None = None) -> None:
+        if kd is not None:
+            if kv is not None:
+                raise ConfigError("leader: give kv only (kd is its old name)")
+            _warn_kd()
+            kv = kd
+        object.__setattr__(self, "mode", mode)
+        object.__setattr__(self, "kp", kp)
+        object.__setattr__(self, "kv", 40.0 if kv is None else kv)
         _v.choice(self.mode, "leader.mode", LEADER_MODES)
         _v.real(self.kp, "leader.kp", 0, low_open=True)
-        _v.real(self.kd, "leader.kd", 0, low_open=True)
+        _v.real(self.kv, "leader.kv", 0, low_open=True)
+
+    @property
+    def kd(self) -> float:
+        """Deprecated name of :attr:`kv`."""
+        _warn_kd()
+        return self.kv
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dictionary."""
         return asdict(self)
+
+
+def _warn_kd() -> None:
+    warnings.warn("leader.kd is deprecated: the leader's velocity gain is kv, as for the "
+                  "followers (leader.kv)", DeprecationWarning, stacklevel=3)
+
+
+def leader_table(table: dict[str, Any]) -> dict[str, Any]:
+    """A ``leader`` table with the deprecated key ``kd`` renamed ``kv`` (with a warning)."""
+    if "kd" not in table:
+        return table
+    table = dict(table)
+    if "kv" in table:
+        raise ConfigError("leader: give kv only (kd is its old name)")
+    _warn_kd()
+    table["kv"] = table.pop("kd")
+    return table
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ import logging
 import os
 import sys
 import time as _time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -281,10 +281,65 @@ def simulate(
     team: Team,
     controller: Controller,
     trajectory: Trajectory,
-    **kwargs: Any,
+    *,
+    sim: SimConfig | None = None,
+    leader: LeaderConfig | None = None,
+    initial: InitialConditions | None = None,
+    observer: Callable[[float, FloatArray], None] | None = None,
+    mode: str = "fast",
+    threads: int | None = None,
+    compiled: bool | None = None,
+    metadata: Mapping[str, Any] | None = None,
 ) -> Result:
-    """Build a :class:`Simulator` and run it (keyword arguments as the class)."""
-    return Simulator(team, controller, trajectory, **kwargs).run()
+    """Simulate ``team`` under ``controller`` following ``trajectory``; returns the :class:`Result`.
+
+    The same as ``Simulator(team, controller, trajectory, ...).run()``.
+
+    Args:
+        team: Leader, followers, plants and topology (:class:`~mrms.team.Team`).
+        controller: The follower law (e.g. :class:`~mrms.control.NeuroSyncController`);
+            it is bound to ``team``.
+        trajectory: The leader's desired trajectory in joint coordinates
+            (``trajectory.dof`` must be the arms' number of joints).
+        sim: Step, duration, integrator, recording (default :class:`SimConfig`:
+            20 s at dt = 1 ms with RK4, one sample every 10 steps).
+        leader: How the leader tracks the trajectory (default :class:`LeaderConfig`:
+            computed torque with kp = 400 1/s², kv = 40 1/s).
+        initial: Where the followers start (default :class:`InitialConditions`).
+        observer: ``observer(t, q)`` at every recorded sample: time [s] and all
+            configurations ``(n + 1, nq)`` (leader first), e.g. a live viewer.
+        mode: ``"fast"`` (default) or ``"simple"`` (the reference loop; the same
+            trajectories to rounding).
+        threads: OpenMP threads of the batched calls (default ``MRMS_THREADS`` or 1;
+            results do not depend on it).
+        compiled: Fast mode: the compiled loop when it covers the run (None), never
+            (False) or always (True).
+        metadata: Extra entries for the result's metadata.
+
+    Returns:
+        The :class:`Result` (arrays of shape ``(T, n + 1, nq)`` etc., metadata).
+
+    Raises:
+        SimulationDiverged: The state became non-finite or left ``sim.divergence_bound``;
+            the partial result is ``exc.result``.
+        DimensionError: The trajectory does not fit the arms.
+        ConfigError: A bad option.
+
+    Example:
+        >>> import mrms
+        >>> from mrms.trajectories import Sinusoid
+        >>> team = mrms.Team.build(mrms.load_arm("paper-2link"), mrms.Topology.preset("paper5"),
+        ...                        uncertainty=[mrms.InertialScaling(0.8)])
+        >>> result = mrms.simulate(team, mrms.NeuroSyncController(), Sinusoid.paper(),
+        ...                        sim=mrms.SimConfig(duration=0.1, progress=False))
+        >>> result.q.shape                  # 11 samples, leader + 4 followers, 2 joints
+        (11, 5, 2)
+        >>> bool(result.diverged)
+        False
+    """
+    return Simulator(team, controller, trajectory, sim=sim, leader=leader, initial=initial,
+                     observer=observer, mode=mode, threads=threads, compiled=compiled,
+                     metadata=metadata).run()
 
 
 #: Old names kept for callers outside the package (tests, benchmarks).

@@ -81,7 +81,11 @@ def register_kind(kind: TrajectoryKind) -> None:
 
 
 def trajectory_kinds() -> dict[str, TrajectoryKind]:
-    """Every registered kind, sorted by name."""
+    """Every registered kind, sorted by name.
+
+    >>> list(trajectory_kinds())
+    ['around-home', 'multisine', 'paper', 'sinusoid', 'viapoints']
+    """
     return {k: _KINDS[k] for k in sorted(_KINDS)}
 
 
@@ -237,6 +241,15 @@ def trajectory_from_dict(d: Mapping[str, Any], arm: Any = None, *,
         ConfigError: ``"kind"`` missing or unknown (the message lists every kind and
             suggests the closest), a key unknown or missing, a bad value (named by its
             key path), or a kind that needs an arm without one.
+
+    Example:
+        >>> traj = trajectory_from_dict({"kind": "paper", "omega": 1.0})
+        >>> traj.dof, traj.kind
+        (2, 'sinusoid')
+        >>> trajectory_from_dict({"kind": "sinusiod"})  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        mrms.errors.ConfigError: trajectory.kind must be one of [...], got 'sinusiod' (did...
     """
     kind, params = _params(d, key)
     if kind.needs_arm and arm is None:

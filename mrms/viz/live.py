@@ -57,8 +57,8 @@ class LiveView:
 
     Example:
         >>> view = LiveView.attach(sim)  # doctest: +SKIP
-        >>> result = sim.run()           # drawn at <= 30 fps
-        >>> view.close()
+        >>> result = sim.run()           # drawn at <= 30 fps  # doctest: +SKIP
+        >>> view.close()  # doctest: +SKIP
     """
 
     def __init__(self, arms: Sequence[Any], *, layout: str = "row", spacing: float | None = None,

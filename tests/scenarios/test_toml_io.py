@@ -97,7 +97,7 @@ def test_config_show_file_is_normalized_and_defaults_run_the_same(tmp_path: Path
     full = load_experiment_text(capsys.readouterr().out)
     assert full == expand_defaults(exp)
     assert {"divergence_bound", "integrator"} <= set(full.sim)
-    assert {"mode", "kp", "kd"} <= set(full.leader)
+    assert {"mode", "kp", "kv"} <= set(full.leader)
     _same_arrays(run_experiment(full, progress=False), run_experiment(exp, progress=False))
 
 

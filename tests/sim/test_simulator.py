@@ -172,7 +172,7 @@ def test_sim_config_errors(kwargs, match):
     (LeaderConfig, {"mode": "teleport"}, r"leader\.mode must be one of \['computed-torque', "
                                          r"'kinematic'\], got 'teleport'"),
     (LeaderConfig, {"kp": -1.0}, r"leader\.kp must be a finite number > 0"),
-    (LeaderConfig, {"kd": True}, r"leader\.kd must be a finite number"),
+    (LeaderConfig, {"kv": True}, r"leader\.kv must be a finite number"),
     (InitialConditions, {"offset": -0.1}, r"initial\.offset must be a finite number >= 0"),
     (InitialConditions, {"seed": -1}, r"initial\.seed must be an integer >= 0"),
     (InitialConditions, {"velocity": float("inf")}, r"initial\.velocity must be a finite"),
