@@ -64,9 +64,11 @@ __all__ = [
     "choice",
     "from_table",
     "integer",
+    "is_real",
     "join",
     "key",
     "known_keys",
+    "known_names",
     "names_key",
     "output",
     "range_text",
@@ -153,7 +155,13 @@ def at(path: str, *, config_error: bool = False) -> Iterator[None]:
 
 # ---------------------------------------------------------------- suggestions
 def suggest(name: object, choices: Iterable[str]) -> str:
-    """``" (did you mean 'x'?)"`` for the closest of ``choices`` to ``name``, else ``""``."""
+    """``" (did you mean 'x'?)"`` for the closest of ``choices`` to ``name``, else ``""``.
+
+    >>> suggest("sinusiod", ["sinusoid", "multisine", "paper"])
+    " (did you mean 'sinusoid'?)"
+    >>> suggest("xyz", ["sinusoid"])
+    ''
+    """
     if not isinstance(name, str):
         return ""
     close = difflib.get_close_matches(name, list(choices), n=1, cutoff=0.6)
@@ -185,8 +193,12 @@ def _inside(x: float, low: float | None, high: float | None, low_open: bool,
     return not (high is not None and (x >= high if high_open else x > high))
 
 
-def _is_real(value: object) -> bool:
+def is_real(value: object) -> bool:
+    """True for a real number (NaN and inf included), not for a bool or a string."""
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+_is_real = is_real
 
 
 def real(value: Any, key: str, low: float | None = None, high: float | None = None, *,
@@ -194,9 +206,15 @@ def real(value: Any, key: str, low: float | None = None, high: float | None = No
          finite: bool = True, error: type[Exception] = ConfigError) -> float:
     """A finite real number in the given range, as ``float``.
 
-    ``real(x, "sim.dt", 0, low_open=True, unit="s")``: ``"sim.dt must be a finite
-    number > 0 [s], got -1"``. Booleans, strings, NaN and infinities are refused
-    (``finite=False``: any real number, NaN included, no range).
+    Booleans, strings, NaN and infinities are refused (``finite=False``: any real
+    number, NaN included, no range).
+
+    >>> real(2, "sim.dt", 0, low_open=True)
+    2.0
+    >>> real(-1, "sim.dt", 0, low_open=True, unit="s")
+    Traceback (most recent call last):
+    ...
+    mrms.errors.ConfigError: sim.dt must be a finite number > 0 [s], got -1
     """
     units = f" [{unit}]" if unit else ""
     if not finite:
@@ -309,12 +327,13 @@ def boolean(value: Any, key: str) -> bool:
     return bool(value)
 
 
-def string(value: Any, key: str, *, empty: bool = True) -> str:
+def string(value: Any, key: str, *, empty: bool = True,
+           error: type[Exception] = ConfigError) -> str:
     """A string (non-empty unless ``empty``)."""
     if not isinstance(value, str):
-        raise ConfigError(f"{key} must be a string, got {value!r}")
+        raise error(f"{key} must be a string, got {value!r}")
     if not empty and not value:
-        raise ConfigError(f"{key} must not be empty")
+        raise error(f"{key} must not be empty")
     return value
 
 
@@ -328,7 +347,13 @@ def strings(value: Any, key: str) -> tuple[str, ...]:
 
 def choice(value: Any, key: str, choices: Collection[str], *,
            error: type[Exception] = ConfigError) -> str:
-    """One of ``choices``; the message lists them all and suggests the closest."""
+    """One of ``choices``; the message lists them all and suggests the closest.
+
+    >>> choice("rk5", "sim.integrator", ("rk4", "euler"))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    mrms.errors.ConfigError: sim.integrator must be one of ['rk4', 'euler'], got 'rk5' (did...
+    """
     if not isinstance(value, str) or value not in choices:
         raise error(f"{key} must be one of {list(choices)}, got {value!r}"
                     f"{suggest(value, choices)}")
@@ -357,6 +382,17 @@ def known_keys(data: Mapping[str, Any], key: str, valid: Iterable[str], *,
     prefix = f"{key}: " if key else ""
     raise error(f"{prefix}unknown key{'s' if len(unknown) > 1 else ''} {listed}"
                 f"{' ' + where if where else ''}; valid keys: {allowed}")
+
+
+def known_names(given: Iterable[str], key: str, valid: Iterable[str], *,
+                noun: str = "joints", error: type[Exception] = ConfigError) -> None:
+    """Refuse names that ``valid`` does not hold (joints of an arm, links, frames):
+    ``"home: unknown joints ['elbw'] (did you mean 'elbow'?); the arm's joints are [...]"``."""
+    names = list(valid)
+    unknown = sorted(set(given) - set(names))
+    if unknown:
+        hint = suggest(unknown[0], names)
+        raise error(f"{key}: unknown {noun} {unknown}{hint}; the arm's {noun} are {names}")
 
 
 def required_keys(data: Mapping[str, Any], key: str, required: Iterable[str], *,

@@ -103,6 +103,14 @@ def _per_dim(name: str, value: float | tuple[float, ...], dim: int) -> NDArray[n
     return np.full(dim, float(value))
 
 
+def _batch_rows(name: str, value: ArrayLike, width_name: str, width: int) -> NDArray[np.float64]:
+    """``value`` as a ``(B, width)`` float array, else a DimensionError naming both."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != width:
+        raise DimensionError(f"{name} must have shape (B, {width_name}={width}), got {arr.shape}")
+    return arr
+
+
 def _unit_points(n: int) -> NDArray[np.float64]:
     """``n`` points in [-1, 1] (``linspace``), or the centre 0 when ``n == 1``."""
     if n == 1:
@@ -429,11 +437,7 @@ class RBFNetwork:
         Raises:
             DimensionError: If ``x`` or ``out`` has the wrong shape.
         """
-        x = np.asarray(x, dtype=float)
-        if x.ndim != 2 or x.shape[1] != self.input_dim:
-            raise DimensionError(
-                f"x must have shape (B, input_dim={self.input_dim}), got {x.shape}"
-            )
+        x = _batch_rows("x", x, "input_dim", self.input_dim)
         batch = x.shape[0]
         out = _v.output(out, (batch, self.n_features))
         z, tmp = self._workspace(batch)
@@ -481,11 +485,7 @@ class RBFNetwork:
             DimensionError: If the shapes do not fit.
         """
         theta = np.asarray(theta, dtype=float)
-        phi = np.asarray(phi, dtype=float)
-        if phi.ndim != 2 or phi.shape[1] != self.n_features:
-            raise DimensionError(
-                f"phi must have shape (B, n_features={self.n_features}), got {phi.shape}"
-            )
+        phi = _batch_rows("phi", phi, "n_features", self.n_features)
         batch = phi.shape[0]
         if theta.shape != (batch, self.output_dim, self.n_features):
             raise DimensionError(

@@ -104,9 +104,7 @@ def _positive_vector(name: str, value: ArrayLike) -> NDArray[np.float64]:
     arr = np.asarray(value, dtype=float)
     if arr.ndim != 1 or arr.size == 0:
         raise DimensionError(f"{name} must be a non-empty 1-D array, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
-        raise ConfigError(f"{name} must be finite and > 0, got {arr.tolist()}")
-    return arr
+    return _v.reals(arr, name, 0.0, low_open=True)
 
 
 def example1_grid(

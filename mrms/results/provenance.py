@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
 import platform
 import subprocess
 from collections.abc import Sequence
@@ -128,8 +129,8 @@ def load_run_arms(
     result: Any,
     arms: Sequence[Any] | None = None,
     *,
-    arm_files: Sequence[str | Path] | None = None,
-    package_dirs: Sequence[str | Path] | None = None,
+    arm_files: Sequence[str | os.PathLike[str]] | None = None,
+    package_dirs: Sequence[str | os.PathLike[str]] | None = None,
 ) -> list[Any]:
     """The arms of a run, leader first, as they were loaded for it.
 
@@ -236,7 +237,7 @@ def roles_text(idx: Sequence[int]) -> str:
     runs: list[str] = []
     start = prev = None
     for k in [*followers, None]:
-        if start is not None and (k is None or k != prev + 1):
+        if start is not None and (k is None or prev is None or k != prev + 1):
             runs.append(str(start) if start == prev else f"{start}-{prev}")
             start = None
         if k is not None:
@@ -249,7 +250,7 @@ def roles_text(idx: Sequence[int]) -> str:
 
 
 def _load_file(load_arm: Any, path: Path, options: dict[str, Any],
-               package_dirs: Sequence[str | Path] | None, who: str) -> Any:
+               package_dirs: Sequence[str | os.PathLike[str]] | None, who: str) -> Any:
     kwargs = dict(options)
     if package_dirs is not None:
         kwargs["package_dirs"] = list(package_dirs)
@@ -260,7 +261,8 @@ def _load_file(load_arm: Any, path: Path, options: dict[str, Any],
 
 
 def _explicit(items: list[Any], n_arms: int, load_arm: Any,
-              package_dirs: Sequence[str | Path] | None, old: bool = False) -> list[Any]:
+              package_dirs: Sequence[str | os.PathLike[str]] | None,
+              old: bool = False) -> list[Any]:
     if len(items) != n_arms:
         noun = "arm names" if all(isinstance(x, (str, Path)) for x in items) else "arms"
         raise DimensionError(f"the result holds {n_arms} arms (leader + {n_arms - 1} followers) "

@@ -229,7 +229,8 @@ class Result:
                 files, if any, are left intact).
         """
         directory = Path(directory)
-        arrays = {k: np.ascontiguousarray(getattr(self, k), dtype=np.float64) for k in ARRAY_KEYS}
+        arrays: dict[str, Any] = {k: np.ascontiguousarray(getattr(self, k), dtype=np.float64)
+                                  for k in ARRAY_KEYS}
         arrays["metadata_json"] = np.array(json.dumps(_jsonable(self.metadata)))
         save_id = uuid.uuid4().hex
         arrays["save_id"] = np.array(save_id)

@@ -58,11 +58,7 @@ def parse_armature(
         return None
     n = len(joint_names)
     if isinstance(armature, Mapping):
-        unknown = sorted(set(armature) - set(joint_names))
-        if unknown:
-            hint = "".join(_v.suggest(u, joint_names) for u in unknown[:1])
-            raise ConfigError(f"armature: unknown joints {unknown}{hint}; the arm's joints are "
-                              f"{list(joint_names)}")
+        _v.known_names(armature, "armature", joint_names)
         values = [armature.get(j, 0.0) for j in joint_names]
     elif isinstance(armature, (int, float, np.integer, np.floating)) and not isinstance(
             armature, bool):
@@ -78,13 +74,8 @@ def parse_armature(
                           f"[kg m² or kg], got {armature!r}")
     out = np.empty(n)
     for k, (name, value) in enumerate(zip(joint_names, values, strict=True)):
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer,
-                                                             np.floating)):
-            raise ConfigError(f"armature of joint {name!r} must be a number, got {value!r}")
-        if not (math.isfinite(value) and 0.0 <= value <= MAX_ARMATURE):
-            raise ConfigError(f"armature of joint {name!r} must be finite and in "
-                              f"[0, {MAX_ARMATURE:g}] [kg m² or kg], got {value!r}")
-        out[k] = float(value)
+        out[k] = _v.real(value, f"armature of joint {name!r}", 0.0, MAX_ARMATURE,
+                         unit="kg m² or kg")
     return out
 
 

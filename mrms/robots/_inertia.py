@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError
 from mrms.robots.home import finding as _finding
 from mrms.robots.validation import Finding, resolve_mesh_path
@@ -132,12 +133,7 @@ class InertiaEstimate:
 
 
 def _positive(value: Any, key: str, high: float, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ConfigError(f"{key} must be a number [{unit}], got {value!r}")
-    number = float(value)
-    if not (math.isfinite(number) and 0.0 < number <= high):
-        raise ConfigError(f"{key} must be a finite number in (0, {high:g}] [{unit}], got {value!r}")
-    return number
+    return _v.real(value, key, 0.0, high, low_open=True, unit=unit)
 
 
 # ------------------------------------------------------------------ mass properties

@@ -71,8 +71,8 @@ def mjcf_effort_limits(root: ET.Element) -> dict[str, float]:
     if actuator_root is None:
         return limits
     for act in actuator_root:
-        joint = act.get("joint")
-        if not joint:
+        jname = act.get("joint")
+        if not jname:
             continue
         force = _floats(act.get("forcerange"))
         ctrl = _floats(act.get("ctrlrange"))
@@ -84,7 +84,7 @@ def mjcf_effort_limits(root: ET.Element) -> dict[str, float]:
               and act.get("ctrllimited", "auto") != "false"):
             value = max(abs(ctrl[0]), abs(ctrl[1])) * abs(gear[0])
         if value is not None and math.isfinite(value) and value > 0:
-            limits[joint] = min(value, limits.get(joint, math.inf))
+            limits[jname] = min(value, limits.get(jname, math.inf))
     return limits
 
 
@@ -119,8 +119,8 @@ def check_model_inertias(model: Any, *, source: str, repair: bool) -> list[Findi
         inertia = model.inertias[j]
         mass = float(inertia.mass)
         if not math.isfinite(mass) or mass < 0 or mass > ABSURD_MASS:
-            raise URDFPhysicsError(f"{where}: mass must be finite and in [0, {ABSURD_MASS:g}] kg, "
-                                   f"got {mass!r}")
+            raise URDFPhysicsError(f"{where}: mass must be a finite number in "
+                                   f"[0, {ABSURD_MASS:g}] [kg], got {mass!r}")
         if mass == 0.0:
             continue
         tensor = np.array(inertia.inertia)

@@ -108,11 +108,7 @@ def choose_home(
         return q_of_coordinates(joints, nq, s), origin
 
     if isinstance(home, Mapping):
-        unknown = sorted(set(home) - set(names))
-        if unknown:
-            hints = "".join(_v.suggest(u, names) for u in unknown[:1])
-            raise ConfigError(f"home: unknown joints {unknown}{hints}; the arm's joints are "
-                              f"{names}")
+        _v.known_names(home, "home", names)
         scratch: list[Any] = []
         s, _ = _default_home(joints, source, default_q, default_origin, scratch)
         # Keep the default's findings only for the joints the mapping leaves alone.

@@ -162,10 +162,9 @@ def load_arm(
         package_dirs = [package_dirs]
     if isinstance(lock_joints, str):
         lock_joints = (lock_joints,)
-    if ee_frame is not None and not isinstance(ee_frame, str):
-        raise ConfigError(f"ee_frame must be a frame name (a string), got {ee_frame!r}")
-    if not isinstance(repair_inertia, bool):
-        raise ConfigError(f"repair_inertia must be true or false, got {repair_inertia!r}")
+    if ee_frame is not None:
+        _v.string(ee_frame, "ee_frame (a frame name)")
+    _v.boolean(repair_inertia, "repair_inertia")
     extra_pkg = [p if isinstance(p, Path) else str(p) for p in (package_dirs or ())]
     estimate = InertiaEstimate.from_options(inertia_from, density, total_mass, link_masses)
     options: dict[str, Any] = dict(armature=armature, repair_inertia=repair_inertia,
@@ -434,11 +433,11 @@ def _load(
         raise URDFStructureError(f"{source}: no movable joint left after locking {list(lock)}")
     joint_names = [j.name for j in joints]
     if armature is not None:
-        values = _dynamics.parse_armature(armature, joint_names)
+        armature_values = _dynamics.parse_armature(armature, joint_names)
         chosen = [j for j in joints if not isinstance(armature, Mapping) or j.name in armature]
-        if values is not None:
-            _dynamics.apply_armature(model, chosen,
-                                     values[[joint_names.index(j.name) for j in chosen]])
+        if armature_values is not None:
+            _dynamics.apply_armature(
+                model, chosen, armature_values[[joint_names.index(j.name) for j in chosen]])
 
     kept_q = kept_reference(full, model, q_ref)
     if srdf_used:

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
+from mrms import _validate as _v
 from mrms.errors import ArmSourceError, ResultFileError
 
 __all__ = ["ORIGIN_KINDS", "PATH_OPTIONS", "ArmOrigin", "file_sha256", "record_origin"]
@@ -102,13 +103,11 @@ class ArmOrigin:
         """
         if not isinstance(data, Mapping):
             raise ResultFileError(f"an arm source must be a table, got {data!r}")
-        allowed = {"kind", "name", "path", "sha256", "options", "srdf_sha256"}
-        unknown = sorted(set(data) - allowed)
-        if unknown:
-            raise ResultFileError(f"arm source: unknown keys {unknown}; valid: {sorted(allowed)}")
+        _v.known_keys(data, "arm source", ("kind", "name", "path", "sha256", "options",
+                                           "srdf_sha256"), error=ResultFileError)
         for key in ("kind", "name", "path", "sha256", "srdf_sha256"):
-            if key in data and not isinstance(data[key], str):
-                raise ResultFileError(f"arm source: {key!r} must be a string, got {data[key]!r}")
+            if key in data:
+                _v.string(data[key], f"arm source.{key}", error=ResultFileError)
         return cls(**dict(data))
 
     def arm_table(self) -> str | dict[str, Any]:
@@ -244,8 +243,8 @@ def make_origin(name_or_path: Any, arm: Any, options: Mapping[str, Any]) -> ArmO
                          srdf_hash)
     if source.startswith("generated:"):
         return ArmOrigin("generated", key, "", "", recorded, srdf_hash)
-    path = Path(key).expanduser().resolve()
-    return ArmOrigin("file", key, str(path), file_sha256(path), recorded, srdf_hash)
+    resolved = Path(key).expanduser().resolve()
+    return ArmOrigin("file", key, str(resolved), file_sha256(resolved), recorded, srdf_hash)
 
 
 def _is_default(value: Any) -> bool:

@@ -205,8 +205,7 @@ def _check_arm(arm: Any, key: str) -> Any:
         values = (list(value.values()) if isinstance(value, Mapping)
                   else list(value) if isinstance(value, Sequence) and not isinstance(value, str)
                   else [value])
-        if not values or any(isinstance(v, bool) or not isinstance(v, (int, float))
-                             for v in values):
+        if not values or not all(_v.is_real(v) for v in values):
             raise ConfigError(f"{key}.armature must be a number [kg m² or kg], a list of "
                               f"numbers (one per joint) or a table joint -> number, got {value!r}")
     for xkey in ("xacro_args", "xacro_properties"):
@@ -234,13 +233,12 @@ def _check_inertia_keys(arm: Mapping[str, Any], key: str) -> None:
         raise ConfigError(f"{key}.inertia_from must be 'collision' or 'visual', got "
                           f"{arm['inertia_from']!r}")
     for k in ("density", "total_mass"):
-        if k in arm and (isinstance(arm[k], bool) or not isinstance(arm[k], (int, float))):
-            unit = "kg/m³" if k == "density" else "kg"
-            raise ConfigError(f"{key}.{k} must be a number [{unit}], got {arm[k]!r}")
+        if k in arm:
+            _v.real(arm[k], f"{key}.{k}", unit="kg/m³" if k == "density" else "kg",
+                    finite=False)
     if "link_masses" in arm:
         value = arm["link_masses"]
-        if not isinstance(value, Mapping) or any(
-                isinstance(v, bool) or not isinstance(v, (int, float)) for v in value.values()):
+        if not isinstance(value, Mapping) or not all(_v.is_real(v) for v in value.values()):
             raise ConfigError(f"{key}.link_masses must be a table link -> mass [kg], got "
                               f"{value!r}")
     given = [k for k in ("density", "total_mass", "link_masses") if k in arm]

@@ -117,7 +117,7 @@ def _load(path: Path) -> MeshData | None:
     except ImportError:  # pragma: no cover - a dependency of mrms
         return None
     try:
-        scene = trimesh.load(str(path), force="scene")
+        scene: Any = trimesh.load(str(path), force="scene")
         unit_scale = _unit_scale(scene)
         parts = [g for g in scene.dump(concatenate=False) if len(g.faces)]
     except Exception as exc:  # trimesh raises many types on odd files

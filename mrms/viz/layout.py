@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mrms.errors import ConfigError
+from mrms import _validate as _v
 
 __all__ = ["LAYOUTS", "base_placements", "camera_pose", "default_spacing", "reach"]
 
@@ -83,10 +83,8 @@ def base_placements(n_arms: int, layout: str = "row", spacing: float = 1.0) -> F
     Raises:
         ConfigError: For an unknown layout or a non-positive spacing.
     """
-    if layout not in LAYOUTS:
-        raise ConfigError(f"layout must be one of {list(LAYOUTS)}, got {layout!r}")
-    if not (isinstance(spacing, (int, float)) and math.isfinite(spacing) and spacing > 0):
-        raise ConfigError(f"spacing must be a positive number of metres, got {spacing!r}")
+    _v.choice(layout, "layout", LAYOUTS)
+    spacing = _v.real(spacing, "spacing", 0.0, low_open=True, unit="m")
     out = np.tile(np.eye(4), (n_arms, 1, 1))
     if layout == "row":
         out[:, 0, 3] = (np.arange(n_arms) - 0.5 * (n_arms - 1)) * spacing

@@ -42,7 +42,8 @@ CASES = [
     ("several_roots.urdf", URDFStructureError, r"2 root links.*camera_mount"),
     ("zero_axis.urdf", URDFStructureError, r"joint 'elbow'.*axis must be non-zero"),
     ("no_movable_joint.urdf", URDFStructureError, r"no movable joint"),
-    ("nan_mass.urdf", URDFPhysicsError, r"link 'link2'.*mass must be >= 0 and finite, got nan"),
+    ("nan_mass.urdf", URDFPhysicsError, r"link 'link2'.*mass must be a finite number >= 0, got "
+                                        r"nan"),
     ("negative_mass.urdf", URDFPhysicsError, r"link 'link2'.*got -1\.0"),
     # link2 (mass 0, so massless) is all the elbow moves: refused by the mass-matrix check
     ("zero_mass.urdf", URDFPhysicsError, r"joint 'elbow'.*no inertia.*armature"),

@@ -65,7 +65,8 @@ def test_errors() -> None:
         lyap_matlab(np.eye(2), np.eye(3))
     with pytest.raises(ConfigError, match=r"convention must be one of 'exact', 'matlab'"):
         example1_grid([1.0], [1.0], convention="octave")  # type: ignore[arg-type]
-    with pytest.raises(ConfigError, match=r"kp_values must be finite and > 0"):
+    with pytest.raises(ConfigError, match=r"kp_values must be finite numbers > 0, got "
+                                          r"kp_values\[0\] = 0\.0"):
         example1_grid([0.0, 1.0], [1.0])
     with pytest.raises(DimensionError, match=r"kv_values must be a non-empty 1-D array"):
         example1_grid([1.0], [])

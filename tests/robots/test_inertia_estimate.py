@@ -352,7 +352,8 @@ def test_density_total_mass_and_link_masses(tmp_path):
      r"\(did you mean 'fore'\?\)"),
     ({"inertia_from": "collision", "link_masses": {"tool0": 1.0}},
      r"link 'tool0' has no collision geometry"),
-    ({"inertia_from": "collision", "link_masses": {"fore": True}}, r"must be a number"),
+    ({"inertia_from": "collision", "link_masses": {"fore": True}},
+     r"link_masses\['fore'\] must be a finite number in \(0, 1000000\] \[kg\], got True"),
     ({"inertia_from": "collision", "total_mass": 5.0, "link_masses": {"fore": 6.0}},
      r"total_mass 5 kg leaves nothing for the 2 estimated links"),
 ])

@@ -291,7 +291,8 @@ def test_unknown_name_or_missing_file(tmp_path: Path) -> None:
 
 
 def test_directory_is_not_an_arm(tmp_path: Path) -> None:
-    with pytest.raises(ArmNotFoundError, match=r"is not a file \(expected a URDF, xacro or MJCF file\)"):
+    with pytest.raises(ArmNotFoundError, match=r"is not a file \(expected a URDF, xacro or MJCF "
+                                               r"file\)"):
         load_arm(tmp_path)
 
 

@@ -184,8 +184,9 @@ def test_armature_adds_to_the_mass_matrix_diagonal(tmp_path):
     [
         ({"elbw": 1.0}, r"armature: unknown joints \['elbw'\].*did you mean 'elbow'"),
         ([1.0], r"armature must be one number, 2 numbers"),
-        (-1.0, r"armature of joint 'shoulder' must be finite and in \[0, 10000\]"),
-        (math.nan, r"armature of joint 'shoulder' must be finite"),
+        (-1.0, r"armature of joint 'shoulder' must be a finite number in \[0, 10000\] "
+               r"\[kg m² or kg\], got -1\.0"),
+        (math.nan, r"armature of joint 'shoulder' must be a finite number in \[0, 10000\]"),
         (True, r"armature must be a number, a list or a mapping"),
         ("0.1", r"armature must be a number, a list or a mapping"),
     ],

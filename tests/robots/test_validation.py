@@ -426,9 +426,10 @@ def test_movable_joint_moving_only_massless_links_is_a_warning() -> None:
     [
         (
             "negative_mass.urdf",
-            r"negative_mass\.urdf: link 'link2': mass must be >= 0 and finite, got -1\.0",
+            r"negative_mass\.urdf: link 'link2': mass must be a finite number >= 0, got -1\.0",
         ),
-        ("nan_mass.urdf", r"nan_mass\.urdf: link 'link2': mass must be >= 0 and finite, got nan"),
+        ("nan_mass.urdf", r"nan_mass\.urdf: link 'link2': mass must be a finite number >= 0, got "
+                          r"nan"),
         (
             "inertia_not_pd.urdf",
             r"inertia_not_pd\.urdf: link 'link2': the inertia tensor must be positive definite, "
@@ -448,7 +449,7 @@ def test_physics_errors(name: str, match: str) -> None:
             '<inertial><mass value="abc"/>'
             '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>',
             "mass-malformed",
-            r"mass must be >= 0 and finite, got 'abc'",
+            r"mass must be a finite number >= 0, got 'abc'",
         ),
         (
             '<inertial><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>',

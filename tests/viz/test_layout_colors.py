@@ -93,7 +93,7 @@ def test_bad_layout_and_spacing_are_refused():
     with pytest.raises(ConfigError, match=r"layout must be one of \['row', 'circle'\]"):
         base_placements(3, "grid", 1.0)
     for bad in (0.0, -1.0, float("nan"), "2"):
-        with pytest.raises(ConfigError, match="spacing must be a positive number"):
+        with pytest.raises(ConfigError, match=r"spacing must be a finite number > 0 \[m\]"):
             base_placements(3, "row", bad)
 
 

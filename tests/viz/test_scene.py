@@ -224,7 +224,7 @@ def test_bad_options_name_the_valid_choices(paper_run):
         ({"fps": 0}, r"fps must be a finite number in \(0, 240\], got 0"),
         ({"fps": 1000}, r"fps must be a finite number in \(0, 240\], got 1000"),
         ({"trails": "yes"}, r"trails must be true or false, got 'yes'"),
-        ({"spacing": -1.0}, r"spacing must be a positive number of metres"),
+        ({"spacing": -1.0}, r"spacing must be a finite number > 0 \[m\], got -1\.0"),
     ]
     for options, message in cases:
         with pytest.raises(ConfigError, match=message):

@@ -13,6 +13,8 @@ from mrms.robots.validation._structure import _check_origin
 
 _TRIANGLE_RTOL = 1e-9  # relative tolerance of the triangle inequality on principal moments
 _PD_RTOL = 1e-12  # smallest principal moment must exceed this fraction of the largest
+#: The start of the mass findings (the message catalogue of mrms._validate).
+_MASS_RANGE = "mass must be a finite number >= 0"
 
 
 def _check_inertial(link_el: ET.Element, report: _Report, parent_type: str | None = "") -> None:
@@ -45,11 +47,11 @@ def _check_inertial(link_el: ET.Element, report: _Report, parent_type: str | Non
                        "the <inertial> has no <mass value=...> (Pinocchio would silently make "
                        "the link massless)")
     elif status == "malformed":
-        report.physics("mass-malformed", element, f"mass must be >= 0 and finite, got {_q(text)}")
+        report.physics("mass-malformed", element, f"{_MASS_RANGE}, got {_q(text)}")
     elif status == "nonfinite":
-        report.physics("mass-nonfinite", element, f"mass must be >= 0 and finite, got {mass!r}")
+        report.physics("mass-nonfinite", element, f"{_MASS_RANGE}, got {mass!r}")
     elif mass is not None and mass < 0.0:
-        report.physics("mass-nonpositive", element, f"mass must be >= 0 and finite, got {mass!r}")
+        report.physics("mass-nonpositive", element, f"{_MASS_RANGE}, got {mass!r}")
     elif mass is not None and mass > ABSURD_MASS:
         report.physics("mass-absurd", element,
                        f"mass {mass!r} kg is beyond {ABSURD_MASS:g} kg; no arm link weighs that "
