@@ -258,7 +258,7 @@ def dynamics_floor(sim, reps: int = 2000) -> dict[str, float]:  # type: ignore[n
     import pinocchio as pin
 
     from mrms.sim import _native
-    from mrms.sim.simulator import _Recorder
+    from mrms.sim._recorder import Recorder
 
     team = sim.team
     model = team.leader.model
@@ -292,7 +292,7 @@ def dynamics_floor(sim, reps: int = 2000) -> dict[str, float]:  # type: ignore[n
     res["pinocchio_python"] = best * 1e6
     if _native.available()[0]:
         loop = _native.NativeLoop(sim)
-        loop.bind(_Recorder(2, team.n_followers, team.nv, team.nq))
+        loop.bind(Recorder(2, team.n_followers, team.nv, team.nq))
         loop.stage_states[0][:, :team.nq] = q
         loop.stage_states[0][:, team.nq:] = v
         r = [min(loop.engine.time_dynamics(i, reps)[k] for _ in range(5))

@@ -41,7 +41,7 @@ from mrms.control.base import Controller
 from mrms.errors import ConfigError, DimensionError, SimulationDiverged
 from mrms.results.provenance import arm_sources, run_provenance
 from mrms.results.result import Result
-from mrms.sim._divergence import diverged_error, first_violation
+from mrms.sim._divergence import diverged_error
 from mrms.sim._recorder import Recorder
 from mrms.sim._simple import SimpleLoop
 from mrms.sim.config import InitialConditions, LeaderConfig, SimConfig
@@ -340,11 +340,6 @@ def simulate(
     return Simulator(team, controller, trajectory, sim=sim, leader=leader, initial=initial,
                      observer=observer, mode=mode, threads=threads, compiled=compiled,
                      metadata=metadata).run()
-
-
-#: Old names kept for callers outside the package (tests, benchmarks).
-_check = first_violation
-_Recorder = Recorder
 
 
 def _progress(cfg: SimConfig, total: int) -> Any:

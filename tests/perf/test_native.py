@@ -27,7 +27,7 @@ from mrms.robots import load_arm
 from mrms.scenarios.build import build_simulator
 from mrms.scenarios.builtin import get_scenario
 from mrms.sim import _native
-from mrms.sim.simulator import _Recorder
+from mrms.sim._recorder import Recorder
 from tests._tolerances import SEED
 
 COMPILED, WHY = _native.available()
@@ -185,7 +185,7 @@ def _received_run(name: str, feed):  # type: ignore[no-untyped-def]
     ql, vl, Q, V = sim.initial_state()
     cfg = sim.sim
     n_rec = cfg.n_steps // cfg.record_every + 1
-    rec = _Recorder(n_rec, sim.team.n_followers, sim.team.nv, sim.team.nq)
+    rec = Recorder(n_rec, sim.team.n_followers, sim.team.nv, sim.team.nq)
     loop.run(ql, vl, Q, V, sim.controller.initial_state(), rec, None)
     return sim, rec
 
