@@ -221,7 +221,7 @@ def projected_update(
 
     Raises:
         DimensionError: If the shapes do not fit.
-        ConfigError: If a radius is not finite and > 0.
+        ConfigError: If a radius is not a finite number > 0.
     """
     theta, grad, out = _check_pair(theta, grad, out)
     r2 = _radius_sq(radius, theta.shape[0])
@@ -266,7 +266,7 @@ def paper_literal_projection(
 
     Raises:
         DimensionError: If the shapes do not fit.
-        ConfigError: If a radius is not finite and > 0.
+        ConfigError: If a radius is not a finite number > 0.
     """
     theta, grad, out = _check_pair(theta, grad, out)
     r2 = _radius_sq(radius, theta.shape[0])
@@ -295,7 +295,7 @@ def clip_to_ball(theta: NDArray[np.float64], radius: ArrayLike) -> NDArray[np.fl
     Raises:
         TypeError: If ``theta`` is not a writeable float64 ndarray.
         DimensionError: If ``theta`` is not 3-D or ``radius`` has the wrong shape.
-        ConfigError: If a radius is not finite and > 0.
+        ConfigError: If a radius is not a finite number > 0.
     """
     if not isinstance(theta, np.ndarray) or theta.dtype != np.float64 or not theta.flags.writeable:
         raise TypeError("theta must be a writeable float64 numpy array (it is clipped in place)")

@@ -191,16 +191,15 @@ class LyapunovBlocks:
         Raises:
             ConfigError: If ``method`` is unknown.
         """
+        _v.choice(method, "method", ("blockwise", "dense"))
         if method == "blockwise":
             k, c = self.kp, self.kv
             r11 = -2.0 * k * self.p12 + self.q_p
             r12 = self.p11 - c * self.p12 - k * self.p22 + self.q_pv
             r22 = 2.0 * (self.p12 - c * self.p22) + self.q_v
             return float(max(np.max(np.abs(r11)), np.max(np.abs(r12)), np.max(np.abs(r22))))
-        if method == "dense":
-            p, a = self.dense_P(), self.dense_A()
-            return float(np.max(np.abs(p @ a + a.T @ p + self.dense_Q())))
-        raise ConfigError(f"method must be one of 'blockwise', 'dense', got {method!r}")
+        p, a = self.dense_P(), self.dense_A()
+        return float(np.max(np.abs(p @ a + a.T @ p + self.dense_Q())))
 
     def weighted_error(
         self,
@@ -301,7 +300,7 @@ def solve_lyapunov_blocks(
 
     Raises:
         DimensionError: If the inputs do not broadcast to a common 2-D shape.
-        ConfigError: If a gain or weight is not finite and > 0, or a Q block is not
+        ConfigError: If a gain or weight is not a finite number > 0, or a Q block is not
             positive definite.
     """
     names = ("kp", "kv", "q_p", "q_v", "q_pv")

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mrms import _validate as _v
 from mrms.control.lyapunov import solve_lyapunov_blocks
-from mrms.errors import ConfigError, DimensionError
+from mrms.errors import DimensionError
 from mrms.results._atomic import atomic_write_text
 
 __all__ = [
@@ -130,26 +130,22 @@ def example1_grid(
 
     Raises:
         DimensionError: If a value list is not 1-D and non-empty.
-        ConfigError: If a value is not finite and > 0, or ``convention`` is unknown.
+        ConfigError: If a value is not a finite number > 0, or ``convention`` is unknown.
     """
     kp = _positive_vector("kp_values", kp_values)
     kv = _positive_vector("kv_values", kv_values)
     q = _v.real(q, "q", 0.0, low_open=True)
+    _v.choice(convention, "convention", _EXAMPLE1_CONVENTIONS)
     if convention == "exact":
         blocks = solve_lyapunov_blocks(kp[:, None], kv[None, :], q, q)
         return np.array(blocks.block_eigenvalues()[1])
-    if convention == "matlab":
-        out = np.empty((kp.size, kv.size))
-        qm = q * np.eye(2)
-        for i, k in enumerate(kp):
-            for j, c in enumerate(kv):
-                x = lyap_matlab(np.array([[0.0, 1.0], [-k, -c]]), qm)
-                out[i, j] = np.linalg.eigvalsh(0.5 * (x + x.T))[-1]
-        return out
-    raise ConfigError(
-        "convention must be one of "
-        f"{', '.join(repr(c) for c in _EXAMPLE1_CONVENTIONS)}, got {convention!r}"
-    )
+    out = np.empty((kp.size, kv.size))
+    qm = q * np.eye(2)
+    for i, k in enumerate(kp):
+        for j, c in enumerate(kv):
+            x = lyap_matlab(np.array([[0.0, 1.0], [-k, -c]]), qm)
+            out[i, j] = np.linalg.eigvalsh(0.5 * (x + x.T))[-1]
+    return out
 
 
 def example1_table() -> tuple[np.ndarray, float]:

@@ -37,7 +37,7 @@ from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 from mrms.errors import OutputError
-from mrms.results._atomic import atomic_write_bytes
+from mrms.results._atomic import _fsync_dir, atomic_write_bytes
 
 __all__ = ["RUN_MARKERS", "check_output_dir", "check_output_file", "is_output_dir",
            "remove_output_dir", "run_files", "write_output_bytes", "write_output_dir"]
@@ -200,7 +200,7 @@ def write_output_dir(path: str | os.PathLike[str], *, overwrite: bool, markers: 
     try:
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700 folders
         yield tmp
-        _fsync(tmp)
+        _fsync_dir(tmp)
         _install(tmp, target)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -223,15 +223,6 @@ def _umask() -> int:
     return mask
 
 
-def _fsync(folder: Path) -> None:
-    with contextlib.suppress(OSError):
-        fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
 def _install(tmp: Path, target: Path) -> None:
     """Put the finished folder ``tmp`` at ``target``; delete what was there."""
     try:
@@ -247,7 +238,7 @@ def _install(tmp: Path, target: Path) -> None:
             os.rename(target, old / target.name)
             os.rename(tmp, target)
             shutil.rmtree(old, ignore_errors=True)
-    _fsync(target.parent)
+    _fsync_dir(target.parent)
 
 
 _RENAME_EXCHANGE = 2

@@ -78,13 +78,7 @@ class InertiaEstimate:
     link_masses: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.geometry not in GEOMETRIES:
-            import difflib
-
-            near = difflib.get_close_matches(str(self.geometry), GEOMETRIES, n=1)
-            raise ConfigError(f"inertia_from must be one of {list(GEOMETRIES)}, got "
-                              f"{self.geometry!r}" + (f" (did you mean {near[0]!r}?)" if near
-                                                      else ""))
+        _v.choice(self.geometry, "inertia_from", GEOMETRIES)
         if self.density is not None and self.total_mass is not None:
             raise ConfigError("inertia_from: give density [kg/m³] or total_mass [kg], not both "
                               f"(got density={self.density!r}, total_mass={self.total_mass!r})")
@@ -385,13 +379,8 @@ def estimate_inertials(
     links = [el for el in root.findall("link") if el.get("name")]
     names = [str(el.get("name")) for el in links]
     own = {str(el.get("name")) for el in links if el.find("inertial") is not None}
+    _v.known_names(estimate.link_masses, f"{source}: link_masses", names, noun="links")
     for name in estimate.link_masses:
-        if name not in names:
-            import difflib
-
-            near = difflib.get_close_matches(name, names, n=1)
-            raise ConfigError(f"{source}: link_masses: no link {name!r}; links are {names}"
-                              + (f" (did you mean {near[0]!r}?)" if near else ""))
         if name in own:
             raise ConfigError(f"{source}: link_masses: link {name!r} has its own <inertial>, "
                               "which an estimate leaves untouched")

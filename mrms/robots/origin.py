@@ -76,14 +76,10 @@ class ArmOrigin:
     srdf_sha256: str = ""
 
     def __post_init__(self) -> None:
-        if self.kind not in ORIGIN_KINDS:
-            raise ResultFileError(f"arm origin kind must be one of {list(ORIGIN_KINDS)}, "
-                                  f"got {self.kind!r}")
-        if not isinstance(self.name, str) or not self.name:
-            raise ResultFileError(f"arm origin name must be a non-empty string, got {self.name!r}")
-        if not isinstance(self.options, Mapping):
-            raise ResultFileError(f"arm origin options must be a table, got {self.options!r}")
-        object.__setattr__(self, "options", dict(self.options))
+        _v.choice(self.kind, "arm origin kind", ORIGIN_KINDS, error=ResultFileError)
+        _v.string(self.name, "arm origin name", empty=False, error=ResultFileError)
+        object.__setattr__(self, "options",
+                           _v.table(self.options, "arm origin options", error=ResultFileError))
 
     # ------------------------------------------------------------ plain data
     def to_dict(self) -> dict[str, Any]:
@@ -101,14 +97,13 @@ class ArmOrigin:
         Raises:
             ResultFileError: Not a table, or unknown / ill-typed keys.
         """
-        if not isinstance(data, Mapping):
-            raise ResultFileError(f"an arm source must be a table, got {data!r}")
+        data = _v.table(data, "an arm source", error=ResultFileError)
         _v.known_keys(data, "arm source", ("kind", "name", "path", "sha256", "options",
                                            "srdf_sha256"), error=ResultFileError)
         for key in ("kind", "name", "path", "sha256", "srdf_sha256"):
             if key in data:
                 _v.string(data[key], f"arm source.{key}", error=ResultFileError)
-        return cls(**dict(data))
+        return cls(**data)
 
     def arm_table(self) -> str | dict[str, Any]:
         """The arm as an experiment-file entry (``arms = [...]``): a name or a table."""

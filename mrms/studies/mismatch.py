@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mrms.errors import ConfigError
+from mrms import _validate as _v
 
 __all__ = ["RECIPES", "acceleration_mismatch", "mismatch_table", "recipe"]
 
@@ -44,15 +44,14 @@ def recipe(name: str, arm: Any) -> list[dict[str, Any]]:
     """
     from mrms.scenarios.high_dof import high_dof_uncertainty
 
+    _v.choice(name, "recipe", RECIPES)
     if name == "paper":
         return [{"kind": "inertial-scaling", "factor": 0.8}]
     if name == "first-probe":
         return [{"kind": "random-inertial", "scale": 0.1},
                 {"kind": "tip-payload", "mass": 0.5},
                 {"kind": "joint-friction", "viscous": 0.5, "coulomb": 0.3, "spread": 0.3}]
-    if name == "high-dof":
-        return list(high_dof_uncertainty(round(0.02 * arm.total_mass, 3)))
-    raise ConfigError(f"recipe must be one of {list(RECIPES)}, got {name!r}")
+    return list(high_dof_uncertainty(round(0.02 * arm.total_mass, 3)))     # "high-dof"
 
 
 def acceleration_mismatch(arm: Any, uncertainty: Sequence[dict[str, Any]], *,

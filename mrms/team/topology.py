@@ -568,8 +568,7 @@ class Topology:
         Raises:
             TopologyError: For an unknown name (the valid ones are listed) or ``m < 1``.
         """
-        if name not in _BLOCK_NAMES:
-            raise TopologyError(f"unknown matrix name {name!r}; choose from {list(_BLOCK_NAMES)}")
+        _v.choice(name, "matrix name", _BLOCK_NAMES, error=TopologyError)
         m = _check_count("m", m, 1)
         return np.kron(getattr(self, name), np.eye(m))
 

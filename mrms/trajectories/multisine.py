@@ -41,7 +41,7 @@ class MultiSine(Trajectory):
         amplitudes: Amplitudes [rad or m], shape ``(m, K)``; this fixes ``m``
             and ``K``. Any finite values.
         omegas: Angular frequencies [rad/s], shape ``(K,)`` (shared by all
-            joints) or ``(m, K)``; finite and > 0.
+            joints) or ``(m, K)``; finite numbers > 0.
         phases: Phases [rad], scalar or shape ``(m, K)``.
 
     Attributes:
@@ -117,8 +117,8 @@ class MultiSine(Trajectory):
         Args:
             center: Centre [rad or m], shape ``(m,)``; fixes ``m``.
             amplitude_bound: Bound on ``|s_k - center_k|`` [rad or m], scalar
-                or shape ``(m,)``, finite and >= 0.
-            omega_max: Largest angular frequency [rad/s], finite and > 0.
+                or shape ``(m,)``, finite numbers >= 0.
+            omega_max: Largest angular frequency [rad/s], a finite number > 0.
             n_terms: Number of sines per joint ``K >= 1``.
             seed: Seed of :func:`numpy.random.default_rng`.
 

@@ -25,6 +25,7 @@ import time
 import weakref
 from typing import Any
 
+from mrms import _validate as _v
 from mrms._child import python_module_command
 from mrms.errors import ViewerError
 
@@ -61,8 +62,8 @@ class ViewerServer:
                  timeout: float = _START_TIMEOUT_S) -> None:
         if not isinstance(host, str) or not host:
             raise ViewerError(f"host must be a non-empty string such as '127.0.0.1', got {host!r}")
-        if port is not None and not (isinstance(port, int) and 0 < port < 65536):
-            raise ViewerError(f"port must be an integer in 1..65535 or None, got {port!r}")
+        if port is not None:
+            port = _v.integer(port, "port", 1, 65535, error=ViewerError)
         try:
             socket.getaddrinfo(host, port or 0, type=socket.SOCK_STREAM)
         except OSError as exc:

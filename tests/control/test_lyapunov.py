@@ -207,7 +207,8 @@ def test_other_errors() -> None:
         blocks.weighted_error(np.zeros((3, 2)), np.zeros((2, 3)))
     with pytest.raises(DimensionError, match=r"out must be a float64 array of shape \(2, 3\)"):
         blocks.weighted_error(np.zeros((2, 3)), np.zeros((2, 3)), out=np.zeros(6))
-    with pytest.raises(ConfigError, match=r"method must be one of 'blockwise', 'dense'"):
+    with pytest.raises(ConfigError, match=r"method must be one of \['blockwise', 'dense'\], "
+                                          r"got 'sparse'"):
         blocks.residual("sparse")  # type: ignore[arg-type]
     with pytest.raises(DimensionError, match=r"H shape \(n, n\)"):
         b1t_p_e(np.zeros((2, 3)), np.eye(3))

@@ -63,7 +63,8 @@ def test_errors() -> None:
         lyap_paper(np.zeros((2, 3)), np.zeros((2, 3)))
     with pytest.raises(DimensionError, match=r"Q of the same shape"):
         lyap_matlab(np.eye(2), np.eye(3))
-    with pytest.raises(ConfigError, match=r"convention must be one of 'exact', 'matlab'"):
+    with pytest.raises(ConfigError, match=r"convention must be one of \['exact', 'matlab'\], "
+                                          r"got 'octave'"):
         example1_grid([1.0], [1.0], convention="octave")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match=r"kp_values must be finite numbers > 0, got "
                                           r"kp_values\[0\] = 0\.0"):

@@ -66,6 +66,21 @@ def test_load_arm_records_the_file_its_hash_and_every_option(arm_file: Path, mon
     assert ArmOrigin.from_dict(json.loads(json.dumps(o.to_dict()))) == o
 
 
+@pytest.mark.parametrize(("data", "match"), [
+    ([], r"an arm source must be a table, got \[\]"),
+    ({"kind": "fille", "name": "x"},
+     r"arm origin kind must be one of \['builtin', .*got 'fille' \(did you mean 'file'\?\)"),
+    ({"kind": "file", "name": ""}, r"arm origin name must not be empty"),
+    ({"kind": "file", "name": 3}, r"arm source\.name must be a string, got 3"),
+    ({"kind": "file", "name": "a", "options": [1]}, r"arm origin options must be a table"),
+    ({"kind": "file", "name": "a", "sha": "0"},
+     r"arm source: unknown key 'sha' \(did you mean 'sha256'\?\)"),
+])
+def test_a_bad_recorded_arm_source_is_refused(data, match):  # type: ignore[no-untyped-def]
+    with pytest.raises(ResultFileError, match=match):
+        ArmOrigin.from_dict(data)
+
+
 def test_builtin_and_generated_arms_record_their_name():
     panda = mrms.load_arm("panda")
     assert panda.origin.kind == "builtin" and panda.origin.name == "panda"

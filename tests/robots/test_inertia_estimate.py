@@ -348,8 +348,8 @@ def test_density_total_mass_and_link_masses(tmp_path):
                                                      r"\(0, 100000\] \[kg/m³\], got -1.0"),
     ({"inertia_from": "collision", "total_mass": math.nan}, r"total_mass must be a finite"),
     ({"inertia_from": "collision", "link_masses": {"forearm": 1.0}},
-     r"link_masses: no link 'forearm'; links are \['base', 'upper', 'fore', 'tool0'\] "
-     r"\(did you mean 'fore'\?\)"),
+     r"link_masses: unknown links \['forearm'\] \(did you mean 'fore'\?\); the arm's links "
+     r"are \['base', 'upper', 'fore', 'tool0'\]"),
     ({"inertia_from": "collision", "link_masses": {"tool0": 1.0}},
      r"link 'tool0' has no collision geometry"),
     ({"inertia_from": "collision", "link_masses": {"fore": True}},

@@ -147,7 +147,9 @@ def test_mismatch_table_and_cli(capsys) -> None:  # type: ignore[no-untyped-def]
     assert code == 0
     out = capsys.readouterr().out
     assert out.count("| paper-2link |") == 3 and "| high-dof |" in out
-    with pytest.raises(ConfigError, match=r"recipe must be one of \['paper', 'first-probe', "):
-        from mrms.studies import recipe
+    from mrms.studies import recipe
 
+    with pytest.raises(ConfigError, match=r"recipe must be one of \['paper', 'first-probe', "):
         recipe("none", None)
+    with pytest.raises(ConfigError, match=r"got 'high_dof' \(did you mean 'high-dof'\?\)"):
+        recipe("high_dof", None)

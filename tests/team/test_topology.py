@@ -221,8 +221,10 @@ def test_query_and_layout_errors() -> None:
         t.in_neighbors(0)
     with pytest.raises(TopologyError, match=r"follower 5 does not exist"):
         t.out_neighbors(5)
-    with pytest.raises(TopologyError, match=r"unknown matrix name 'L'; choose from \['H', "):
+    with pytest.raises(TopologyError, match=r"matrix name must be one of \['H', .*got 'L'"):
         t.block("L", 2)
+    with pytest.raises(TopologyError, match=r"got 'laplacain' \(did you mean 'laplacian'\?\)"):
+        t.block("laplacain", 2)
     with pytest.raises(TopologyError, match=r"unknown layout 'spring'; choose from"):
         t.draw(layout="spring")
     with pytest.raises(DimensionError, match=r"rhs must have shape \(4,\) or \(4, k\).*\(3,\)"):

@@ -83,8 +83,10 @@ def test_a_taken_port_and_a_foreign_host_fail_with_clear_messages():
             ViewerServer(port=first.port)
     with pytest.raises(ViewerError, match=r"cannot listen on host 'no-such-host\.invalid'"):
         ViewerServer(host="no-such-host.invalid")
-    with pytest.raises(ViewerError, match=r"port must be an integer in 1\.\.65535"):
+    with pytest.raises(ViewerError, match=r"port must be an integer in \[1, 65535\], got 70000"):
         ViewerServer(port=70000)
+    with pytest.raises(ViewerError, match=r"port must be an integer in \[1, 65535\], got True"):
+        ViewerServer(port=True)
 
 
 def test_a_visualizer_fails_cleanly_once_its_server_is_gone():
