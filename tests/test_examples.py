@@ -1,35 +1,201 @@
-"""Every example in examples/ runs headless in its short mode.
+"""Every example in examples/ runs headless in its short mode, and its outputs are checked.
 
 The short mode is the environment variable ``MRMS_EXAMPLE_QUICK=1``; outputs go
-to ``MRMS_EXAMPLE_OUT`` (examples/README.md states the contract).
+to ``MRMS_EXAMPLE_OUT`` (examples/README.md states the contract). Each example
+has its own test below: the files it writes, the figures (not blank, several
+colours), the numbers it prints against an independent computation where there
+is one. ``test_every_example_has_its_own_test`` keeps new examples from going
+unchecked.
 """
 
 from __future__ import annotations
 
+import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.py"))
-# Seconds one example may take in its short mode on a loaded 2-core machine.
-EXAMPLE_TIMEOUT_S = 300
+EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = sorted(EXAMPLES_DIR.glob("*.py"))
+# Seconds one example may take in its short mode on a loaded 2-core machine (a hang
+# guard, not a speed assertion).
+EXAMPLE_TIMEOUT_S = 600
+
+
+def run_example(name: str, out: Path, *args: str, quick: bool = True
+                ) -> subprocess.CompletedProcess[str]:
+    """Run ``examples/name`` headless with its outputs in ``out``; fail on a non-zero exit."""
+    env = {**os.environ, "MRMS_EXAMPLE_OUT": str(out), "MPLBACKEND": "Agg"}
+    env.pop("MRMS_EXAMPLE_QUICK", None)
+    if quick:
+        env["MRMS_EXAMPLE_QUICK"] = "1"
+    proc = subprocess.run([sys.executable, str(EXAMPLES_DIR / name), *args], cwd=out, env=env,
+                          capture_output=True, text=True, timeout=EXAMPLE_TIMEOUT_S, check=False)
+    assert proc.returncode == 0, f"{name} failed:\n{proc.stdout}\n{proc.stderr}"
+    return proc
+
+
+def assert_figure(path: Path, *, min_colours: int = 3) -> None:
+    """A real plot: a PNG of some size, with ink on it but not only ink, in several colours."""
+    import matplotlib.image
+
+    assert path.is_file() and path.stat().st_size > 0, f"{path.name} was not written"
+    img = matplotlib.image.imread(path)
+    assert img.ndim == 3 and img.shape[0] >= 200 and img.shape[1] >= 300, img.shape
+    rgb = np.round(img[..., :3] * 255).astype(np.uint8)
+    ink = (rgb < 230).any(axis=-1)
+    assert 0.01 < ink.mean() < 0.9, f"{path.name}: {ink.mean():.1%} of the pixels are drawn"
+    # colours used by at least 20 pixels (curves, not antialiasing fringes)
+    colours, counts = np.unique(rgb.reshape(-1, 3), axis=0, return_counts=True)
+    strong = colours[counts >= 20]
+    chroma = strong.max(axis=1).astype(int) - strong.min(axis=1)
+    assert (chroma > 60).sum() >= min_colours - 1, f"{path.name}: too few colours drawn"
+
+
+def test_assert_figure_rejects_blank_and_one_colour_images(tmp_path: Path) -> None:
+    """Positive control: the figure check catches an empty plot and a plain rectangle."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.set_axis_off()
+    fig.savefig(tmp_path / "blank.png")
+    ax.fill_between([0, 1], [0, 0], [1, 1], color="black")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
+    ax.set_position((0, 0, 1, 1))
+    fig.savefig(tmp_path / "black.png")
+    plt.close(fig)
+    for name in ("blank.png", "black.png"):
+        with pytest.raises(AssertionError):
+            assert_figure(tmp_path / name)
 
 
 def test_examples_exist_and_are_indexed() -> None:
     assert EXAMPLES, "examples/ has no scripts"
-    index = (EXAMPLES[0].parent / "README.md").read_text(encoding="utf-8")
+    index = (EXAMPLES_DIR / "README.md").read_text(encoding="utf-8")
     for path in EXAMPLES:
         assert path.name in index, f"{path.name} is not listed in examples/README.md"
+        assert f"python examples/{path.name}" in index, f"{path.name}: no command in the index"
+        figure = f"figures/{path.stem}.png"
+        assert f"]({figure})" in index, f"{path.name}: examples/README.md shows no {figure}"
+        assert (EXAMPLES_DIR / figure).is_file(), f"examples/{figure} is missing"
 
 
-@pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
-def test_example_runs_in_quick_mode(path: Path, tmp_path: Path) -> None:
-    env = {**os.environ, "MRMS_EXAMPLE_QUICK": "1", "MRMS_EXAMPLE_OUT": str(tmp_path),
-           "MPLBACKEND": "Agg"}
-    proc = subprocess.run([sys.executable, str(path)], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=EXAMPLE_TIMEOUT_S, check=False)
-    assert proc.returncode == 0, f"{path.name} failed:\n{proc.stdout}\n{proc.stderr}"
-    assert any(tmp_path.iterdir()), f"{path.name} wrote nothing to MRMS_EXAMPLE_OUT"
+def test_every_figure_has_a_regenerating_command() -> None:
+    """examples/figures/regenerate.py knows every example's figure, and nothing else."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("regenerate",
+                                                  EXAMPLES_DIR / "figures" / "regenerate.py")
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert set(module.FIGURES) == {p.stem for p in EXAMPLES}
+    shown = {p.stem for p in (EXAMPLES_DIR / "figures").glob("*.png")}
+    assert shown == set(module.FIGURES), "examples/figures/ holds a PNG no example makes"
+
+
+def test_every_example_has_its_own_test() -> None:
+    source = Path(__file__).read_text(encoding="utf-8")
+    for path in EXAMPLES:
+        stem = path.stem
+        assert f"def test_{stem}(" in source, f"{path.name} has no test_{stem} here"
+
+
+def _number(pattern: str, text: str) -> float:
+    match = re.search(pattern, text)
+    assert match, f"{pattern!r} not in the output:\n{text}"
+    return float(match.group(1))
+
+
+# ---------------------------------------------------------------------------- the examples
+
+def test_high_dof_team(tmp_path: Path) -> None:
+    proc = run_example("high_dof_team.py", tmp_path)
+    for law in ("neuro", "pd"):
+        rms = _number(rf"{law}: RMS ‖𝔼‖ over the second half ([0-9.e+-]+)", proc.stdout)
+        assert math.isfinite(rms) and rms > 0
+    assert "diverged True" not in proc.stdout
+    assert_figure(tmp_path / "high_dof_team.png")
+
+
+def _case1_reference(duration: float):
+    import mrms
+
+    exp = mrms.get_scenario("paper-case1").with_overrides([f"sim.duration={duration}"])
+    return mrms.run_experiment(exp)
+
+
+def _assert_same_run(path: Path, duration: float, stdout: str) -> None:
+    from mrms import Result
+    from mrms.results.result import ARRAY_KEYS
+
+    got, ref = Result.load(path), _case1_reference(duration)
+    for key in ARRAY_KEYS:        # the same computation: bit for bit
+        np.testing.assert_array_equal(getattr(got, key), getattr(ref, key), err_msg=key)
+    m = ref.metrics()
+    assert f"RMS {m['sync_error_rms_window']:.4g}, max {m['sync_error_max_window']:.4g}" in stdout
+
+
+def test_paper_case1(tmp_path: Path) -> None:
+    """Built from objects, it is exactly the scenario ``mrms run paper-case1`` runs."""
+    proc = run_example("paper_case1.py", tmp_path)
+    _assert_same_run(tmp_path / "case1", 2.0, proc.stdout)
+    assert "diverged: False" in proc.stdout
+    assert_figure(tmp_path / "paper_case1.png")
+
+
+@pytest.mark.slow
+def test_paper_case1_full_length(tmp_path: Path) -> None:
+    proc = run_example("paper_case1.py", tmp_path, quick=False)
+    _assert_same_run(tmp_path / "case1", 20.0, proc.stdout)
+
+
+def test_custom_law(tmp_path: Path) -> None:
+    from mrms import Result
+
+    proc = run_example("custom_law.py", tmp_path)
+    neuro, custom = Result.load(tmp_path / "neuro"), Result.load(tmp_path / "saturated_pd")
+    assert custom.metadata["controller"]["name"] == "saturated_pd"
+    assert custom.metadata["controller"]["delta"] == 0.5
+    assert not neuro.diverged and not custom.diverged
+    assert np.all(np.isfinite(custom.tau))
+    # the printed table is the runs' own metrics
+    for key in ("sync_error_rms_window", "control_effort_rms"):
+        row = re.search(rf"^{key}\s+(\S+)\s+(\S+)$", proc.stdout, re.M)
+        assert row, proc.stdout
+        assert float(row.group(1)) == pytest.approx(neuro.metrics()[key], rel=1e-3)
+        assert float(row.group(2)) == pytest.approx(custom.metrics()[key], rel=1e-3)
+    # no networks: it cannot learn the 20 % model error the neuro law learns
+    assert custom.metrics()["sync_error_rms_window"] > 2 * neuro.metrics()["sync_error_rms_window"]
+    assert_figure(tmp_path / "custom_law.png")
+
+
+def test_sweep_from_python(tmp_path: Path) -> None:
+    from mrms.sweep import read_table
+
+    proc = run_example("sweep_from_python.py", tmp_path)
+    _, local = read_table(tmp_path / "local.csv")
+    assert len(local) == 4 and {r["status"] for r in local} == {"ok"}
+    assert sorted({float(r["controller.kp"]) for r in local}) == [1.0, 4.0]
+    for kp in (1.0, 4.0):
+        vals = [float(r["sync_error_rms_window"]) for r in local if float(r["controller.kp"]) == kp]
+        assert f"{kp:>14g} {2:>5} {np.mean(vals):>30.4g}" in proc.stdout
+    assert_figure(tmp_path / "sweep_from_python.png", min_colours=2)
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        pytest.skip("dask[distributed] is not installed (pip install 'mrms[cluster]'): "
+                    "the Dask half of the example was not run")
+    _, dask = read_table(tmp_path / "dask.csv")
+    drop = ("wall_time_s",)
+    assert ([{k: v for k, v in r.items() if k not in drop} for r in dask]
+            == [{k: v for k, v in r.items() if k not in drop} for r in local])
