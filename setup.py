@@ -14,7 +14,8 @@ from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
 SOURCES = ["mrms/sim/_native_src/module.cpp"]
-HEADERS = ["mrms/sim/_native_src/dynamics.hpp", "mrms/sim/_native_src/engine.hpp"]
+HEADERS = ["mrms/sim/_native_src/dynamics.hpp", "mrms/sim/_native_src/engine.hpp",
+           "mrms/sim/_native_src/network.hpp"]
 
 
 class BuildExt(build_ext):

@@ -98,6 +98,11 @@ class ConsensusSolver:
         self._adjacency = np.ascontiguousarray(topo.adjacency, dtype=float)
         self._tau3 = np.zeros((n, m))
         self._acc = np.zeros((n, m))
+        # network layer (distributed mode): the neighbours' τ3 as received, one row per
+        # follower edge in topology order, and the weighted incidence summing them
+        self._received: FloatArray | None = None
+        self._incidence = np.zeros((n, len(follower_edges)))
+        self._incidence[self._receivers, np.arange(len(follower_edges))] = self._weights[:, 0]
 
     @property
     def h_inv(self) -> FloatArray | None:
@@ -109,6 +114,21 @@ class ConsensusSolver:
         """Forget the warm start (distributed mode)."""
         self._tau3[:] = 0.0
 
+    def receive_from(self, received: FloatArray | None) -> None:
+        """Distributed mode through a network layer: from now on every solve is one
+        Jacobi update (46) with the neighbours' τ3 as they arrived,
+        ``τ3_i = (d_i + b_i)^-1 (Σ_j a_ij τ̂3_j + r_i)``, where ``received`` is an
+        ``(n_follower_edges, m)`` array (follower edges in topology order, zero rows
+        for edges that hold nothing) that the caller refills before each solve; None
+        goes back to the sweeps over live values. No effect in centralized mode.
+        """
+        self._received = received
+
+    @property
+    def last(self) -> FloatArray:
+        """The τ3 of the last solve, ``(n, m)`` (distributed mode: what a follower sends)."""
+        return self._tau3
+
     def solve(self, rhs: FloatArray, out: FloatArray) -> FloatArray:
         """Write the solution of ``H T = rhs`` (``(n, m)``) into ``out``."""
         if self._h_inv is not None:
@@ -118,6 +138,12 @@ class ConsensusSolver:
         # nonzero only at i's in-neighbours, so Ā @ τ3 sums exactly the messages
         # follower i receives (one small matmul per sweep instead of a scatter-add).
         t, acc = self._tau3, self._acc
+        if self._received is not None:
+            np.matmul(self._incidence, self._received, out=acc)
+            acc += rhs
+            np.multiply(acc, self._inv_diag, out=t)
+            out[:] = t
+            return out
         for _ in range(self.sweeps):
             np.matmul(self._adjacency, t, out=acc)
             acc += rhs

@@ -39,7 +39,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from mrms.control.kernel import Kernel
     from mrms.team.team import Team
 
-__all__ = ["Controller", "TeamState", "controller_class", "controller_from_dict",
+__all__ = ["Controller", "ReceivedLeader", "TeamState", "controller_class", "controller_from_dict",
            "controller_names"]
 
 FloatArray = NDArray[np.float64]
@@ -63,6 +63,11 @@ class TeamState:
         e_v: Velocity synchronization errors (11), ``(n, m)``.
         e: Optional ``[E_p, E_v]`` side by side, ``(n, 2m)``, when the caller
             holds both in one array (``e_p`` and ``e_v`` are then its halves).
+        leader_rx: With a network layer (:mod:`mrms.network`): what each follower
+            holds of the leader's broadcast (:class:`ReceivedLeader`); a law's own
+            use of the leader's state (the neuro law's estimator input and
+            feed-forward ``b_i â_l``) then reads it instead of ``q_leader``/``v_leader``.
+            None: every follower sees the leader's live state.
     """
 
     t: float
@@ -76,6 +81,24 @@ class TeamState:
     e_p: FloatArray
     e_v: FloatArray
     e: FloatArray | None = None
+    leader_rx: ReceivedLeader | None = None
+
+
+@dataclass
+class ReceivedLeader:
+    """What every follower holds of the leader's broadcast (network layer).
+
+    Attributes:
+        q: ``(n, nq)`` the leader configuration follower i last received.
+        v: ``(n, m)`` the leader velocity it last received.
+        gain: ``(n,)`` the leader gain ``b_i`` where follower i holds a leader
+            message, 0 where it holds none (no leader edge, nothing arrived yet, or
+            the link is down): the term ``b_i (…)`` of a follower is then left out.
+    """
+
+    q: FloatArray
+    v: FloatArray
+    gain: FloatArray
 
 
 # name -> law; filled by Controller.__init_subclass__. mrms/control/__init__.py imports

@@ -40,7 +40,7 @@ from mrms.control._feedback import (
     gain_array,
 )
 from mrms.control._memory import joined
-from mrms.control.base import Controller, TeamState
+from mrms.control.base import Controller, ReceivedLeader, TeamState
 from mrms.control.rbf import RBFNetwork, RBFSpec
 from mrms.errors import ConfigError
 
@@ -221,6 +221,18 @@ class NeuroSyncController(Controller):
             x[:, 2 * m:3 * m], x[:, 3 * m:] = s, st.v
         self._xl[0, :m], self._xl[0, m:] = s_leader, st.v_leader
 
+    def _leader_features(self, rx: ReceivedLeader) -> FloatArray:
+        """``(n, N_l)`` leader-estimator features of the leader states the followers hold."""
+        m = self._xl.shape[1] // 2
+        n = rx.q.shape[0]
+        x = np.empty((n, 2 * m))
+        if self._wrap:
+            x[:, :m] = self._s_home + self._arm.difference(self._q_home, rx.q)
+        else:
+            x[:, :m] = self._arm.to_coordinates(rx.q)
+        x[:, m:] = rx.v
+        return self.net_l.features(x)
+
     def compute(
         self,
         state: TeamState,
@@ -234,10 +246,18 @@ class NeuroSyncController(Controller):
         phi = self.net_f.features(self._x, out=self._phi)
         phil = self.net_l.features(self._xl, out=self._phil)
         h = self.net_f.output(theta_f, phi, out=self._h)          # (25): ĥ_i = θ̂_i φ_i
-        al = self.net_l.output(theta_l, phil, out=self._al)       # (32): â_l = θ̂_l φ_l
-        # (37)-(39): H τ3 = b ⊗ â_l − Kp E_p − Kv E_v
+        rx = state.leader_rx
         rhs = self._rhs
-        np.multiply(self.b[:, None], al, out=rhs)
+        if rx is None:
+            al = self.net_l.output(theta_l, phil, out=self._al)   # (32): â_l = θ̂_l φ_l
+            # (37)-(39): H τ3 = b ⊗ â_l − Kp E_p − Kv E_v
+            np.multiply(self.b[:, None], al, out=rhs)
+        else:
+            # network layer: follower i's estimator reads the leader state it received,
+            # â_l^i = θ̂_l φ_l(x̂_l^i), and its feed-forward is b_i â_l^i where it holds one
+            phil_rx = self._leader_features(rx)
+            np.matmul(phil_rx, theta_l[0].T, out=rhs)
+            rhs *= rx.gain[:, None]
         rhs -= self.kp * state.e_p
         rhs -= self.kv * state.e_v
         tau3 = self.solver.solve(rhs, self._tau3)
@@ -250,11 +270,19 @@ class NeuroSyncController(Controller):
         S += self.blocks.p22 * state.e_v
         g = self.solver.transpose_apply(S, self._g)
         np.negative(g, out=g)                                     # g = B1ᵀP𝔼
-        gl = (self.b @ S)[None, :]                                # B2ᵀP𝔼, (1, m)
         df = _ad.weight_derivative(g, phi, self.rate_f, self.net_f.mask, out=d_adaptive["theta_f"])
         _ad.projected_update(theta_f, df, self.config.m_theta_f, out=df)      # (42)-(43)
-        dl = _ad.weight_derivative(gl, phil, self.rate_l, self.net_l.mask,
-                                   out=d_adaptive["theta_l"])
+        if rx is None:
+            gl = (self.b @ S)[None, :]                            # B2ᵀP𝔼, (1, m)
+            dl = _ad.weight_derivative(gl, phil, self.rate_l, self.net_l.mask,
+                                       out=d_adaptive["theta_l"])
+        else:
+            # (44) with every follower's own regressor: −r_l Σ_i b_i S_i φ_l(x̂_l^i)ᵀ
+            dl = d_adaptive["theta_l"]
+            np.matmul((rx.gain[:, None] * S).T, phil_rx, out=dl[0])
+            dl *= -self.rate_l
+            if self.net_l.mask is not None:
+                dl *= self.net_l.mask
         _ad.projected_update(theta_l, dl, self.config.m_theta_l, out=dl)      # (44)-(45)
 
     def kernel(

@@ -20,6 +20,11 @@ key                shape                 meaning
 ``theta_l_norm``   (T,)                  ‖θ̂_l‖_F of the leader estimator
 =================  ====================  ==========================================
 
+A run with a network layer also holds :attr:`Result.network`: the arrays of
+:data:`mrms.results.network.NETWORK_KEYS` (``net_*``: what every edge delivered,
+when, and the errors the law computed from it), saved beside the others; ``e_p``
+and ``e_v`` are then the true errors of the states.
+
 ``‖𝔼(t)‖`` is the Euclidean norm of all followers' ``[e_p, e_v]`` at time t.
 Files: ``result.npz`` (the arrays plus ``metadata_json``, a JSON string, and
 ``save_id``; never pickled, read with ``allow_pickle=False``) and
@@ -83,6 +88,8 @@ class Result:
     theta_f_norm: FloatArray
     theta_l_norm: FloatArray
     metadata: dict[str, Any] = field(default_factory=dict)
+    #: the network layer's arrays (``net_*`` keys, time first); empty without a network
+    network: dict[str, FloatArray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         T = self.t.shape[0]
@@ -102,6 +109,15 @@ class Result:
             if arr.shape != shape:
                 raise ResultFileError(f"result array {key!r} must have shape {shape}, "
                                       f"got {arr.shape}")
+        if self.network:
+            from mrms.results.network import network_shapes
+
+            for key, shape in network_shapes(T, n, nv, self.network).items():
+                arr = self.network.get(key)
+                if arr is None or arr.shape != shape:
+                    raise ResultFileError(
+                        f"result array {key!r} must have shape {shape}, got "
+                        f"{'nothing' if arr is None else arr.shape}")
 
     # ------------------------------------------------------------ shapes
     @property
@@ -201,6 +217,10 @@ class Result:
         if self.diverged:
             out["divergence"] = md.get("divergence")
         out["controller_params"] = md.get("controller")
+        if isinstance(md.get("network"), dict):
+            from mrms.results.network import network_summary
+
+            out["network"] = network_summary(md["network"])
         reasons: dict[str, str] = {}
         if not self.window_mask().any():
             reasons.update({k: EMPTY_WINDOW_REASON for k in self.metrics()})
@@ -231,6 +251,8 @@ class Result:
         directory = Path(directory)
         arrays: dict[str, Any] = {k: np.ascontiguousarray(getattr(self, k), dtype=np.float64)
                                   for k in ARRAY_KEYS}
+        for k, a in self.network.items():
+            arrays[k] = np.ascontiguousarray(a, dtype=np.float64)
         arrays["metadata_json"] = np.array(json.dumps(_jsonable(self.metadata)))
         save_id = uuid.uuid4().hex
         arrays["save_id"] = np.array(save_id)
@@ -284,6 +306,20 @@ class Result:
                     if a.dtype != np.float64:
                         raise ResultFileError(f"{path}: array {k!r} must be float64, got {a.dtype}")
                     arrays[k] = a
+                network = {}
+                if any(k.startswith("net_") for k in npz.files):
+                    from mrms.results.network import NETWORK_KEYS
+
+                    for k in NETWORK_KEYS:
+                        if k not in npz.files:
+                            raise ResultFileError(f"{path}: network array {k!r} missing "
+                                                  "(a result with a network holds all of "
+                                                  f"{list(NETWORK_KEYS)})")
+                        a = npz[k]
+                        if a.dtype != np.float64:
+                            raise ResultFileError(f"{path}: array {k!r} must be float64, "
+                                                  f"got {a.dtype}")
+                        network[k] = a
                 meta_arr = npz["metadata_json"]
                 if meta_arr.dtype.kind != "U" or meta_arr.shape != ():
                     raise ResultFileError(f"{path}: 'metadata_json' must be a JSON string")
@@ -311,7 +347,7 @@ class Result:
         if path.name == "result.npz" and (path.parent / "summary.json").exists():
             _check_unit(path, path.parent / "summary.json", save_id)
         try:
-            return cls(**arrays, metadata=metadata)
+            return cls(**arrays, metadata=metadata, network=network)
         except ResultFileError as exc:
             raise ResultFileError(f"{path}: {exc}") from None
 

@@ -119,7 +119,7 @@ def dt_hint(sim: Any, t_diverged: float) -> str:
                           sim=dataclasses.replace(cfg, dt=dt, duration=horizon, progress=False,
                                                   record_every=max(1, steps)),
                           leader=sim.leader_cfg, initial=sim.initial, mode=sim.mode,
-                          threads=sim.threads)
+                          threads=sim.threads, network=sim.network_config)
         probe.advise_dt = False  # a probe reports its own divergence plainly
         try:
             probe.run()

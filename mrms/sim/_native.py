@@ -389,6 +389,9 @@ class NativeLoop:
         arm_y = sizes["arm_y"]
         #: views ``(n + 1, nq + nv)`` of the four stage states (leader first)
         self.stage_states = [self.Y[s, :arm_y].reshape(n + 1, nq + m) for s in range(4)]
+        #: the network layer's runtime (:class:`mrms.network.runtime.NetworkRuntime`) from
+        #: the setup, whose arrays the engine reads and writes (None: no network)
+        self.network = sim.network
 
     def set_received_callback(self, on_stage: Any) -> None:
         """``on_stage(t, stage)`` refills :attr:`received` before every evaluation (None: off)."""
@@ -416,6 +419,23 @@ class NativeLoop:
                   "leader_acc": rec.leader_acc, "leader_acc_est": rec.leader_acc_est,
                   "theta_f_norm": rec.theta_f_norm, "theta_l_norm": rec.theta_l_norm}
         self.engine.bind(tuple(arrays[name] for name in BUFFERS))
+        net = self.network
+        if net is not None:
+            nr = rec.network
+            self.engine.bind_network(
+                (net.ring, net.ring_t3, net.ring_sent, net.held, net.held_x, net.held_t3,
+                 net.last_x, net.has_sent, net.tau3_last, net.counters, net.broadcasts,
+                 net.delay_sum, net.delay_min, net.delay_max, net.age_sum, net.age_max,
+                 net.age_count, nr.held_time, nr.counters, nr.broadcasts, nr.e),
+                (net.E, net.R, net.stages, int(net.distributed), int(net.trigger is not None)),
+                (float(net.trigger.threshold) if net.trigger is not None else 0.0,
+                 float(net.trigger.relative) if net.trigger is not None else 0.0),
+                [bool(x) for x in net.triggered], int(rec.t.shape[0]))
+
+    def _network_chunk(self, k0: int, count: int) -> None:
+        """Plan the network's chunk and hand it to the engine."""
+        c = self.network.begin_chunk(k0, count)
+        self.engine.bind_chunk(k0, count, c.status, c.ev_ptr, c.ev_edge, c.ev_send, c.ev_delay)
 
     def initial(self, ql: FloatArray, vl: FloatArray, Q: FloatArray, V: FloatArray,
                 ad: dict[str, FloatArray]) -> None:
@@ -451,6 +471,8 @@ class NativeLoop:
             k0 = k
             count = min(CHUNK, n_steps + 1 - k0)
             self._table(k0, count)
+            if self.network is not None:
+                self._network_chunk(k0, count)
             end = k0 + count
             status = 0
             while k < end:

@@ -24,6 +24,8 @@ class Recorder:
 
     def __init__(self, n_rec: int, n: int, m: int, nq: int) -> None:
         self.k = 0
+        #: the network layer's recorder (:class:`mrms.sim._netrecord.NetworkRecorder`) or None
+        self.network: Any = None
         self.t = np.zeros(n_rec)
         self.q = np.zeros((n_rec, n + 1, nq))
         self.dq = np.zeros((n_rec, n + 1, m))

@@ -11,17 +11,27 @@ law's :meth:`~mrms.control.base.Controller.compute`; one evaluation at (t, state
 
 It is slow and kept as the reference the fast loops are tested against
 (``tests/perf/test_fast_equals_simple.py``).
+
+With a network layer (``setup.network``, :mod:`mrms.network.runtime`) step 2 takes
+what arrived instead of the live states: at the first evaluation of every step the
+senders broadcast, at every evaluation the arrivals of that instant are delivered,
+and the errors, the leader's broadcast as each follower holds it
+(:class:`~mrms.control.base.ReceivedLeader`) and, in distributed consensus, the
+neighbours' τ3 come from what the receivers hold. The recorded ``e_p``/``e_v`` are
+the true errors of the states; the law's go to the network recorder.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mrms.control.base import TeamState
+from mrms.control.base import ReceivedLeader, TeamState
 from mrms.errors import SimulationDiverged
+from mrms.network.processes import PLAN_CHUNK
 from mrms.sim._divergence import diverged_error, first_violation
 from mrms.sim._recorder import Recorder
 from mrms.sim.loop import LoopSetup
@@ -57,6 +67,11 @@ class SimpleLoop:
         self.t = 0.0
         #: :attr:`mrms.sim.loop.Loop.path`
         self.path: dict[str, str] = {"engine": "simple"}
+        #: the network layer (None: the law sees the live states)
+        self.net = setup.network
+        self._g = 0                                   # index of the evaluation (network)
+        self._netY = np.zeros((n + 1, nq + m))
+        self._net_e = np.zeros((n, 2 * m))
 
     def _desired(self, t: float) -> None:
         self.setup.trajectory.evaluate_into(t, self._sd, self._vd, self._ad)
@@ -88,18 +103,48 @@ class SimpleLoop:
             self._desired(t)
             ql, vl = self._qd.copy(), self._vd.copy()
         al = self._leader_dynamics(t, ql, vl)
-        self._errors.position(Q, ql, self._ep)
-        self._errors.velocity(V, vl, self._evv)
         arm = self.setup.team.leader
+        net, rx = self.net, None
+        if net is None:
+            self._errors.position(Q, ql, self._ep)
+            self._errors.velocity(V, vl, self._evv)
+        else:
+            rx = self._receive(ql, vl, Q, V)
         state = TeamState(
             t=t, q=Q, v=V, s=arm.to_coordinates(Q), q_leader=ql, v_leader=vl,
             s_leader=arm.to_coordinates(ql), a_leader=al, e_p=self._ep, e_v=self._evv,
+            leader_rx=rx,
         )
         self.setup.controller.compute(state, ad, self._tau, d_ad)
+        if net is not None:
+            if self._g % net.stages == 0:                # what the next broadcast carries
+                solver = getattr(self.setup.controller, "solver", None)
+                net.after_first(solver.last if solver is not None else None)
+            self._g += 1
         A = np.empty((self._n, self._m))
         for i, plant in enumerate(self.setup.team.plants):
             A[i] = plant.forward_dynamics(t, Q[i], V[i], self._tau[i])
         return al, A, state
+
+    def _receive(self, ql: FloatArray, vl: FloatArray, Q: FloatArray, V: FloatArray
+                 ) -> ReceivedLeader:
+        """The network's part of one evaluation: send (first evaluation of a step),
+        deliver, and the errors (11) and the leader's broadcast from what arrived."""
+        net, g = self.net, self._g
+        Y, nq, m = self._netY, self.setup.team.nq, self._m
+        Y[0, :nq], Y[0, nq:] = ql, vl
+        Y[1:, :nq], Y[1:, nq:] = Q, V
+        first = g % net.stages == 0
+        if first:
+            net.send(g // net.stages, Y)
+        net.deliver(g)
+        if first:
+            net.ages(g // net.stages)
+        e = net.errors(Y, self._net_e)
+        self._ep[...], self._evv[...] = e[:, :m], e[:, m:]
+        net.leader()
+        net.exchange()
+        return ReceivedLeader(net.leader_q, net.leader_v, net.leader_gain)
 
     def run(self, ql: FloatArray, vl: FloatArray, Q: FloatArray, V: FloatArray,
             ad: dict[str, FloatArray], rec: Recorder, bar: Any
@@ -110,12 +155,22 @@ class SimpleLoop:
         arm = self.setup.team.leader
         d_ads = [{k: np.zeros_like(v) for k, v in ad.items()} for _ in range(4)]
         diverged: SimulationDiverged | None = None
+        net = self.net
+        ep_true, ev_true = np.zeros((self._n, self._m)), np.zeros((self._n, self._m))
         t = 0.0
         for k in range(n_steps + 1):
             t = self.t = k * dt
+            if net is not None and k % PLAN_CHUNK == 0:
+                net.begin_chunk(k, min(PLAN_CHUNK, n_steps + 1 - k))
             al1, A1, st = self._evaluate(t, ql, vl, Q, V, ad, d_ads[0])
             if k % every == 0 or k == n_steps:
                 al_est = self.setup.controller.leader_acceleration_estimate(st, ad)
+                if net is not None:
+                    # the true errors (11) of the states; the law's go to the network recorder
+                    rec.network.record(rec.k, net, self._net_e)
+                    st = dataclasses.replace(
+                        st, e_p=self._errors.position(Q, st.q_leader, ep_true),
+                        e_v=self._errors.velocity(V, st.v_leader, ev_true))
                 rec.record(t, st.q_leader, st.v_leader, Q, V, self._tau_l, self._tau, st,
                            self._qd, al1, al_est, ad)
                 if self.setup.observer is not None:

@@ -61,6 +61,8 @@ class LoopSetup:
         initial: Follower initial conditions (the simulator computes the state).
         observer: ``observer(t, q)`` at every recorded sample, or None.
         threads: OpenMP threads of batched calls (never change results).
+        network: The run's network layer (:class:`mrms.network.runtime.NetworkRuntime`,
+            fresh for each run), or None: the law sees the live states.
     """
 
     team: Team
@@ -71,6 +73,7 @@ class LoopSetup:
     initial: InitialConditions | None = None
     observer: Callable[[float, FloatArray], None] | None = None
     threads: int = 1
+    network: Any = None
 
     @classmethod
     def of(cls, source: Any, threads: int | None = None) -> LoopSetup:

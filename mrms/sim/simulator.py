@@ -87,6 +87,11 @@ class Simulator:
             threads gave 1.1-1.4x on an idle 2-core machine and were 3-8x
             *slower* while other jobs kept the second core busy
             (``benchmarks/RESULTS.md``); results are identical either way.
+        network: A :class:`mrms.network.NetworkConfig` (or its ``[network]`` table):
+            delays, losses, switching and failing links, event-triggered sending
+            between the arms and the law (``docs/network.md``). None, or a network
+            that changes nothing (:attr:`NetworkConfig.is_ideal`): the law sees the
+            live states, exactly as without the argument.
     """
 
     def __init__(
@@ -103,6 +108,7 @@ class Simulator:
         mode: str = "fast",
         threads: int | None = None,
         compiled: bool | None = None,
+        network: Any = None,
     ) -> None:
         _v.choice(mode, "Simulator mode", MODES)
         if threads is None:
@@ -134,15 +140,62 @@ class Simulator:
                 f"the trajectory has {trajectory.dof} joints but the arms have {team.nv} "
                 f"({team.leader.name}: {list(team.leader.joint_names)})"
             )
+        #: the network configuration given (None: none); :attr:`network` is None also
+        #: when it changes nothing (the layer then does not run)
+        self.network_config: Any = None
+        self.network, self._net_report = self._network_setup(network)
         controller.bind(team)
         #: what the last :meth:`run`'s loop did (:attr:`mrms.sim.loop.Loop.path`)
         self.path: dict[str, str] = {}
         #: on a divergence, measure whether a smaller dt helps (:func:`dt_hint`) and say so
         self.advise_dt = True
 
-    def setup(self) -> LoopSetup:
-        """The :class:`~mrms.sim.loop.LoopSetup` of this simulator's run."""
-        return LoopSetup.of(self)
+    def setup(self, network: Any = None) -> LoopSetup:
+        """The :class:`~mrms.sim.loop.LoopSetup` of this simulator's run (``network``: the
+        run's :class:`~mrms.network.runtime.NetworkRuntime`, if any)."""
+        setup = LoopSetup.of(self)
+        if network is not None:
+            import dataclasses
+
+            setup = dataclasses.replace(setup, network=network)
+        return setup
+
+    # ------------------------------------------------------------ network
+    def _network_setup(self, network: Any) -> tuple[Any, dict[str, Any] | None]:
+        """The network configuration (None when it changes nothing) and its connectivity
+        report; refuses edges the team lacks and followers the leader never reaches."""
+        if network is None:
+            return None, None
+        from mrms.network import NetworkConfig
+        from mrms.network.graphs import check_edges, connectivity, refuse_unreachable
+        from mrms.network.processes import LinkTimeline
+
+        if not isinstance(network, NetworkConfig):
+            network = NetworkConfig.from_dict(network)
+        check_edges(network, self.team.topology)
+        self.network_config = network
+        if network.is_ideal:
+            return None, None
+        cfg = self.sim
+        edges = [(j, i) for j, i, _ in self.team.topology.edges]
+        timeline = LinkTimeline(network.schedule, edges, cfg.dt, cfg.n_steps, network.seed)
+        report = connectivity(network, self.team.topology, timeline, cfg.n_steps * cfg.dt)
+        refuse_unreachable(network, report)
+        return network, report
+
+    def _network_runtime(self) -> Any:
+        """A fresh :class:`~mrms.network.runtime.NetworkRuntime` for one run (or None)."""
+        if self.network is None:
+            return None
+        from mrms.network.runtime import NetworkRuntime
+
+        solver = getattr(self.controller, "solver", None)
+        distributed = solver is not None and solver.mode == "distributed"
+        net = NetworkRuntime(self.network, self.team, self.sim.dt, self.sim.n_steps,
+                             self.sim.integrator == "rk4", distributed)
+        if solver is not None:
+            solver.receive_from(net.tau3 if distributed else None)
+        return net
 
     def initial_state(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """(q_leader, v_leader, Q, V) at t = 0 (see :class:`InitialConditions`)."""
@@ -181,15 +234,19 @@ class Simulator:
         n_rec = n_steps // every + 1 + (1 if n_steps % every else 0)
         team = self.team
         rec = Recorder(n_rec, team.n_followers, team.nv, team.nq)
+        net = self._network_runtime()
+        if net is not None:
+            from mrms.sim._netrecord import NetworkRecorder
+
+            rec.network = NetworkRecorder(n_rec, net.E, team.n_followers, team.nv)
         wall0 = _time.perf_counter()
         bar = _progress(cfg, n_steps)
         diverged: SimulationDiverged | None = None
-        loop: Loop
-        if self.mode == "fast":
-            loop = self._fast_loop()
-        else:
-            self.engine, self.engine_reason = "simple", ""
-            loop = SimpleLoop(self.setup())
+        loop: Loop | None = self._fast_loop(net) if self.mode == "fast" else None
+        if loop is None:
+            if self.mode != "fast":
+                self.engine, self.engine_reason = "simple", ""
+            loop = SimpleLoop(self.setup(net))
         try:
             _, diverged = loop.run(ql, vl, Q, V, ad, rec, bar)
         except FloatingPointError as exc:  # pragma: no cover - numpy errstate not raised by default
@@ -201,6 +258,14 @@ class Simulator:
         wall = _time.perf_counter() - wall0
         metadata = self._metadata(wall, diverged)
         result = rec.result(self.team, metadata)
+        if net is not None:
+            from mrms.sim._netrecord import network_stats
+
+            result.network = rec.network.arrays(result.t.size, result.t, net)
+            t_end = float(result.t[-1]) if result.t.size else 0.0
+            metadata["network"] = network_stats(net, t_end, self._net_report or {})
+        elif self.network_config is not None:
+            metadata["network"] = {"config": self.network_config.to_dict(), "model": "ideal"}
         if diverged is not None:
             if self.advise_dt:
                 from mrms.sim._divergence import dt_hint
@@ -212,11 +277,13 @@ class Simulator:
             raise diverged
         return result
 
-    def _fast_loop(self) -> Loop:
-        """The compiled loop when it covers this run (and is wanted), else the Python one."""
+    def _fast_loop(self, network: Any = None) -> Loop | None:
+        """The compiled loop when it covers this run (and is wanted), else the Python one;
+        None when neither runs the network layer (the simple loop then runs, the reason in
+        :attr:`engine_reason`)."""
         from mrms.sim import _native
 
-        setup = self.setup()
+        setup = self.setup(network)
         reason = "compiled=False" if self.compiled is False else ""
         if not reason:
             chosen = _native.plan(setup, self.threads)
@@ -232,6 +299,12 @@ class Simulator:
                     return loop
         if self.compiled is True:
             raise ConfigError(f"Simulator(compiled=True) cannot run this compiled: {reason}")
+        if network is not None:
+            self.engine = "simple"
+            self.engine_reason = (f"{reason}; the Python fast loop does not run the network "
+                                  "layer, so the simple loop ran")
+            log.info("network layer: simple loop (%s)", self.engine_reason)
+            return None
         from mrms.sim._fast import FastLoop
 
         self.engine, self.engine_reason = "python", reason

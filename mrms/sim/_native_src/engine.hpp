@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "dynamics.hpp"
+#include "network.hpp"
 
 namespace mrms {
 
@@ -100,6 +101,16 @@ struct Engine {
     // the Python callable that fills recv_buf (issue 18's network layer), may be null
     void* received_callback = nullptr;
     int (*call_received)(void* cb, double t, int stage) = nullptr;
+    // the network layer (network.hpp; off unless bound)
+    Net net;
+    long long cur_k = 0;  // the step being evaluated (set by the run loop)
+    void net_setup();
+    void net_send(long long k, const double* y);
+    void net_deliver(long long g);
+    void net_ages(long long k);
+    void net_errors(const double* y);
+    void net_leader();
+    void live_errors(const double* y, double* out);
 };
 
 inline void Engine::setup() {
@@ -236,8 +247,27 @@ inline void Engine::extra_torque(const ArmRow& a, double t, const double* v, dou
     }
 }
 
+inline void Engine::live_errors(const double* y, double* out) {
+    // (11) of the live states into out (n, 2m)
+    const int rq = nq + m, w2 = 2 * m;
+    for (int i = 0; i < n * w2; ++i) out[i] = 0.0;
+    const int ne = static_cast<int>(e_w.size());
+    double* d = diff.data();
+    for (int e = 0; e < ne; ++e) {
+        const int i = e_recv[e], j = e_send[e];
+        const double* xi = y + (i + 1) * rq;
+        const double* xj = y + (j + 1) * rq;
+        const double w = e_w[e];
+        double* Ei = out + i * w2;
+        difference(xj, xi, d);
+        for (int k = 0; k < m; ++k) Ei[k] += w * d[k];
+        for (int k = 0; k < m; ++k) Ei[m + k] += w * (xi[nq + k] - xj[nq + k]);
+    }
+}
+
 inline void Engine::errors(const double* y) {
     // E = [E_p, E_v], (n, 2m): e_i = Σ_{edges j -> i} w (x_i ⊖ x_j) (11)
+    if (net.on) { net_errors(y); return; }
     const int rq = nq + m, w2 = 2 * m;
     for (int i = 0; i < n * w2; ++i) E[i] = 0.0;
     const int ne = static_cast<int>(e_w.size());
@@ -381,10 +411,45 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
             }
         }
         // (37)-(39): H τ3 = b ⊗ â_l − Kp E_p − Kv E_v
-        for (int i = 0; i < n; ++i) {
-            const double* Ei = E + i * w2;
-            for (int j = 0; j < m; ++j)
-                r[i * m + j] = bgain[i] * al_est[j] - kp[i * m + j] * Ei[j] - kv[i * m + j] * Ei[m + j];
+        if (!net.on) {
+            for (int i = 0; i < n; ++i) {
+                const double* Ei = E + i * w2;
+                for (int j = 0; j < m; ++j)
+                    r[i * m + j] = bgain[i] * al_est[j] - kp[i * m + j] * Ei[j] - kv[i * m + j] * Ei[m + j];
+            }
+        } else {
+            // network: follower i's estimator reads the leader state it holds,
+            // â_l^i = θ̂_l φ_l(x̂_l^i), and its feed-forward is b_i â_l^i where it holds one
+            double* x = net.xrx.data();
+            for (int i = 0; i < n; ++i) {
+                const double gi = net.lead_gain[i];
+                double* ph = &net.phi_rx[static_cast<size_t>(i) * nl];
+                const double* Ei = E + i * w2;
+                if (gi == 0.0) {
+                    for (int f = 0; f < nl; ++f) ph[f] = 0.0;
+                    for (int j = 0; j < m; ++j)
+                        r[i * m + j] = -kp[i * m + j] * Ei[j] - kv[i * m + j] * Ei[m + j];
+                    continue;
+                }
+                const double* xl_i = &net.lead_x[static_cast<size_t>(i) * rq];
+                coords(xl_i, x);
+                for (int j = 0; j < m; ++j) x[m + j] = xl_i[nq + j];
+                for (int f = 0; f < nl; ++f) {
+                    double s2 = 0;
+                    const double* zc = &l_zc[f * w2];
+                    for (int d = 0; d < w2; ++d) {
+                        const double z = (x[d] - l_center[d]) * l_inv_w[d] - zc[d];
+                        s2 += z * z;
+                    }
+                    ph[f] = std::exp(-s2);
+                }
+                for (int j = 0; j < m; ++j) {
+                    double a = 0;
+                    const double* t = tl + j * nl;
+                    for (int f = 0; f < nl; ++f) a += t[f] * ph[f];
+                    r[i * m + j] = gi * a - kp[i * m + j] * Ei[j] - kv[i * m + j] * Ei[m + j];
+                }
+            }
         }
     } else {
         for (int i = 0; i < n; ++i) {
@@ -395,6 +460,21 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
     }
     if (!distributed) {
         sparse_apply(Hinv, r, a_cmd, n, m);
+    } else if (net.on) {
+        // network: one Jacobi update (46) with the neighbours' τ3 as received
+        double* t = t3.data();
+        for (int i = 0; i < n * m; ++i) t[i] = r[i];
+        const int ne = static_cast<int>(e_w.size());
+        for (int e = 0; e < ne; ++e) {
+            if (e_send[e] < 0 || net.held[e] < 0) continue;
+            const double w = e_w[e];
+            const double* h3 = net.held_t3 + static_cast<size_t>(e) * m;
+            double* o = t + e_recv[e] * m;
+            for (int j = 0; j < m; ++j) o[j] += w * h3[j];
+        }
+        for (int i = 0; i < n; ++i)
+            for (int j = 0; j < m; ++j) t[i * m + j] *= inv_diag[i];
+        for (int i = 0; i < n * m; ++i) a_cmd[i] = t[i];
     } else {
         double* t = t3.data();
         double* tb = t3buf.data();
@@ -428,8 +508,9 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
     for (int i = 0; i < n * m; ++i) g[i] *= rate_f;
     double* gl = g + n * m;
     for (int j = 0; j < m; ++j) gl[j] = 0.0;
-    for (int i = 0; i < n; ++i)
-        for (int j = 0; j < m; ++j) gl[j] += bgain[i] * S[i * m + j];
+    if (!net.on)
+        for (int i = 0; i < n; ++i)
+            for (int j = 0; j < m; ++j) gl[j] += bgain[i] * S[i * m + j];
     for (int j = 0; j < m; ++j) gl[j] *= -rate_l;
     const int pf = per_joint ? m * nf : nf;
     const int per = m * nf;
@@ -442,8 +523,22 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
             for (int f = 0; f < nf; ++f) d[j * nf + f] = gij * pj[f];
         }
     }
-    for (int j = 0; j < m; ++j)
-        for (int f = 0; f < nl; ++f) dtl[j * nl + f] = gl[j] * phi_l[f];
+    if (!net.on) {
+        for (int j = 0; j < m; ++j)
+            for (int f = 0; f < nl; ++f) dtl[j * nl + f] = gl[j] * phi_l[f];
+    } else {
+        // (44) with every follower's own regressor: −r_l Σ_i b_i S_i φ_l(x̂_l^i)ᵀ
+        for (int k = 0; k < m * nl; ++k) dtl[k] = 0.0;
+        for (int i = 0; i < n; ++i) {
+            const double gi = net.lead_gain[i];
+            if (gi == 0.0) continue;
+            const double* ph = &net.phi_rx[static_cast<size_t>(i) * nl];
+            for (int j = 0; j < m; ++j) {
+                const double c = -rate_l * gi * S[i * m + j];
+                for (int f = 0; f < nl; ++f) dtl[j * nl + f] += c * ph[f];
+            }
+        }
+    }
     for (int i = 0; i < n; ++i) project_block(th + i * per, dth + i * per, per, rad_f);  // (43)
     project_block(tl, dtl, th_l, rad_l);                                                // (45)
     (void)base;
@@ -485,8 +580,17 @@ inline void Engine::evaluate(int stage, double t, int which, int row, bool base)
     if (received && call_received != nullptr) {
         if (call_received(received_callback, t, stage) != 0) throw std::runtime_error("callback");
     }
+    if (net.on) {
+        const long long g = cur_k * net.S + stage;
+        if (base) net_send(cur_k, y);
+        net_deliver(g);
+        if (base) net_ages(cur_k);
+        net_leader();
+    }
     errors(y);
     law_eval(y, k, base);
+    if (net.on && base && net.distributed)
+        for (int i = 0; i < n * m; ++i) net.tau3_last[i] = t3[i];
     // every follower: τ = RNEA0(q, q̇, a_cmd) (29), q̈ = ABA_true(q, q̇, τ + τ_extra)
 #if defined(_OPENMP)
 #pragma omp parallel for num_threads(threads) if (threads > 1) schedule(static)
@@ -526,10 +630,26 @@ inline void Engine::record(int rk, double t, int row) {
             r_tau[(static_cast<size_t>(rk) * (n + 1) + i) * m + j] = tau_all[i * m + j];
         }
     }
+    const double* Er = E;
+    if (net.on) {
+        // the recorded e_p, e_v are the true errors of the states; the law's go to net_e
+        live_errors(y, net.true_e.data());
+        Er = net.true_e.data();
+        const int E_ = net.E, w2 = 2 * m;
+        for (int e = 0; e < E_; ++e)
+            net.r_held[static_cast<size_t>(rk) * E_ + e] =
+                net.held[e] >= 0 ? static_cast<double>(net.held[e]) * dt
+                                 : std::numeric_limits<double>::quiet_NaN();
+        for (int c = 0; c < 5 * E_; ++c)
+            net.r_count[static_cast<size_t>(rk) * 5 * E_ + c] = static_cast<double>(net.counters[c]);
+        for (int s2 = 0; s2 <= n; ++s2)
+            net.r_bc[static_cast<size_t>(rk) * (n + 1) + s2] = static_cast<double>(net.broadcasts[s2]);
+        for (int c = 0; c < n * w2; ++c) net.r_e[static_cast<size_t>(rk) * n * w2 + c] = E[c];
+    }
     for (int i = 0; i < n; ++i)
         for (int j = 0; j < m; ++j) {
-            r_ep[(static_cast<size_t>(rk) * n + i) * m + j] = E[i * 2 * m + j];
-            r_ev[(static_cast<size_t>(rk) * n + i) * m + j] = E[i * 2 * m + m + j];
+            r_ep[(static_cast<size_t>(rk) * n + i) * m + j] = Er[i * 2 * m + j];
+            r_ev[(static_cast<size_t>(rk) * n + i) * m + j] = Er[i * 2 * m + m + j];
         }
     const double* qd = tab_q + static_cast<size_t>(row) * nq;
     for (int j = 0; j < nq; ++j) r_qd[static_cast<size_t>(rk) * nq + j] = qd[j];
@@ -576,6 +696,144 @@ inline void Engine::step(double t, int row) {
     evaluate(3, t + dt, 2, row, false);
     for (int j = 0; j < lk; ++j) acc[j] = K[0][j] + 2.0 * K[1][j] + 2.0 * K[2][j] + K[3][j];
     axpy(y, dt / 6.0, acc, y);
+}
+
+inline void Engine::net_setup() {
+    net.lead_x.assign(static_cast<size_t>(n) * (nq + m), 0.0);
+    net.lead_gain.assign(n, 0.0);
+    net.phi_rx.assign(static_cast<size_t>(n) * (nl > 0 ? nl : 1), 0.0);
+    net.true_e.assign(static_cast<size_t>(n) * 2 * m, 0.0);
+    net.xrx.assign(2 * m, 0.0);
+    net.lead_edge.assign(n, -1);
+    const int ne = static_cast<int>(e_w.size());
+    for (int e = 0; e < ne; ++e)
+        if (e_send[e] < 0) net.lead_edge[e_recv[e]] = e;
+}
+
+inline void Engine::net_send(long long k, const double* y) {
+    // runtime.py NetworkRuntime.send: trigger, ring slot, counters
+    const int rq = nq + m;
+    const int slot = static_cast<int>(k % net.R);
+    bool* flags = net.ring_sent + static_cast<size_t>(slot) * (n + 1);
+    double* d = diff.data();
+    for (int s = 0; s <= n; ++s) {
+        bool f = true;
+        if (net.trigger && net.triggered[s]) {
+            const double* x = y + s * rq;
+            const double* last = net.last_x + static_cast<size_t>(s) * rq;
+            difference(last, x, d);
+            double dq = 0, dv = 0;
+            for (int j = 0; j < m; ++j) dq += d[j] * d[j];
+            for (int j = 0; j < m; ++j) { const double u = x[nq + j] - last[nq + j]; dv += u * u; }
+            const double dist = std::sqrt(dq + dv);
+            double bound = net.thr;
+            if (net.rel != 0.0) {
+                double* c = &qd_tmp[0];
+                coords(last, c);
+                double sq = 0, sv = 0;
+                for (int j = 0; j < m; ++j) sq += c[j] * c[j];
+                for (int j = 0; j < m; ++j) sv += last[nq + j] * last[nq + j];
+                bound = bound + net.rel * std::sqrt(sq + sv);
+            }
+            f = !net.has_sent[s] || dist >= bound;
+        }
+        flags[s] = f;
+        double* ring = net.ring + (static_cast<size_t>(slot) * (n + 1) + s) * rq;
+        const double* x = y + s * rq;
+        for (int j = 0; j < rq; ++j) ring[j] = x[j];
+        if (f) {
+            double* last = net.last_x + static_cast<size_t>(s) * rq;
+            for (int j = 0; j < rq; ++j) last[j] = x[j];
+            net.has_sent[s] = true;
+            net.broadcasts[s] += 1;
+        }
+    }
+    if (net.distributed) {
+        double* r3 = net.ring_t3 + static_cast<size_t>(slot) * (n + 1) * m;
+        for (int i = 0; i < n * m; ++i) r3[m + i] = net.tau3_last[i];
+    }
+    const int E_ = net.E;
+    const int8_t* st = net.status + static_cast<size_t>(k - net.k0) * E_;
+    for (int e = 0; e < E_; ++e) {
+        if (!flags[e_send[e] + 1]) continue;
+        const int8_t s = st[e];
+        if (s != 0) net.counters[e] += 1;
+        if (s == 2) net.counters[E_ + e] += 1;
+        if (s == 3) net.counters[2 * E_ + e] += 1;
+    }
+}
+
+inline void Engine::net_deliver(long long g) {
+    // runtime.py NetworkRuntime.deliver: arrivals (newest by send step) and resets
+    const long long g0 = net.k0 * net.S;
+    const long long lo = net.ev_ptr[g - g0], hi = net.ev_ptr[g - g0 + 1];
+    const int rq = nq + m, E_ = net.E;
+    for (long long idx = lo; idx < hi; ++idx) {
+        const int e = static_cast<int>(net.ev_edge[idx]);
+        const long long k = net.ev_send[idx];
+        if (k < 0) { net.held[e] = -1; continue; }
+        const int s = e_send[e] + 1;
+        const int slot = static_cast<int>(k % net.R);
+        if (!net.ring_sent[static_cast<size_t>(slot) * (n + 1) + s]) continue;
+        net.counters[3 * E_ + e] += 1;
+        const double dly = net.ev_delay[idx];
+        net.delay_sum[e] += dly;
+        if (dly < net.delay_min[e]) net.delay_min[e] = dly;
+        if (dly > net.delay_max[e]) net.delay_max[e] = dly;
+        if (k > net.held[e]) {
+            net.held[e] = k;
+            const double* src = net.ring + (static_cast<size_t>(slot) * (n + 1) + s) * rq;
+            double* dst = net.held_x + static_cast<size_t>(e) * rq;
+            for (int j = 0; j < rq; ++j) dst[j] = src[j];
+            if (net.distributed) {
+                const double* s3 = net.ring_t3 + (static_cast<size_t>(slot) * (n + 1) + s) * m;
+                double* d3 = net.held_t3 + static_cast<size_t>(e) * m;
+                for (int j = 0; j < m; ++j) d3[j] = s3[j];
+            }
+            net.counters[4 * E_ + e] += 1;
+        }
+    }
+}
+
+inline void Engine::net_ages(long long k) {
+    for (int e = 0; e < net.E; ++e) {
+        if (net.held[e] < 0) continue;
+        const double age = static_cast<double>(k - net.held[e]);
+        net.age_sum[e] += age;
+        if (age > net.age_max[e]) net.age_max[e] = age;
+        net.age_count[e] += 1;
+    }
+}
+
+inline void Engine::net_errors(const double* y) {
+    // runtime.py NetworkRuntime.errors: e_i = Σ_{held e: j -> i} w (x_i ⊖ x̂_e)
+    const int rq = nq + m, w2 = 2 * m;
+    for (int i = 0; i < n * w2; ++i) E[i] = 0.0;
+    const int ne = static_cast<int>(e_w.size());
+    double* d = diff.data();
+    for (int e = 0; e < ne; ++e) {
+        if (net.held[e] < 0) continue;
+        const int i = e_recv[e];
+        const double* xi = y + (i + 1) * rq;
+        const double* xj = net.held_x + static_cast<size_t>(e) * rq;
+        const double w = e_w[e];
+        double* Ei = E + i * w2;
+        difference(xj, xi, d);
+        for (int k = 0; k < m; ++k) Ei[k] += w * d[k];
+        for (int k = 0; k < m; ++k) Ei[m + k] += w * (xi[nq + k] - xj[nq + k]);
+    }
+}
+
+inline void Engine::net_leader() {
+    const int rq = nq + m;
+    for (int i = 0; i < n; ++i) {
+        const int e = net.lead_edge[i];
+        if (e < 0 || net.held[e] < 0) { net.lead_gain[i] = 0.0; continue; }
+        net.lead_gain[i] = e_w[e];
+        const double* src = net.held_x + static_cast<size_t>(e) * rq;
+        double* dst = &net.lead_x[static_cast<size_t>(i) * rq];
+        for (int j = 0; j < rq; ++j) dst[j] = src[j];
+    }
 }
 
 }  // namespace mrms

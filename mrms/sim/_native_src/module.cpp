@@ -8,6 +8,7 @@
 #include <Python.h>
 
 #include <chrono>
+#include <initializer_list>
 #include <string>
 #include <vector>
 
@@ -131,6 +132,8 @@ struct PyEngine {
     Engine* engine;
     std::vector<Py_buffer>* views;
     PyObject* callback;
+    std::vector<Py_buffer>* net_views;    // the network layer's arrays (bind_network)
+    std::vector<Py_buffer>* chunk_views;  // the network's current chunk (bind_chunk)
 };
 
 bool get_buffer(PyObject* obj, Py_buffer* view, const char* fmt, bool writable) {
@@ -148,6 +151,34 @@ void release_views(PyEngine* self) {
     if (self->views == nullptr) return;
     for (auto& v : *self->views) PyBuffer_Release(&v);
     self->views->clear();
+}
+
+void release_list(std::vector<Py_buffer>* list) {
+    if (list == nullptr) return;
+    for (auto& v : *list) PyBuffer_Release(&v);
+    list->clear();
+}
+
+// a C-contiguous buffer of one of the formats and exactly `count` items, appended to `list`
+void* take_buffer(std::vector<Py_buffer>* list, PyObject* obj, const char* what,
+                  std::initializer_list<const char*> formats, Py_ssize_t itemsize,
+                  Py_ssize_t count, bool writable) {
+    Py_buffer view;
+    const int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, &view, flags) != 0) return nullptr;
+    bool ok = view.format != nullptr && view.itemsize == itemsize;
+    if (ok) {
+        ok = false;
+        for (const char* f : formats) ok = ok || std::string(view.format) == f;
+    }
+    if (!ok || view.len / itemsize != count) {
+        PyErr_Format(PyExc_ValueError, "network buffer %s: expected %zd items of %zd bytes",
+                     what, count, itemsize);
+        PyBuffer_Release(&view);
+        return nullptr;
+    }
+    list->push_back(view);
+    return view.buf;
 }
 
 int Engine_init(PyEngine* self, PyObject* args, PyObject*) {
@@ -185,6 +216,10 @@ int Engine_init(PyEngine* self, PyObject* args, PyObject*) {
 void Engine_dealloc(PyEngine* self) {
     release_views(self);
     delete self->views;
+    release_list(self->net_views);
+    delete self->net_views;
+    release_list(self->chunk_views);
+    delete self->chunk_views;
     delete self->engine;
     Py_XDECREF(self->callback);
     Py_TYPE(self)->tp_free(reinterpret_cast<PyObject*>(self));
@@ -192,7 +227,11 @@ void Engine_dealloc(PyEngine* self) {
 
 PyObject* Engine_new(PyTypeObject* type, PyObject*, PyObject*) {
     PyEngine* self = reinterpret_cast<PyEngine*>(type->tp_alloc(type, 0));
-    if (self != nullptr) { self->engine = nullptr; self->views = nullptr; self->callback = nullptr; }
+    if (self != nullptr) {
+        self->engine = nullptr; self->views = nullptr; self->callback = nullptr;
+        self->net_views = new std::vector<Py_buffer>();
+        self->chunk_views = new std::vector<Py_buffer>();
+    }
     return reinterpret_cast<PyObject*>(self);
 }
 
@@ -301,6 +340,9 @@ PyObject* Engine_run(PyEngine* self, PyObject* args) {
         for (; k < ke; ++k) {
             const int row = static_cast<int>(k - k0);
             const double t = static_cast<double>(k) * e.dt;
+            if (e.net.on && (e.net.status == nullptr || k < e.net.k0 || k >= e.net.k0 + e.net.count))
+                throw std::runtime_error("the network's chunk does not cover this step");
+            e.cur_k = k;
             e.evaluate(0, t, 0, row, true);
             if (k % every == 0 || k == ns) {
                 if (rk >= e.n_rec) throw std::runtime_error("recorder is full");
@@ -408,6 +450,126 @@ PyObject* Engine_time_dynamics(PyEngine* self, PyObject* args) {
     return Py_BuildValue("dd", d1, d2);
 }
 
+// bind_network(arrays, (E, R, S, distributed, trigger), (threshold, relative), triggered,
+//              n_rec): the network layer's arrays (mrms/sim/_native.py NET_BUFFERS order)
+PyObject* Engine_bind_network(PyEngine* self, PyObject* args) {
+    PyObject *arrays, *flags;
+    int E, R, S, dist, trig;
+    double thr, rel;
+    long long n_rec;
+    if (!PyArg_ParseTuple(args, "O(iiiii)(dd)OL", &arrays, &E, &R, &S, &dist, &trig, &thr, &rel,
+                          &flags, &n_rec))
+        return nullptr;
+    Engine& e = *self->engine;
+    const int n = e.n, m = e.m, nq = e.nq, rq = e.nq + e.m;
+    if (E != static_cast<int>(e.e_w.size()) || R < 1 || (S != 1 && S != 4) ||
+        (S == 4) != (e.integrator == 1)) {
+        PyErr_SetString(PyExc_ValueError, "bind_network(): sizes do not fit the engine");
+        return nullptr;
+    }
+    if (!PyTuple_Check(arrays) || PyTuple_GET_SIZE(arrays) != 21) {
+        PyErr_SetString(PyExc_TypeError, "bind_network() takes a tuple of 21 arrays");
+        return nullptr;
+    }
+    release_list(self->net_views);
+    auto* L = self->net_views;
+    const std::initializer_list<const char*> I64 = {"l", "q"}, F64 = {"d"}, B = {"?"};
+    auto item = [&](int k) { return PyTuple_GET_ITEM(arrays, k); };
+    mrms::Net& N = e.net;
+    void* p[21];
+    const Py_ssize_t RR = R, EE = E, nn = n, NR = n_rec;
+    struct Spec { std::initializer_list<const char*> f; Py_ssize_t size, count; };
+    const Spec specs[21] = {
+        {F64, 8, RR * (nn + 1) * rq}, {F64, 8, RR * (nn + 1) * m}, {B, 1, RR * (nn + 1)},
+        {I64, 8, EE}, {F64, 8, EE * rq}, {F64, 8, EE * m}, {F64, 8, (nn + 1) * rq},
+        {B, 1, nn + 1}, {F64, 8, nn * m}, {I64, 8, 5 * EE}, {I64, 8, nn + 1},
+        {F64, 8, EE}, {F64, 8, EE}, {F64, 8, EE}, {F64, 8, EE}, {F64, 8, EE}, {I64, 8, EE},
+        {F64, 8, NR * EE}, {F64, 8, NR * 5 * EE}, {F64, 8, NR * (nn + 1)}, {F64, 8, NR * nn * 2 * m}};
+    for (int k = 0; k < 21; ++k) {
+        p[k] = take_buffer(L, item(k), "array", specs[k].f, specs[k].size, specs[k].count,
+                           true);
+        if (p[k] == nullptr) { release_list(L); return nullptr; }
+    }
+    if (n_rec != e.n_rec) {
+        release_list(L);
+        PyErr_SetString(PyExc_ValueError, "bind_network(): recorder length differs from bind()'s");
+        return nullptr;
+    }
+    N.ring = static_cast<double*>(p[0]); N.ring_t3 = static_cast<double*>(p[1]);
+    N.ring_sent = static_cast<bool*>(p[2]); N.held = static_cast<long long*>(p[3]);
+    N.held_x = static_cast<double*>(p[4]); N.held_t3 = static_cast<double*>(p[5]);
+    N.last_x = static_cast<double*>(p[6]); N.has_sent = static_cast<bool*>(p[7]);
+    N.tau3_last = static_cast<double*>(p[8]); N.counters = static_cast<long long*>(p[9]);
+    N.broadcasts = static_cast<long long*>(p[10]);
+    N.delay_sum = static_cast<double*>(p[11]); N.delay_min = static_cast<double*>(p[12]);
+    N.delay_max = static_cast<double*>(p[13]); N.age_sum = static_cast<double*>(p[14]);
+    N.age_max = static_cast<double*>(p[15]); N.age_count = static_cast<long long*>(p[16]);
+    N.r_held = static_cast<double*>(p[17]); N.r_count = static_cast<double*>(p[18]);
+    N.r_bc = static_cast<double*>(p[19]); N.r_e = static_cast<double*>(p[20]);
+    if (!PySequence_Check(flags) || PySequence_Size(flags) != n + 1) {
+        release_list(L);
+        PyErr_SetString(PyExc_ValueError, "bind_network(): triggered must have n + 1 flags");
+        return nullptr;
+    }
+    N.triggered.assign(n + 1, 0);
+    for (int s2 = 0; s2 <= n; ++s2) {
+        PyObject* o = PySequence_GetItem(flags, s2);
+        N.triggered[s2] = static_cast<char>(o != nullptr && PyObject_IsTrue(o) == 1);
+        Py_XDECREF(o);
+    }
+    N.E = E; N.R = R; N.S = S; N.distributed = dist; N.trigger = trig; N.thr = thr; N.rel = rel;
+    N.status = nullptr; N.ev_ptr = nullptr;
+    (void)nq;
+    e.net_setup();
+    N.on = 1;
+    Py_RETURN_NONE;
+}
+
+// bind_chunk(k0, count, status, ev_ptr, ev_edge, ev_send, ev_delay): the network's plan of
+// the send steps k0 .. k0 + count - 1 (mrms.network.processes.Chunk)
+PyObject* Engine_bind_chunk(PyEngine* self, PyObject* args) {
+    long long k0;
+    int count;
+    PyObject *st, *ptr, *edge, *send, *delay;
+    if (!PyArg_ParseTuple(args, "LiOOOOO", &k0, &count, &st, &ptr, &edge, &send, &delay))
+        return nullptr;
+    Engine& e = *self->engine;
+    mrms::Net& N = e.net;
+    if (!N.on || count < 1 || count > e.chunk) {
+        PyErr_SetString(PyExc_ValueError, "bind_chunk(): network not bound or bad count");
+        return nullptr;
+    }
+    release_list(self->chunk_views);
+    auto* L = self->chunk_views;
+    const std::initializer_list<const char*> I64 = {"l", "q"}, F64 = {"d"}, I8 = {"b"};
+    const Py_ssize_t nev = PyObject_Length(edge);
+    if (nev < 0) return nullptr;
+    void* a = take_buffer(L, st, "status", I8, 1, static_cast<Py_ssize_t>(count) * N.E, false);
+    void* b = a ? take_buffer(L, ptr, "ev_ptr", I64, 8, static_cast<Py_ssize_t>(count) * N.S + 1, false) : nullptr;
+    void* c = b ? take_buffer(L, edge, "ev_edge", I64, 8, nev, false) : nullptr;
+    void* d = c ? take_buffer(L, send, "ev_send", I64, 8, nev, false) : nullptr;
+    void* f = d ? take_buffer(L, delay, "ev_delay", F64, 8, nev, false) : nullptr;
+    if (f == nullptr) { release_list(L); N.status = nullptr; return nullptr; }
+    const long long* pp = static_cast<const long long*>(b);
+    const long long* ee = static_cast<const long long*>(c);
+    for (Py_ssize_t k = 0; k <= static_cast<Py_ssize_t>(count) * N.S; ++k)
+        if (pp[k] < 0 || pp[k] > nev || (k > 0 && pp[k] < pp[k - 1])) {
+            release_list(L); N.status = nullptr;
+            PyErr_SetString(PyExc_ValueError, "bind_chunk(): ev_ptr is not a valid index");
+            return nullptr;
+        }
+    for (Py_ssize_t k = 0; k < nev; ++k)
+        if (ee[k] < 0 || ee[k] >= N.E) {
+            release_list(L); N.status = nullptr;
+            PyErr_SetString(PyExc_ValueError, "bind_chunk(): ev_edge out of range");
+            return nullptr;
+        }
+    N.k0 = k0; N.count = count;
+    N.status = static_cast<const int8_t*>(a); N.ev_ptr = pp; N.ev_edge = ee;
+    N.ev_send = static_cast<const long long*>(d); N.ev_delay = static_cast<const double*>(f);
+    Py_RETURN_NONE;
+}
+
 PyObject* Engine_sizes(PyEngine* self, PyObject*) {
     Engine& e = *self->engine;
     return Py_BuildValue("{s:i,s:i,s:i,s:i,s:i,s:i}", "ly", e.ly, "lk", e.lk, "arm_y", e.arm_y,
@@ -424,6 +586,10 @@ PyMethodDef Engine_methods[] = {
     {"time_dynamics", reinterpret_cast<PyCFunction>(Engine_time_dynamics), METH_VARARGS,
      "Seconds per RNEA and ABA call."},
     {"sizes", reinterpret_cast<PyCFunction>(Engine_sizes), METH_NOARGS, "Layout sizes."},
+    {"bind_network", reinterpret_cast<PyCFunction>(Engine_bind_network), METH_VARARGS,
+     "Bind the network layer's arrays."},
+    {"bind_chunk", reinterpret_cast<PyCFunction>(Engine_bind_chunk), METH_VARARGS,
+     "Bind the network's plan of one chunk."},
     {nullptr, nullptr, 0, nullptr}};
 
 PyTypeObject EngineType = {PyVarObject_HEAD_INIT(nullptr, 0)};
