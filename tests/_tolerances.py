@@ -104,3 +104,9 @@ MESH_SPHERE_RTOL = 2e-3
 # A capsule vs trimesh's capsule with 128 x 128 segments: volume 4.5e-4, inertia 5.6e-4 low
 # (4 times the errors measured with 256 x 256).
 MESH_CAPSULE_RTOL = 1e-3
+
+# --- network layer (issue 18) -----------------------------------------------------
+# One-step delay on every edge vs the hand-written delayed simulation (the issue's bar):
+# the same operations in a different order (RK4 on stacked rows vs per arm, the law
+# written out); measured: see tests/network/test_delay_oracle.py's note in docs/network.md.
+NETWORK_ORACLE_ATOL = 1e-12

@@ -197,6 +197,14 @@ def _print_summary(s: dict[str, Any], out: Path | None) -> None:
     for key, why in (s.get("null_reasons") or {}).items():
         if key.startswith("sync_error_rms_window"):
             print(f"  (no value: {why})")
+    net = s.get("network")
+    if isinstance(net, dict) and "messages_per_s" in net:
+        print(f"  network: {_num(net['messages_per_s'])} messages/s "
+              f"({_num(net['broadcasts_per_s'])} broadcasts/s), lost {_pct(net['lost_fraction'])}, "
+              f"delay mean {_ms(net['delay_mean_s'])} max {_ms(net['delay_max_s'])}, "
+              f"age of what the law used mean {_ms(net['age_mean_s'])} max {_ms(net['age_max_s'])}")
+        for w in net.get("warnings") or []:
+            print(f"  network warning: {w}")
     print(f"  wall time {s['wall_time_s']:.2f} s, diverged: {s['diverged']}")
     if out is not None:
         print(f"  wrote {out / 'result.npz'} and {out / 'summary.json'}")
@@ -205,6 +213,14 @@ def _print_summary(s: dict[str, Any], out: Path | None) -> None:
 def _num(x: Any) -> str:
     """A metric for the terminal; ``n/a`` for a null one (its reason is printed apart)."""
     return "n/a" if x is None else f"{x:.4g}"
+
+
+def _pct(x: Any) -> str:
+    return "n/a" if x is None else f"{100 * x:.3g} %"
+
+
+def _ms(x: Any) -> str:
+    return "n/a" if x is None else f"{1000 * x:.4g} ms"
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:

@@ -298,13 +298,26 @@ class GilbertElliottLoss(Loss):
 
     def realize(self, u_state: FloatArray, u_loss: FloatArray, state: int
                 ) -> tuple[BoolArray, int]:
-        bad = np.empty(u_state.shape, dtype=bool)
+        # One transition per message: from good the chain goes bad when u < p_good_bad,
+        # from bad it stays bad when u >= p_bad_good. Where both rules give the same
+        # state (u between the two probabilities) the draw sets the state whatever it
+        # was; below both it toggles the state, above both it keeps it. So the state is
+        # the last set value XOR the parity of the toggles since -- vectorized, exactly
+        # the sequential chain.
         pgb, pbg = self.p_good_bad, self.p_bad_good
-        s = bool(state)
-        for k, u in enumerate(u_state.tolist()):   # sequential: one transition per message
-            s = (u >= pbg) if s else (u < pgb)
-            bad[k] = s
-        return u_loss < np.where(bad, self.loss_bad, self.loss_good), int(s)
+        if u_state.size == 0:
+            return np.zeros(0, dtype=bool), state
+        from_good = u_state < pgb
+        from_bad = u_state >= pbg
+        sets = from_good == from_bad
+        toggles = from_good & ~from_bad
+        k = np.arange(u_state.size)
+        last = np.maximum.accumulate(np.where(sets, k, -1))
+        parity = np.cumsum(toggles)
+        base = np.where(last >= 0, from_good[np.maximum(last, 0)], bool(state))
+        since = parity - np.where(last >= 0, parity[np.maximum(last, 0)], 0)
+        bad = base ^ (since % 2 == 1)
+        return u_loss < np.where(bad, self.loss_bad, self.loss_good), int(bad[-1])
 
 
 def delay_kinds() -> tuple[str, ...]:
@@ -317,17 +330,17 @@ def loss_kinds() -> tuple[str, ...]:
     return tuple(_LOSSES)
 
 
-def _from_table(registry: dict[str, Any], value: Any, key: str, what: str) -> Any:
+def _from_table(registry: dict[str, Any], value: Any, key: str, what: str,
+                default: str) -> Any:
     table = _v.table(value, key)
-    _v.required_keys(table, key, ("kind",), where=f"(the {what} model: one of "
-                                                  f"{list(registry)})")
-    kind = _v.choice(table.pop("kind"), _v.join(key, "kind"), tuple(registry))
+    kind = _v.choice(table.pop("kind", default), _v.join(key, "kind"), tuple(registry))
     cls = registry[kind]
     return _v.from_table(cls, table, key, where=f"for {what} kind {kind!r}")
 
 
 def delay_from_value(value: Any, key: str = "network.delay") -> Delay:
-    """A :class:`Delay` from a number [s] (constant), a table with ``kind`` or a Delay."""
+    """A :class:`Delay` from a number [s] (constant), a table with a ``kind`` (default
+    ``"constant"``) or a Delay."""
     if isinstance(value, Delay):
         return value
     if isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -336,11 +349,12 @@ def delay_from_value(value: Any, key: str = "network.delay") -> Delay:
     if not isinstance(value, dict):
         raise ConfigError(f"{key} must be a delay in seconds or a table with a 'kind' "
                           f"({list(_DELAYS)}), got {value!r}")
-    return _from_table(_DELAYS, value, key, "delay")
+    return _from_table(_DELAYS, value, key, "delay", "constant")
 
 
 def loss_from_value(value: Any, key: str = "network.loss") -> Loss:
-    """A :class:`Loss` from a probability (Bernoulli), a table with ``kind`` or a Loss."""
+    """A :class:`Loss` from a probability (Bernoulli), a table with a ``kind`` (default
+    ``"bernoulli"``) or a Loss."""
     if isinstance(value, Loss):
         return value
     if isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -349,5 +363,5 @@ def loss_from_value(value: Any, key: str = "network.loss") -> Loss:
     if not isinstance(value, dict):
         raise ConfigError(f"{key} must be a loss probability or a table with a 'kind' "
                           f"({list(_LOSSES)}), got {value!r}")
-    return _from_table(_LOSSES, value, key, "loss")
+    return _from_table(_LOSSES, value, key, "loss", "bernoulli")
 

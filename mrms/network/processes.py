@@ -198,8 +198,12 @@ class EdgeStreams:
     def block(self, t: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
         """Delays [s] and loss flags of the messages sent at consecutive times ``t`` [s]."""
         count = t.size
-        u = self._delay.random(count) if self._delay is not None else np.zeros(count)
-        delays = self.delay.sample(t, u)
+        if self._delay is not None:
+            delays = self.delay.sample(t, self._delay.random(count))
+        elif self.delay.bounds[0] == self.delay.bounds[1]:   # constant: no sampling
+            delays = np.full(count, self.delay.bounds[0])
+        else:
+            delays = self.delay.sample(t, t)
         if self._loss is None:
             return delays, np.zeros(count, dtype=bool)
         assert self._state is not None
@@ -265,6 +269,8 @@ class NetworkPlan:
         self.stages = 4 if rk4 else 1
         self.timeline = LinkTimeline(sched, edges, dt, n_steps, config.seed)
         self.streams = [EdgeStreams(config.seed, e, *config.channel(e)) for e in edges]
+        self._always_up = [self.timeline.starts[e].size == 1 and self.timeline.starts[e][0] <= 0
+                           and np.isinf(self.timeline.ends[e][0]) for e in range(len(edges))]
         #: samples each sender keeps: enough for the longest delay
         self.ring = int(math.ceil(config.max_delay / dt)) + 3
         E = len(edges)
@@ -294,42 +300,43 @@ class NetworkPlan:
         self._next = k0 + count
         E, S = len(self.edges), self.stages
         ks = np.arange(k0, k0 + count, dtype=np.int64)
-        status = np.zeros((count, E), dtype=np.int8)
-        delay = np.zeros((count, E))
-        new_e, new_k, new_x = [], [], []
+        kf = ks.astype(float)
+        delay = np.empty((count, E))
+        lost = np.zeros((count, E), dtype=bool)
+        end = np.full((count, E), np.inf)
+        t = kf * self.dt
         for e, stream in enumerate(self.streams):
-            d_s, lost = stream.block(ks * self.dt)
-            d = d_s / self.dt
-            delay[:, e] = d
-            x = ks + d
-            end = self.timeline.interval_end(e, ks.astype(float))
-            up = ~np.isnan(end)
-            flight = x < end - TOL
-            st = np.where(~up, 0, np.where(lost, 2, np.where(flight, 1, 3)))
-            status[:, e] = st
-            ok = st == 1
-            new_e.append(np.full(int(ok.sum()), e, dtype=np.int64))
-            new_k.append(ks[ok])
-            new_x.append(x[ok])
-        pe, pk, px, pg = self._pend
-        if E:
-            ne, nk, nx = np.concatenate(new_e), np.concatenate(new_k), np.concatenate(new_x)
-            ng = first_evaluation(nx, nk, self.rk4)
-            pe, pk = np.concatenate([pe, ne]), np.concatenate([pk, nk])
-            px, pg = np.concatenate([px, nx]), np.concatenate([pg, ng])
+            d_s, lost[:, e] = stream.block(t)
+            delay[:, e] = d_s
+            if not self._always_up[e]:
+                end[:, e] = self.timeline.interval_end(e, kf)
+        delay /= self.dt                                     # [steps]
+        x = kf[:, None] + delay                              # arrival [steps]
+        down = np.isnan(end)
+        flight = x < end - TOL
+        status = np.where(down, 0, np.where(lost, 2, np.where(flight, 1, 3))).astype(np.int8)
+        cols, rows = np.nonzero((status == 1).T)
+        nk, nx = ks[rows], x[rows, cols]
+        ng = first_evaluation(nx, nk, self.rk4)
         g0, g1 = k0 * S, (k0 + count) * S
-        now = pg < g1
-        self._pend = (pe[~now], pk[~now], px[~now], pg[~now])
-        ae, ak, ax, ag = pe[now], pk[now], px[now], pg[now]
+        # events of this chunk's evaluations and those still pending, sorted by
+        # (evaluation, time); the pending ones stay sorted for the next chunk
+        pe, pk, px, pg = self._pend
+        ee = np.concatenate([pe, cols.astype(np.int64)])
+        ek, ex, eg = np.concatenate([pk, nk]), np.concatenate([px, nx]), np.concatenate([pg, ng])
         rg, re_, rx = self._resets
         lo, hi = np.searchsorted(rg, g0), np.searchsorted(rg, g1)
-        eg = np.concatenate([ag, rg[lo:hi]])
-        ee = np.concatenate([ae, re_[lo:hi]])
-        ek = np.concatenate([ak, np.full(hi - lo, -1, dtype=np.int64)])
-        ex = np.concatenate([ax, rx[lo:hi]])
-        ed = np.concatenate([ax - ak, np.zeros(hi - lo)])
-        order = np.lexsort((ex, eg))
-        eg, ee, ek, ed = eg[order], ee[order], ek[order], ed[order]
+        if hi > lo:   # resets first: among events of one evaluation at one time they come first
+            ee = np.concatenate([re_[lo:hi], ee])
+            ek = np.concatenate([np.full(hi - lo, -1, dtype=np.int64), ek])
+            ex, eg = np.concatenate([rx[lo:hi], ex]), np.concatenate([rg[lo:hi], eg])
+        by_time = np.argsort(ex, kind="stable")
+        order = by_time[np.argsort(eg[by_time], kind="stable")]
+        eg, ee, ek, ex = eg[order], ee[order], ek[order], ex[order]
+        split = int(np.searchsorted(eg, g1))
+        self._pend = (ee[split:], ek[split:], ex[split:], eg[split:])
+        eg, ee, ek, ex = eg[:split], ee[:split], ek[:split], ex[:split]
+        ed = np.where(ek >= 0, ex - ek, 0.0)
         ptr = np.searchsorted(eg, np.arange(g0, g1 + 1), side="left").astype(np.int64)
         return Chunk(k0=k0, count=count, status=status, delay=delay, ev_ptr=ptr,
                      ev_edge=ee, ev_send=ek, ev_delay=ed)

@@ -12,7 +12,7 @@ from mrms.control.base import Controller, controller_from_dict
 from mrms.errors import ConfigError
 from mrms.scenarios.experiment import Experiment
 
-__all__ = ["build_configs", "build_controller", "build_simulator", "build_team",
+__all__ = ["build_configs", "build_controller", "build_network", "build_simulator", "build_team",
            "build_topology", "build_trajectory", "load_arm_spec", "run_experiment"]
 
 
@@ -90,17 +90,30 @@ def build_configs(exp: Experiment, *, progress: bool | None = None) -> tuple[Any
             _v.from_table(InitialConditions, exp.initial, "initial"))
 
 
+def build_network(exp: Experiment) -> Any:
+    """The :class:`~mrms.network.NetworkConfig` of ``exp`` (None without a ``[network]``
+    table); its seed defaults to the experiment's ``seed``."""
+    if not exp.network:
+        return None
+    from mrms.network import NetworkConfig
+
+    table = dict(exp.network)
+    table.setdefault("seed", exp.seed)
+    return NetworkConfig.from_dict(table, "network")
+
+
 def build_simulator(exp: Experiment, *, progress: bool | None = None) -> Any:
     """The :class:`Simulator` for ``exp`` (validates everything before running)."""
     from mrms.sim.simulator import Simulator
 
     sim, leader, initial = build_configs(exp, progress=progress)
+    network = build_network(exp)
     team = build_team(exp)
     trajectory = build_trajectory(exp.trajectory, team.leader)
     controller = build_controller(exp.controller)
     return Simulator(team, controller, trajectory, sim=sim, leader=leader, initial=initial,
-                     metadata={"scenario": exp.name, "seed": exp.seed,
-                               "experiment": exp.to_dict()})
+                     network=network, metadata={"scenario": exp.name, "seed": exp.seed,
+                                                "experiment": exp.to_dict()})
 
 
 def run_experiment(exp: Experiment, *, progress: bool | None = None) -> Any:

@@ -52,7 +52,10 @@ class Experiment:
         sim: :class:`mrms.sim.SimConfig` fields.
         leader: :class:`mrms.sim.LeaderConfig` fields.
         initial: :class:`mrms.sim.InitialConditions` fields.
-        seed: Root seed of the plants' random draws.
+        network: The ``[network]`` table (:class:`mrms.network.NetworkConfig`: delays,
+            losses, switching and failing links, event-triggered sending); empty: none.
+            Its ``seed`` defaults to ``seed``.
+        seed: Root seed of the plants' random draws (and of the network's).
         description: One line for ``mrms scenarios``.
     """
 
@@ -66,6 +69,7 @@ class Experiment:
     sim: dict[str, Any] = field(default_factory=dict)
     leader: dict[str, Any] = field(default_factory=dict)
     initial: dict[str, Any] = field(default_factory=dict)
+    network: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
     description: str = ""
 
@@ -81,7 +85,8 @@ class Experiment:
                                                for k, a in enumerate(arms)))
         if self.leader_arm != "":
             object.__setattr__(self, "leader_arm", _check_arm(self.leader_arm, "leader_arm"))
-        for key in ("topology", "controller", "trajectory", "sim", "leader", "initial"):
+        for key in ("topology", "controller", "trajectory", "sim", "leader", "initial",
+                    "network"):
             object.__setattr__(self, key, _v.table(getattr(self, key), key))
         unc = self.uncertainty
         if isinstance(unc, Mapping) or not isinstance(unc, Sequence):

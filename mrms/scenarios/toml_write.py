@@ -17,7 +17,7 @@ from mrms.scenarios.experiment import Experiment
 
 __all__ = ["dump_experiment", "expand_defaults"]
 
-_TABLE_ORDER = ("topology", "controller", "trajectory", "sim", "leader", "initial")
+_TABLE_ORDER = ("topology", "controller", "trajectory", "sim", "leader", "initial", "network")
 
 
 def _drop_none(value: Any, path: str) -> Any:

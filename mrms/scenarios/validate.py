@@ -32,7 +32,12 @@ def check_experiment(exp: Experiment) -> None:
         ConfigError: The first invalid setting found.
     """
     from mrms.plant.uncertainty import uncertainty_from_dict
-    from mrms.scenarios.build import build_configs, build_controller, build_topology
+    from mrms.scenarios.build import (
+        build_configs,
+        build_controller,
+        build_network,
+        build_topology,
+    )
     from mrms.trajectories import check_trajectory_dict
 
     for key in ("name", "description"):
@@ -47,6 +52,8 @@ def check_experiment(exp: Experiment) -> None:
         build_topology(exp.topology)
     with _v.at("trajectory", config_error=True):
         check_trajectory_dict(exp.trajectory)
+    with _v.at("network", config_error=True):
+        build_network(exp)
 
 
 def validate_experiment(exp: Experiment, *, build: bool = True) -> None:
