@@ -16,7 +16,15 @@ models and what each term of the law reads.
   :mod:`mrms.sim._netrecord` (the recorder, the statistics).
 """
 
-from mrms.network.config import ORDERS, EdgeChannel, Failure, NetworkConfig, Schedule, Trigger
+from mrms.network.config import (
+    ON_DOWN,
+    ORDERS,
+    EdgeChannel,
+    Failure,
+    NetworkConfig,
+    Schedule,
+    Trigger,
+)
 from mrms.network.models import (
     BernoulliLoss,
     ConstantDelay,
@@ -31,6 +39,7 @@ from mrms.network.models import (
 )
 
 __all__ = [
+    "ON_DOWN",
     "ORDERS",
     "BernoulliLoss",
     "ConstantDelay",

@@ -42,10 +42,12 @@ from mrms.network.models import (
     loss_from_value,
 )
 
-__all__ = ["ORDERS", "EdgeChannel", "Failure", "NetworkConfig", "Schedule", "Trigger"]
+__all__ = ["ON_DOWN", "ORDERS", "EdgeChannel", "Failure", "NetworkConfig", "Schedule", "Trigger"]
 
 #: How a schedule walks through its graphs.
 ORDERS: tuple[str, ...] = ("cyclic", "random")
+#: What a receiver does with what it holds when its link goes down.
+ON_DOWN: tuple[str, ...] = ("hold", "forget")
 
 EdgePair = tuple[int, int]
 
@@ -98,8 +100,8 @@ class Trigger:
 class Failure:
     """A link that fails at ``at`` [s] and recovers at ``until`` [s] (never if None).
 
-    While it is down nothing crosses it and its receiver forgets what it held;
-    a message in flight when it goes down is lost.
+    While it is down nothing crosses it (a message in flight when it goes down is
+    lost); what its receiver does meanwhile is :attr:`Schedule.on_down`.
     """
 
     edge: EdgePair
@@ -143,6 +145,12 @@ class Schedule:
             union graph having a spanning tree rooted at the leader) is checked;
             default ``len(graphs) * dwell``.
         failures: Links that fail (and recover) at given times.
+        on_down: What a receiver does with what it holds when its link goes down:
+            ``"hold"`` (default: it keeps using the last message it got, as after a
+            loss; the law always uses the newest information a follower has) or
+            ``"forget"`` (the edge's terms leave the law until a new message arrives
+            after the link is back up: ``a_ij(t) = 0`` while it is down, the model of
+            switching-topology consensus).
         allow_disconnected: Run even when some follower is never reachable
             from the leader over the whole run (refused by default).
     """
@@ -152,6 +160,7 @@ class Schedule:
     order: str = "cyclic"
     window: float | None = None
     failures: tuple[Failure, ...] = ()
+    on_down: str = "hold"
     allow_disconnected: bool = False
 
     def __post_init__(self) -> None:
@@ -195,6 +204,7 @@ class Schedule:
             else:
                 out.append(_v.from_table(Failure, f, f"{_v.key(k, 'failures')}[{n}]"))
         object.__setattr__(self, "failures", tuple(out))
+        _v.choice(self.on_down, _v.key(k, "on_down"), ON_DOWN)
         object.__setattr__(self, "allow_disconnected",
                            _v.boolean(self.allow_disconnected, _v.key(k, "allow_disconnected")))
 
@@ -225,6 +235,8 @@ class Schedule:
             out["window"] = self.window
         if self.failures:
             out["failures"] = [f.to_dict() for f in self.failures]
+        if self.on_down != "hold":
+            out["on_down"] = self.on_down
         if self.allow_disconnected:
             out["allow_disconnected"] = True
         return out

@@ -13,7 +13,8 @@ evaluation has a global index ``g`` (``g = k`` for Euler, ``4k + stage`` for RK4
   whether the message was actually sent (a trigger that skips a send skips no draw).
 * :class:`NetworkPlan`: per chunk of send steps, each edge's transmission status
   and the *events* every evaluation must process, in order: arrivals (edge, send
-  step) and resets (the link went down: its receiver forgets what it held).
+  step) and resets (with ``schedule.on_down = "forget"``: the link went down, its
+  receiver forgets what it held).
 
 A message sent at step ``k`` on edge ``e`` with delay ``τ`` arrives at ``k + τ/dt``;
 it is delivered when the link is up at ``k`` and stays up until it arrives, and it
@@ -144,6 +145,8 @@ class LinkTimeline:
         """End [steps] of the up-interval of edge ``e`` containing each time of ``x``,
         NaN where the link is down."""
         s, t = self.starts[e], self.ends[e]
+        if s.size == 0:                       # never up
+            return np.full(np.shape(x), np.nan)
         idx = np.searchsorted(s, x + TOL, side="right") - 1
         ok = idx >= 0
         end = np.where(ok, t[np.maximum(idx, 0)], np.nan)
@@ -277,7 +280,8 @@ class NetworkPlan:
         self._pend = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0),
                       np.zeros(0, np.int64))
         resets_g, resets_e, resets_x = [], [], []
-        for e in range(E):
+        forget = sched is not None and sched.on_down == "forget"
+        for e in range(E if forget else 0):
             d = self.timeline.down_times(e)
             if d.size:
                 resets_x.append(d)
