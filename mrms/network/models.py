@@ -315,7 +315,7 @@ class GilbertElliottLoss(Loss):
         last = np.maximum.accumulate(np.where(sets, k, -1))
         parity = np.cumsum(toggles)
         base = np.where(last >= 0, from_good[np.maximum(last, 0)], bool(state))
-        since = parity - np.where(last >= 0, parity[np.maximum(last, 0)], 0)
+        since: NDArray[np.int64] = parity - np.where(last >= 0, parity[np.maximum(last, 0)], 0)
         bad = base ^ (since % 2 == 1)
         return u_loss < np.where(bad, self.loss_bad, self.loss_good), int(bad[-1])
 

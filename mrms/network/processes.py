@@ -121,8 +121,8 @@ class LinkTimeline:
         member = np.zeros((K, len(edges)), dtype=bool)
         index = {e: n for n, e in enumerate(edges)}
         for g, graph in enumerate(schedule.graphs):
-            for e in graph:
-                member[g, index[e]] = True
+            for edge in graph:
+                member[g, index[edge]] = True
         out = []
         for e in range(len(edges)):
             up = member[seq, e]
