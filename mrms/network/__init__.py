@@ -11,7 +11,7 @@ models and what each term of the law reads.
 * :mod:`mrms.network.processes`: the state-independent processes of one run.
 * :mod:`mrms.network.runtime`: what every receiver holds, evaluation by evaluation.
 * :mod:`mrms.network.graphs`: edge checks and joint connectivity.
-* :mod:`mrms.network.bounds`: what event-triggered sending costs, bounded a priori.
+* :mod:`mrms.network.theory`: what the linear theory predicts (trigger bounds, delays).
 * what a run records of it: :mod:`mrms.results.network` (keys, summary) and
   :mod:`mrms.sim._netrecord` (the recorder, the statistics).
 """

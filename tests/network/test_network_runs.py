@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mrms.errors import ConfigError
-from mrms.network.bounds import information_bound, oracle_sync_bound
+from mrms.network.theory import information_bound, oracle_sync_bound
 from mrms.results.result import ARRAY_KEYS, Result
 from mrms.scenarios.build import build_simulator
 from mrms.scenarios.builtin import get_scenario
@@ -131,7 +131,7 @@ def test_trigger_threshold_zero_is_continuous_communication() -> None:
 
 
 def test_positive_threshold_lowers_the_rate_within_the_documented_bounds() -> None:
-    """Documented in docs/network.md (mrms.network.bounds): the law's errors stay within
+    """Documented in docs/network.md (mrms.network.theory): the law's errors stay within
     δ Σ_j a_ij of the true ones, and the oracle law's ‖𝔼‖ moves by at most B(δ)."""
     delta = 0.01
     rates, runs = {}, {}

@@ -94,7 +94,8 @@ def test_summary_json_is_strict_with_null_and_a_reason(tmp_path: Path) -> None:
 def test_empty_window_metrics_are_null_with_their_reason(tmp_path: Path) -> None:
     res = _result(0)
     empty = Result(**{k: v[:0] if k not in ("H", "b") else v
-                      for k, v in vars(res).items() if k != "metadata"}, metadata={})
+                      for k, v in vars(res).items() if k not in ("metadata", "network")},
+                   metadata={})
     empty.save(tmp_path / "run")
     s = _strict_load(tmp_path / "run" / "summary.json")
     assert s["sync_error_rms_window"] is None
