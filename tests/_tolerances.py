@@ -110,3 +110,10 @@ MESH_CAPSULE_RTOL = 1e-3
 # the same operations in a different order (RK4 on stacked rows vs per arm, the law
 # written out); measured: see tests/network/test_delay_oracle.py's note in docs/network.md.
 NETWORK_ORACLE_ATOL = 1e-12
+
+# --- linearized stability (mrms.control.stability, issue 15) --------------------
+# Gravity-free paper arm with the leader at rest, start offsets 1e-5 rad: the nonlinear
+# run against expm(A t) x0 of the linearized loop, max |ΔE_p| / max |E_p| over 2 s.
+# Measured 4.8e-5 (plant 0.8, kp 2, decaying) and 4.1e-5 (plant 2.0, kp 0.5, growing);
+# the same model with β = 1 instead of 1/factor misses by 0.045 (plant 0.8), > 20x this.
+LINEARIZED_REL_TOL = 1e-3

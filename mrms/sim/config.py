@@ -131,12 +131,15 @@ class InitialConditions:
     Follower i starts at the leader's initial configuration displaced by
     ``offset`` [rad] per joint, with a seeded random sign and magnitude in
     ``[0.5, 1] · offset`` so followers differ, clipped inside the joint
-    limits, and at rest (``velocity = 0``) unless ``velocity`` is given.
+    limits, moving at the **leader's initial velocity** plus ``velocity``
+    [rad/s] times the same signs and magnitudes (``velocity = 0``, the
+    default: exactly the leader's velocity; followers are not at rest unless
+    the leader is).
 
     Attributes:
         offset: Size of the initial displacement [rad].
         seed: Seed of the displacements.
-        velocity: Initial speed offset [rad/s] (same pattern).
+        velocity: Initial velocity offset from the leader's [rad/s] (same pattern).
     """
 
     offset: float = 0.1
