@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 import mrms
+from mrms.control import controller_from_dict
 
 
 class SaturatedPD(mrms.Controller):
@@ -61,8 +62,9 @@ def main() -> None:
     team = mrms.Team.build(mrms.load_arm("paper-2link"), mrms.Topology.preset("paper5"),
                            uncertainty=[mrms.InertialScaling(0.8)], seed=0)
     sim = mrms.SimConfig(duration=2.0 if quick else 20.0, dt=1e-3, record_every=10)
-    laws = {"neuro": mrms.NeuroSyncController(kp=2.0, kv=10.0, gamma_f=20.0, gamma_l=20.0),
-            "saturated_pd": SaturatedPD(kp=2.0, kv=10.0, delta=0.5)}
+    # the neuro-agent law exactly as `mrms run paper-case1` sets it up (kp = 2, kv = 10)
+    neuro = controller_from_dict(mrms.get_scenario("paper-case1").controller)
+    laws = {"neuro": neuro, "saturated_pd": SaturatedPD(kp=2.0, kv=10.0, delta=0.5)}
     results = {}
     for label, law in laws.items():
         results[label] = mrms.simulate(team, law, mrms.Sinusoid.paper(), sim=sim)

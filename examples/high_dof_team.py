@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import mrms
-from mrms.control.rbf import RBFSpec
+from mrms.control import controller_from_dict
 from mrms.plant import JointFriction, RandomInertial, TipPayload
 from mrms.scenarios.high_dof import HIGH_DOF_CONTROLLER
 from mrms.sim import InitialConditions, SimConfig
@@ -56,16 +56,15 @@ def main() -> None:
     trajectory = around_home(arm.s_home, arm.lower_limits, arm.upper_limits,
                              arm.velocity_limits, amplitude=0.2)
 
-    # 5. controllers: the high-DOF gain set and the PD law with the same kp, kv
-    gains = {k: v for k, v in HIGH_DOF_CONTROLLER.items() if k != "name"}
-    gains["rbf_f"] = RBFSpec(**gains["rbf_f"])                # one small network per joint
-    laws = {
-        "neuro": mrms.NeuroSyncController(mrms.NeuroSyncConfig(**gains)),
-        "pd": mrms.PDController(kp=gains["kp"], kv=gains["kv"]),
-    }
+    # 5. controllers: the high-DOF settings of the built-in high-DOF scenarios (a table, as
+    #    in an experiment file), then the PD law with the gains the neuro law ran with
+    neuro = controller_from_dict(HIGH_DOF_CONTROLLER)
+    laws = {"neuro": lambda: neuro,
+            "pd": lambda: mrms.PDController(kp=neuro.config.kp, kv=neuro.config.kv)}
     sim = SimConfig(duration=duration, dt=1e-3)
     results = {}
-    for name, law in laws.items():
+    for name, make_law in laws.items():
+        law = make_law()
         t0 = time.perf_counter()
         res = mrms.simulate(team, law, trajectory, sim=sim,
                             initial=InitialConditions(offset=0.1))

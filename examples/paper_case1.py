@@ -42,8 +42,20 @@ def main() -> None:
     #    uncertainty f = 0.2 (M0 q'' + C0 q' + G0) that the networks must learn
     team = mrms.Team.build(arm, topology, uncertainty=[mrms.InertialScaling(0.8)], seed=0)
 
-    # 4. the neuro-agent law with the paper's gains (Kp = 2, Kv = 10, Γ_f = Γ_l = 20)
-    law = mrms.NeuroSyncController(kp=2.0, kv=10.0, gamma_f=20.0, gamma_l=20.0)
+    # 4. the neuro-agent law with the paper's gains (Kp = 2, Kv = 10, Γ_f = Γ_l = 20) and
+    #    every choice the paper leaves open written out (docs/paper-reproduction.md): Q = 5 I,
+    #    projection radii 100, and 7-node networks along a line through the input box:
+    #    the compensator over errors (±0.5 rad, ±1 rad/s), the leader estimator around
+    #    the leader's centre q = (1, 1); inputs are [e_p, e_v] resp. [q_l, q̇_l]
+    config = mrms.NeuroSyncConfig(
+        kp=2.0, kv=10.0, gamma_f=20.0, gamma_l=20.0, rate="direct", q_p=5.0, q_v=5.0,
+        m_theta_f=100.0, m_theta_l=100.0, nn_input="error",
+        rbf_f=mrms.RBFSpec(layout="line", n_nodes=7, width=1.0,
+                           input_scale=(0.5, 0.5, 1.0, 1.0), input_center=(0.0, 0.0, 0.0, 0.0)),
+        rbf_l=mrms.RBFSpec(layout="line", n_nodes=7, width=1.0,
+                           input_scale=(0.5, 0.5, 1.0, 1.0), input_center=(1.0, 1.0, 0.0, 0.0)),
+    )
+    law = mrms.NeuroSyncController(config)
 
     # 5. the leader's path: q1 = 1 + 0.2 sin(ωt), q2 = 1 − 0.2 cos(ωt), ω = π/2
     trajectory = mrms.Sinusoid.paper()

@@ -27,16 +27,17 @@ EXAMPLES = sorted(EXAMPLES_DIR.glob("*.py"))
 EXAMPLE_TIMEOUT_S = 600
 
 
-def run_example(name: str, out: Path, *args: str, quick: bool = True
+def run_example(name: str, out: Path, *args: str, quick: bool = True, status: int = 0
                 ) -> subprocess.CompletedProcess[str]:
-    """Run ``examples/name`` headless with its outputs in ``out``; fail on a non-zero exit."""
+    """Run ``examples/name`` headless with its outputs in ``out``; check its exit status."""
     env = {**os.environ, "MRMS_EXAMPLE_OUT": str(out), "MPLBACKEND": "Agg"}
     env.pop("MRMS_EXAMPLE_QUICK", None)
     if quick:
         env["MRMS_EXAMPLE_QUICK"] = "1"
     proc = subprocess.run([sys.executable, str(EXAMPLES_DIR / name), *args], cwd=out, env=env,
                           capture_output=True, text=True, timeout=EXAMPLE_TIMEOUT_S, check=False)
-    assert proc.returncode == 0, f"{name} failed:\n{proc.stdout}\n{proc.stderr}"
+    assert proc.returncode == status, (f"{name} exited {proc.returncode}:\n{proc.stdout}\n"
+                                       f"{proc.stderr}")
     return proc
 
 
@@ -199,3 +200,4 @@ def test_sweep_from_python(tmp_path: Path) -> None:
     drop = ("wall_time_s",)
     assert ([{k: v for k, v in r.items() if k not in drop} for r in dask]
             == [{k: v for k, v in r.items() if k not in drop} for r in local])
+
