@@ -108,8 +108,14 @@ MESH_CAPSULE_RTOL = 1e-3
 # --- network layer (issue 18) -----------------------------------------------------
 # One-step delay on every edge vs the hand-written delayed simulation (the issue's bar):
 # the same operations in a different order (RK4 on stacked rows vs per arm, the law
-# written out); measured: see tests/network/test_delay_oracle.py's note in docs/network.md.
+# written out); measured: 0.0 (bit-identical) in all four cases (neuro/pd x simple/
+# compiled) on this machine, against 1e-3 for the same runs without the delay.
 NETWORK_ORACLE_ATOL = 1e-12
+# mrms.network.theory.delay_error (frequency domain) vs RK4 on the delayed linear
+# dynamics it solves (tests/network/test_theory.py, dt = 1 ms, 20 s, RMS over the last
+# two periods): 2.4e-5 relative for both feed-forwards (what is left of the transient and
+# the interpolation of the history at the half steps); 8x that.
+DELAY_THEORY_RTOL = 2e-4
 
 # --- linearized stability (mrms.control.stability, issue 15) --------------------
 # Gravity-free paper arm with the leader at rest, start offsets 1e-5 rad: the nonlinear

@@ -5,6 +5,9 @@ DOF (``chain-N``) and versus team size (random spanning trees and chains), as in
 ``mrms scaling dof`` / ``mrms scaling team`` (``docs/high-dof.md``).
 :mod:`mrms.studies.mismatch`: the uncertainty as the M0-normalized law sees it,
 accelerations ``h`` per joint (``mrms scaling mismatch``).
+:mod:`mrms.studies.network`: synchronization against network delay, loss, dwell
+time and trigger threshold (``mrms scaling delay|loss|dwell|trigger``,
+``docs/network.md``); tables and plots in :mod:`mrms.studies.network_report`.
 """
 
 from mrms.studies.mismatch import RECIPES, acceleration_mismatch, mismatch_table, recipe

@@ -90,7 +90,7 @@ def reference(sim: Simulator) -> dict[str, np.ndarray]:
         t = (k + c) * DT
         s_d, v_d, a_d = (x[0] for x in traj.sample(np.array([t])))
         xl = X[0]
-        a_cmd = a_d + lead_cfg.kp * (s_d - xl[:m]) + lead_cfg.kd * (v_d - xl[m:])
+        a_cmd = a_d + lead_cfg.kp * (s_d - xl[:m]) + lead_cfg.kv * (v_d - xl[m:])
         tau_l = pin.rnea(models[0], datas[0], xl[:m], xl[m:], a_cmd)
         dX = np.zeros_like(X)
         dX[:, :m] = X[:, m:]
