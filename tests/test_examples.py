@@ -135,15 +135,18 @@ def _case1_reference(duration: float):
     return mrms.run_experiment(exp)
 
 
-def _assert_same_run(path: Path, duration: float, stdout: str) -> None:
+def _assert_same_run(path: Path, duration: float, stdout: str | None = None) -> None:
+    """The run saved at ``path`` is ``paper-case1`` of that duration, array for array."""
     from mrms import Result
     from mrms.results.result import ARRAY_KEYS
 
     got, ref = Result.load(path), _case1_reference(duration)
     for key in ARRAY_KEYS:        # the same computation: bit for bit
         np.testing.assert_array_equal(getattr(got, key), getattr(ref, key), err_msg=key)
-    m = ref.metrics()
-    assert f"RMS {m['sync_error_rms_window']:.4g}, max {m['sync_error_max_window']:.4g}" in stdout
+    if stdout is not None:  # and the example printed the scenario's numbers
+        m = ref.metrics()
+        assert (f"RMS {m['sync_error_rms_window']:.4g}, max {m['sync_error_max_window']:.4g}"
+                in stdout)
 
 
 def test_paper_case1(tmp_path: Path) -> None:
@@ -201,3 +204,37 @@ def test_sweep_from_python(tmp_path: Path) -> None:
     assert ([{k: v for k, v in r.items() if k not in drop} for r in dask]
             == [{k: v for k, v in r.items() if k not in drop} for r in local])
 
+
+def test_delays_and_failures(tmp_path: Path) -> None:
+    from mrms import Result
+
+    proc = run_example("delays_and_failures.py", tmp_path)
+    runs = {name: Result.load(tmp_path / name)
+            for name in ("ideal", "delay", "loss", "switching", "failure")}
+    # the ideal network changes nothing: exactly the scenario without a network
+    _assert_same_run(tmp_path / "ideal", 2.0)
+    ideal = runs["ideal"]
+    for name, run in runs.items():
+        m = run.metrics()
+        row = re.search(rf"^{name}\s+(\S+)\s+(\S+)\s", proc.stdout, re.M)
+        assert row, proc.stdout
+        assert float(row.group(1)) == pytest.approx(m["sync_error_rms_window"], rel=1e-3)
+        assert np.all(np.isfinite(run.e_p)) and not run.diverged
+        if name != "ideal":
+            assert not np.array_equal(run.e_p, ideal.e_p), f"{name} changed nothing"
+    nets = {name: run.summary()["network"] for name, run in runs.items()}
+    assert nets["delay"]["delay_mean_s"] == pytest.approx(0.05)
+    assert nets["delay"]["age_mean_s"] >= 0.05
+    assert 0.28 < nets["loss"]["lost_fraction"] < 0.32
+    switching = nets["switching"]
+    assert switching["jointly_connected"] and switching["connected_time_fraction"] < 1
+    # the failure (leader -> follower 3 from 0.5 s to 1 s): until the link goes down the run
+    # departs from the ideal one only by the network's once-per-step sampling (measured
+    # 3.2e-4 rad, against 0.065 rad while it is down: 200x); follower 3 errs more meanwhile
+    t, fail = ideal.t, runs["failure"]
+    gap = np.abs(fail.e_p - ideal.e_p).max(axis=(1, 2))
+    assert gap[t < 0.5].max() < 0.05 * gap[(t >= 0.5) & (t < 1.0)].max()
+    down = (t >= 0.5) & (t < 1.0)
+    err3 = [np.linalg.norm(r.e_p[down, 2], axis=1).mean() for r in (fail, ideal)]
+    assert err3[0] > 1.2 * err3[1], err3
+    assert_figure(tmp_path / "delays_and_failures.png", min_colours=5)

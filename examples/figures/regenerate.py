@@ -24,6 +24,7 @@ FIGURES = {
     "paper_case1": "paper_case1.png",
     "custom_law": "custom_law.png",
     "sweep_from_python": "sweep_from_python.png",
+    "delays_and_failures": "delays_and_failures.png",
 }
 
 
