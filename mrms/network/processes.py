@@ -274,8 +274,10 @@ class NetworkPlan:
         self.streams = [EdgeStreams(config.seed, e, *config.channel(e)) for e in edges]
         self._always_up = [self.timeline.starts[e].size == 1 and self.timeline.starts[e][0] <= 0
                            and np.isinf(self.timeline.ends[e][0]) for e in range(len(edges))]
-        #: samples each sender keeps: enough for the longest delay
-        self.ring = int(math.ceil(config.max_delay / dt)) + 3
+        #: samples each sender keeps: enough for the longest delay, and never more than
+        #: the run has steps (a message delayed past the end never arrives): memory is
+        #: bounded by the run whatever delay the configuration declares
+        self.ring = min(int(math.ceil(config.max_delay / dt)), n_steps) + 3
         E = len(edges)
         self._pend = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0),
                       np.zeros(0, np.int64))

@@ -248,3 +248,20 @@ def test_loss_is_reproducible_per_seed_and_independent_of_workers(tmp_path) -> N
     again, _ = _run(base)
     same, _ = _run(base)
     assert np.array_equal(again.network["net_lost"], same.network["net_lost"])
+
+
+@pytest.mark.parametrize("mode", ["simple", "fast"])
+def test_a_delay_longer_than_the_run_keeps_memory_bounded(mode: str) -> None:
+    """A delay of a day on a 50-step run: the senders' history holds at most the run's
+    steps (not 86.4 million), and nothing arrives (the counts say so)."""
+    from mrms.network import NetworkConfig
+    from mrms.network.processes import NetworkPlan
+
+    n_steps = 50
+    plan = NetworkPlan(NetworkConfig(delay=86400.0), [(0, 1), (1, 2)], 1e-3, n_steps, True)
+    assert plan.ring == n_steps + 3
+    assert NetworkPlan(NetworkConfig(delay=0.01), [(0, 1)], 1e-3, n_steps, True).ring == 13
+    res, sim = _run(_case1("sim.duration=0.05", network={"delay": 86400.0}), mode)
+    msg = res.metadata["network"]["messages"]
+    assert msg["sent"] > 0 and msg["delivered"] == 0
+    assert np.all(np.isnan(res.network["net_held_time"]))
