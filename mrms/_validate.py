@@ -49,7 +49,7 @@ import dataclasses
 import difflib
 import math
 import numbers
-from collections.abc import Callable, Collection, Iterable, Iterator, Mapping
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from typing import Any, TypeVar
 
 import numpy as np
@@ -335,6 +335,22 @@ def string(value: Any, key: str, *, empty: bool = True,
     if not empty and not value:
         raise error(f"{key} must not be empty")
     return value
+
+
+def sequence(value: Any, key: str, what: str) -> list[Any]:
+    """A list (or tuple, or other sequence) of ``what``, as a new ``list``; a string or a
+    table is refused, not taken item by item.
+
+    >>> sequence({"edge": [0, 1]}, "network.edges", "tables")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    mrms.errors.ConfigError: network.edges must be a list of tables, got {'edge': [0, 1]}
+    >>> sequence(("a", "b"), "names", "names")
+    ['a', 'b']
+    """
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Sequence):
+        raise ConfigError(f"{key} must be a list of {what}, got {value!r}")
+    return list(value)
 
 
 def strings(value: Any, key: str) -> tuple[str, ...]:

@@ -28,7 +28,7 @@ that exist, a leader that can be reached) are in :mod:`mrms.network.graphs`.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -165,16 +165,12 @@ class Schedule:
 
     def __post_init__(self) -> None:
         k = "network.schedule"
-        graphs = self.graphs
-        if isinstance(graphs, (str, bytes)) or not isinstance(graphs, Sequence):
-            raise ConfigError(f"{_v.key(k, 'graphs')} must be a list of graphs (each a list of "
-                              f"edges [sender, receiver]), got {graphs!r}")
+        graphs = _v.sequence(self.graphs, _v.key(k, "graphs"),
+                             "graphs (each a list of edges [sender, receiver])")
         clean: list[tuple[EdgePair, ...]] = []
         for g, graph in enumerate(graphs):
             gk = f"{_v.key(k, 'graphs')}[{g}]"
-            if isinstance(graph, (str, bytes)) or not isinstance(graph, Sequence):
-                raise ConfigError(f"{gk} must be a list of edges [sender, receiver], "
-                                  f"got {graph!r}")
+            graph = _v.sequence(graph, gk, "edges [sender, receiver]")
             edges = tuple(_edge(e, f"{gk}[{n}]") for n, e in enumerate(graph))
             if len(set(edges)) != len(edges):
                 raise ConfigError(f"{gk} lists an edge twice: {[list(e) for e in edges]}")
@@ -193,16 +189,9 @@ class Schedule:
         if self.window is not None:
             object.__setattr__(self, "window", _v.real(self.window, _v.key(k, "window"), 0,
                                                        low_open=True, unit="s"))
-        fails = self.failures
-        if isinstance(fails, Mapping) or not isinstance(fails, Sequence):
-            raise ConfigError(f"{_v.key(k, 'failures')} must be a list of tables "
-                              f"{{edge, at, until}}, got {fails!r}")
-        out = []
-        for n, f in enumerate(fails):
-            if isinstance(f, Failure):
-                out.append(f)
-            else:
-                out.append(_v.from_table(Failure, f, f"{_v.key(k, 'failures')}[{n}]"))
+        fk = _v.key(k, "failures")
+        out = [f if isinstance(f, Failure) else _v.from_table(Failure, f, f"{fk}[{n}]")
+               for n, f in enumerate(_v.sequence(self.failures, fk, "tables {edge, at, until}"))]
         object.__setattr__(self, "failures", tuple(out))
         _v.choice(self.on_down, _v.key(k, "on_down"), ON_DOWN)
         object.__setattr__(self, "allow_disconnected",
@@ -305,14 +294,10 @@ class NetworkConfig:
         if self.trigger is not None and not isinstance(self.trigger, Trigger):
             object.__setattr__(self, "trigger",
                                _v.from_table(Trigger, self.trigger, "network.trigger"))
-        edges = self.edges
-        if isinstance(edges, Mapping) or not isinstance(edges, Sequence):
-            raise ConfigError(f"network.edges must be a list of tables {{edge, delay, loss}}, "
-                              f"got {edges!r}")
-        out = []
-        for n, e in enumerate(edges):
-            out.append(e if isinstance(e, EdgeChannel)
-                       else _v.from_table(EdgeChannel, e, f"network.edges[{n}]"))
+        edges = _v.sequence(self.edges, "network.edges", "tables {edge, delay, loss}")
+        out = [e if isinstance(e, EdgeChannel)
+               else _v.from_table(EdgeChannel, e, f"network.edges[{n}]")
+               for n, e in enumerate(edges)]
         seen: dict[EdgePair, int] = {}
         for n, e in enumerate(out):
             if e.edge in seen:

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any, ClassVar
 
@@ -341,27 +342,29 @@ def _from_table(registry: dict[str, Any], value: Any, key: str, what: str,
 def delay_from_value(value: Any, key: str = "network.delay") -> Delay:
     """A :class:`Delay` from a number [s] (constant), a table with a ``kind`` (default
     ``"constant"``) or a Delay."""
-    if isinstance(value, Delay):
-        return value
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        with _v.scope(key):
-            return ConstantDelay(value=value)
-    if not isinstance(value, dict):
-        raise ConfigError(f"{key} must be a delay in seconds or a table with a 'kind' "
-                          f"({list(_DELAYS)}), got {value!r}")
-    return _from_table(_DELAYS, value, key, "delay", "constant")
+    out: Delay = _from_value(value, key, Delay, ConstantDelay, _DELAYS, "delay", "constant",
+                             "a delay in seconds")
+    return out
 
 
 def loss_from_value(value: Any, key: str = "network.loss") -> Loss:
     """A :class:`Loss` from a probability (Bernoulli), a table with a ``kind`` (default
     ``"bernoulli"``) or a Loss."""
-    if isinstance(value, Loss):
+    out: Loss = _from_value(value, key, Loss, BernoulliLoss, _LOSSES, "loss", "bernoulli",
+                            "a loss probability")
+    return out
+
+
+def _from_value(value: Any, key: str, base: type, plain: Callable[[float], Any],
+                registry: dict[str, Any], what: str, default: str, number: str) -> Any:
+    """``value`` itself (a ``base``), ``plain(value)`` for a number, or a table."""
+    if isinstance(value, base):
         return value
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
+    if _v.is_real(value):
         with _v.scope(key):
-            return BernoulliLoss(p=value)
+            return plain(value)
     if not isinstance(value, dict):
-        raise ConfigError(f"{key} must be a loss probability or a table with a 'kind' "
-                          f"({list(_LOSSES)}), got {value!r}")
-    return _from_table(_LOSSES, value, key, "loss", "bernoulli")
+        raise ConfigError(f"{key} must be {number} or a table with a 'kind' "
+                          f"({list(registry)}), got {value!r}")
+    return _from_table(registry, value, key, what, default)
 

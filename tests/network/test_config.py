@@ -118,6 +118,16 @@ def test_loss_rates() -> None:
     ({"edges": [{"edge": [0, 1], "delay": 0.1}, {"edge": [0, 1], "loss": 0.1}]},
      r"network\.edges\[1\]: edge \[0, 1\] is already given in network\.edges\[0\]"),
     ({"edges": {"edge": [0, 1]}}, r"network\.edges must be a list of tables"),
+    # a string is refused as a whole, not read letter by letter
+    ({"edges": "0-1"}, r"network\.edges must be a list of tables \{edge, delay, loss\}, "
+                       r"got '0-1'"),
+    ({"schedule": {"failures": "0-1"}},
+     r"network\.schedule\.failures must be a list of tables \{edge, at, until\}, got '0-1'"),
+    ({"schedule": {"graphs": [{"edge": [0, 1]}], "dwell": 1}},
+     r"network\.schedule\.graphs\[0\] must be a list of edges \[sender, receiver\]"),
+    ({"delay": "10ms"}, r"network\.delay must be a delay in seconds or a table with a 'kind' "
+                        r"\(\['constant', "),
+    ({"loss": [0.1]}, r"network\.loss must be a loss probability or a table with a 'kind'"),
 ])
 def test_refusals_name_the_key(table: dict, match: str) -> None:
     with pytest.raises(ConfigError, match=match):
