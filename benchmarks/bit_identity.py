@@ -104,6 +104,19 @@ def _grid_paper(exp: Any) -> dict[str, Any]:
                            "rbf_l": {"layout": "line", "n_nodes": 3}}}
 
 
+def _network(table: dict[str, Any]) -> Callable[[Any], dict[str, Any]]:
+    return lambda exp: {"network": dict(table)}
+
+
+#: Networks of issue 18 (revisions without a network layer skip these cases).
+_BURSTY = {"delay": {"kind": "uniform", "min": 0.0, "max": 0.01},
+           "loss": {"kind": "gilbert-elliott", "p_good_bad": 0.05, "p_bad_good": 0.3}}
+_TRIGGERED = {"delay": 0.001, "trigger": {"threshold": 0.003, "relative": 0.01, "leader": True}}
+_SWITCHING = {"delay": 0.0015, "schedule": {
+    "graphs": [[[2, 1], [3, 1], [0, 3], [0, 4]], [[4, 1], [3, 2], [2, 3], [0, 4]]],
+    "dwell": 0.02, "on_down": "forget", "failures": [{"edge": [0, 4], "at": 0.05, "until": 0.09}]}}
+
+
 #: (label, scenario, changes) beyond the plain built-ins, run in both modes.
 _VARIANTS: tuple[tuple[str, str, Callable[[Any], dict[str, Any]], tuple[str, ...]], ...] = (
     ("pd", "mixed6", _law({"name": "pd", "kp": 400.0, "kv": 40.0}), ("rk4", "euler")),
@@ -132,6 +145,9 @@ _VARIANTS: tuple[tuple[str, str, Callable[[Any], dict[str, Any]], tuple[str, ...
     ("extra-friction", "ur5x5", _extra_friction, ("rk4",)),
     ("chain16", "panda9", _chain16, ("rk4", "euler")),
     ("grid", "paper-case1", _grid_paper, ("rk4",)),
+    ("net-bursty", "paper-case1", _network(_BURSTY), ("rk4", "euler")),
+    ("net-triggered", "paper-case1", _network(_TRIGGERED), ("rk4",)),
+    ("net-switching", "paper-case1", _network(_SWITCHING), ("rk4",)),
 )
 
 
@@ -201,6 +217,8 @@ def run_case(case: Case, duration: float, workdir: Path) -> dict[str, Any] | Non
     changes = case.changes(exp) if case.changes is not None else {}
     sim_cfg = {**exp.sim, **changes.pop("sim", {}), "duration": duration,
                "integrator": case.integrator, "record_every": 1}
+    if any(f not in {x.name for x in dataclasses.fields(exp)} for f in changes):
+        return None  # an older revision without this feature (e.g. no network layer)
     exp = dataclasses.replace(exp, sim=sim_cfg, **changes)
     sim = build_simulator(exp, progress=False)
     sim.mode, sim.threads = case.mode, case.threads
