@@ -189,7 +189,9 @@ def _array_digests(npz_path: Path) -> dict[str, str]:
     out: dict[str, str] = {}
     with np.load(npz_path, allow_pickle=False) as npz:
         for key in sorted(npz.files):
-            if key not in ARRAY_KEYS:  # metadata_json, save_id: not what the simulator computed
+            # metadata_json, save_id: not what the simulator computed; net_*: the network
+            # layer's arrays (issue 18)
+            if key not in ARRAY_KEYS and not key.startswith("net_"):
                 continue
             a = np.ascontiguousarray(npz[key])
             h = hashlib.sha256()

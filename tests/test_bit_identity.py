@@ -32,6 +32,13 @@ def test_every_builtin_scenario_in_both_modes_and_integrators(tool) -> None:  # 
                 assert f"{name}/{integrator}/{mode}" in labels
     laws = {c.label.split("+")[1].split("/")[0] for c in tool.cases() if "+" in c.label}
     assert {"pd", "oracle", "conventional", "distributed", "projection", "kinematic"} <= laws
+    assert {"net-bursty", "net-triggered", "net-switching"} <= laws
+
+
+def test_network_cases_digest_the_network_arrays(tool) -> None:  # type: ignore[no-untyped-def]
+    label = "paper-case1+net-bursty/euler/simple"
+    arrays = tool.digest(0.01, label, quiet=True)["cases"][label]["arrays"]
+    assert any(k.startswith("net_") for k in arrays), sorted(arrays)
 
 
 def test_digests_repeat_and_a_change_is_reported(tool, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
