@@ -206,8 +206,35 @@ def _print_summary(s: dict[str, Any], out: Path | None) -> None:
         for w in net.get("warnings") or []:
             print(f"  network warning: {w}")
     print(f"  wall time {s['wall_time_s']:.2f} s, diverged: {s['diverged']}")
+    _print_performance(s.get("performance"))
     if out is not None:
         print(f"  wrote {out / 'result.npz'} and {out / 'summary.json'}")
+
+
+def _print_performance(perf: dict[str, Any] | None) -> None:
+    """The literature's metrics: one line for the team, one table row per follower."""
+    if not perf:
+        return
+
+    def cell(x: Any, width: int) -> str:
+        return f"{'never' if x is None else f'{x:.4g}':>{width}}"
+
+    team = perf["team"]
+    settled = ("the team never settled" if team["settling_time"] is None else
+               f"the team from {team['settling_time']:.3g} s, RMS after "
+               f"{_num(team['rms_after_settling'])}")
+    print(f"  settling into ε = {perf['band']:.3g}: {settled}; torque peak "
+          f"{_num(team['torque_peak'])} N·m, RMS {_num(team['torque_rms'])} N·m, "
+          f"∫‖τ‖²dt {_num(team['control_energy'])} N²m²s")
+    cols = (("follower", 8), ("RMS 2nd half", 12), ("max 2nd half", 12), ("settled [s]", 11),
+            ("RMS after", 10), ("peak |τ|", 10), ("RMS ‖τ‖", 10), ("∫‖τ‖²dt", 10))
+    print("  " + " ".join(f"{name:>{w}}" for name, w in cols))
+    for f in perf["followers"]:
+        values = (f["rms_window"], f["max_window"], f["settling_time"],
+                  f["rms_after_settling"], f["torque_peak"], f["torque_rms"],
+                  f["control_energy"])
+        print("  " + f"{f['follower']:>8} " + " ".join(
+            cell(v, w) for v, (_, w) in zip(values, cols[1:], strict=True)))
 
 
 def _num(x: Any) -> str:

@@ -189,6 +189,13 @@ class Result:
         e2 = np.sum(self.e_p[mask] ** 2, axis=2) + np.sum(self.e_v[mask] ** 2, axis=2)
         return np.sqrt(np.mean(e2, axis=0))
 
+    def performance(self, band: float | None = None) -> dict[str, Any]:
+        """Settling time in an ε band, RMS after it, peak / RMS torque and control energy,
+        team-wide and per follower (:func:`mrms.results.performance.performance`)."""
+        from mrms.results.performance import performance
+
+        return performance(self, band)
+
     def summary(self) -> dict[str, Any]:
         """The ``summary.json`` content: metadata essentials plus metrics.
 
@@ -212,6 +219,8 @@ class Result:
         }
         out.update(self.metrics())
         out["per_follower_rms_window"] = self.per_follower_rms().tolist()
+        perf = self.performance()
+        out["performance"] = perf
         out["wall_time_s"] = md.get("wall_time_s")
         out["diverged"] = self.diverged
         if self.diverged:
@@ -222,6 +231,9 @@ class Result:
 
             out["network"] = network_summary(md["network"])
         reasons: dict[str, str] = {}
+        from mrms.results.performance import NEVER_SETTLED_REASON, never_settled_paths
+
+        reasons.update({p: NEVER_SETTLED_REASON for p in never_settled_paths(perf)})
         if not self.window_mask().any():
             reasons.update({k: EMPTY_WINDOW_REASON for k in self.metrics()})
             reasons.update({f"per_follower_rms_window[{i}]": EMPTY_WINDOW_REASON

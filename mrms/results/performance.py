@@ -1,0 +1,146 @@
+r"""The synchronization literature's standard metrics of a run, team-wide and per follower.
+
+Beside the windowed RMS / max / L2 of ‖𝔼‖ (:meth:`mrms.results.Result.metrics`), papers
+on multi-arm synchronization report how fast the team gets close and what it costs:
+
+``settling_time`` [s]
+    The time after which the error stays inside the band ``ε`` for the rest of the run:
+    the first recorded sample ``t_k`` with ``‖𝔼(t_j)‖ <= ε`` for every ``j >= k`` (per
+    follower: ``‖[e_i^p, e_i^v]‖``, the same ``ε``). None (``null``) when the last
+    sample is outside the band: the run never settled.
+``rms_after_settling``
+    RMS of the same norm from ``settling_time`` to the end (None if it never settled).
+``torque_peak`` [N·m]
+    Largest ``|τ_ij|`` over the run (followers only; the leader is the reference).
+``torque_rms`` [N·m]
+    RMS over the run of ``‖τ_i(t)‖`` (team: over followers and time).
+``control_energy`` [N²·m²·s]
+    ``∫ ‖τ_i‖² dt`` over the run (trapezoid on the recorded samples; team: the sum).
+
+The band ``ε`` [rad, rad/s]: ``sim.sync_tolerance`` when the run set one, else the
+default tolerance of the synchronization verdict, 1 % of the smallest joint range
+(ranges capped at 2π; 2π for continuous joints; :func:`default_band`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "NEVER_SETTLED_REASON",
+    "default_band",
+    "never_settled_paths",
+    "performance",
+    "settling_index",
+]
+
+#: Why ``settling_time`` / ``rms_after_settling`` are null.
+NEVER_SETTLED_REASON = "the error was still outside the band ε at the end of the run"
+
+
+def default_band(result: Any) -> float:
+    """The band ε [rad]: ``sim.sync_tolerance`` if set, else 1 % of the smallest range.
+
+    Ranges come from the result's recorded limits (``metadata["limits"]``), each capped
+    at 2π; without recorded limits, 2π (so ε = 0.0628 rad, the paper arm's value).
+    """
+    md = result.metadata
+    tol = md.get("sync_tolerance")
+    if tol is None:
+        tol = (md.get("sim") or {}).get("sync_tolerance")
+    if tol is not None:
+        return float(tol)
+    limits = md.get("limits") or {}
+    lower, upper = limits.get("lower"), limits.get("upper")
+    span = 2 * math.pi
+    if lower and upper:
+        for lo_row, hi_row in zip(lower, upper, strict=False):
+            for lo, hi in zip(lo_row, hi_row, strict=False):
+                if lo is not None and hi is not None:
+                    span = min(span, float(hi) - float(lo))
+    return 0.01 * span
+
+
+def settling_index(norm: NDArray[np.float64], band: float) -> int | None:
+    """First index after which ``norm`` stays ``<= band``; None if its last value is above.
+
+    Args:
+        norm: A non-negative time series ``(T,)`` (NaN counts as outside).
+        band: The band ε.
+    """
+    inside = np.asarray(norm <= band)
+    if not inside.size or not inside[-1]:
+        return None
+    outside = np.flatnonzero(~inside)
+    return int(outside[-1] + 1) if outside.size else 0
+
+
+def _settle(t: NDArray[np.float64], norm: NDArray[np.float64],
+            band: float) -> tuple[float | None, float | None]:
+    k = settling_index(norm, band)
+    if k is None:
+        return None, None
+    return float(t[k]), float(np.sqrt(np.mean(norm[k:] ** 2)))
+
+
+def _torque(t: NDArray[np.float64], tau: NDArray[np.float64]) -> dict[str, float]:
+    """Peak, RMS and energy of one or more followers' torques ``(T, k, nv)``."""
+    if not tau.size:
+        nan = float("nan")
+        return {"torque_peak": nan, "torque_rms": nan, "control_energy": nan}
+    sq = np.sum(tau**2, axis=2)                                  # (T, k)
+    energy = float(np.sum(np.trapezoid(sq, t, axis=0))) if t.size > 1 else 0.0
+    return {"torque_peak": float(np.max(np.abs(tau))),
+            "torque_rms": float(np.sqrt(np.mean(sq))),
+            "control_energy": energy}
+
+
+def performance(result: Any, band: float | None = None) -> dict[str, Any]:
+    """Settling time, RMS after it, peak / RMS torque and control energy (module docstring).
+
+    Args:
+        result: A :class:`~mrms.results.Result`.
+        band: The band ε [rad]; default :func:`default_band`.
+
+    Returns:
+        ``{"band": ε, "team": {...}, "followers": [{...}, ...]}`` with the keys
+        ``settling_time``, ``rms_after_settling``, ``torque_peak``, ``torque_rms``,
+        ``control_energy`` (each follower's entry also has ``follower``, 1-based as in
+        the paper, ``rms_window`` and ``max_window``). Unsettled values are None.
+    """
+    eps = float(default_band(result) if band is None else band)
+    t = result.t
+    team_norm = result.sync_error_norm()
+    ts, rms_after = _settle(t, team_norm, eps)
+    team: dict[str, Any] = {"settling_time": ts, "rms_after_settling": rms_after,
+                            **_torque(t, result.tau[:, 1:, :])}
+    per = np.sqrt(np.sum(result.e_p**2, axis=2) + np.sum(result.e_v**2, axis=2))   # (T, n)
+    mask = result.window_mask()
+    followers = []
+    for i in range(result.n_followers):
+        ts_i, rms_i = _settle(t, per[:, i], eps)
+        win = per[mask, i]
+        followers.append({
+            "follower": i + 1,
+            "rms_window": float(np.sqrt(np.mean(win**2))) if win.size else float("nan"),
+            "max_window": float(np.max(win)) if win.size else float("nan"),
+            "settling_time": ts_i, "rms_after_settling": rms_i,
+            **_torque(t, result.tau[:, 1 + i: 2 + i, :]),
+        })
+    return {"band": eps, "team": team, "followers": followers}
+
+
+def never_settled_paths(perf: dict[str, Any], prefix: str = "performance") -> list[str]:
+    """Key paths of ``perf`` whose settling values are None (for ``null_reasons``)."""
+    paths = []
+    for key in ("settling_time", "rms_after_settling"):
+        if perf["team"][key] is None:
+            paths.append(f"{prefix}.team.{key}")
+        for i, f in enumerate(perf["followers"]):
+            if f[key] is None:
+                paths.append(f"{prefix}.followers[{i}].{key}")
+    return paths
