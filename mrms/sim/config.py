@@ -134,22 +134,28 @@ class InitialConditions:
     limits, moving at the **leader's initial velocity** plus ``velocity``
     [rad/s] times the same signs and magnitudes (``velocity = 0``, the
     default: exactly the leader's velocity; followers are not at rest unless
-    the leader is).
+    the leader is). With ``at_rest`` the followers start from zero velocity
+    instead (plus the same ``velocity`` offsets), as arms switched on at
+    standstill would; the paper says neither.
 
     Attributes:
         offset: Size of the initial displacement [rad].
         seed: Seed of the displacements.
         velocity: Initial velocity offset from the leader's [rad/s] (same pattern).
+        at_rest: Offsets from zero velocity instead of the leader's.
     """
 
     offset: float = 0.1
     seed: int = 1
     velocity: float = 0.0
+    at_rest: bool = False
 
     def __post_init__(self) -> None:
         _v.real(self.offset, "initial.offset", 0)
         _v.real(self.velocity, "initial.velocity", 0)
         object.__setattr__(self, "seed", _v.integer(self.seed, "initial.seed", 0))
+        if not isinstance(self.at_rest, bool):
+            raise ConfigError(f"initial.at_rest must be true or false, got {self.at_rest!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dictionary."""

@@ -211,7 +211,7 @@ class Simulator:
         pad = 0.02 * np.where(np.isfinite(hi - lo), hi - lo, 0.0)
         s0 = np.clip(s0, lo + pad, hi - pad)
         Q = arm.from_coordinates(s0)
-        V = vl[None, :] + self.initial.velocity * signs * mags
+        V = (0.0 if self.initial.at_rest else vl[None, :]) + self.initial.velocity * signs * mags
         return ql, vl, Q, V
 
     # --------------------------------------------------------------- run
