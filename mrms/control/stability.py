@@ -289,7 +289,8 @@ def feature_energy(net: Any, x: ArrayLike) -> FloatArray:
 
 
 def linear_stability_of(controller: Any, *, beta: float,
-                        leader_states: ArrayLike | None = None) -> LinearStability:
+                        leader_states: ArrayLike | None = None,
+                        kp: ArrayLike | None = None) -> LinearStability:
     """:func:`linear_stability` of a bound :class:`~mrms.control.NeuroSyncController`.
 
     The compensators' feature energy is taken at zero error (the paper's error inputs;
@@ -301,6 +302,8 @@ def linear_stability_of(controller: Any, *, beta: float,
         beta: :math:`M^{-1}M_0` of the followers' plants (``1 / factor`` for
             :class:`~mrms.plant.InertialScaling`).
         leader_states: Samples of the estimator's input ``(B, 2m)``.
+        kp: Analyse this Kp instead of the controller's (same Kv, Q, networks, rates;
+            for a Kp sweep without building one controller per value).
 
     Raises:
         ConfigError: The controller is not a bound neuro law.
@@ -318,9 +321,15 @@ def linear_stability_of(controller: Any, *, beta: float,
     zero_err = np.zeros((1, 2 * m))
     x_f = {"error": zero_err, "state": xl,
            "both": np.hstack([np.zeros((xl.shape[0], 2 * m)), xl])}[nn_input]
-    blocks = controller.blocks
+    blocks, gain = controller.blocks, controller.kp
+    if kp is not None:
+        from mrms.control.lyapunov import solve_lyapunov_blocks
+
+        gain = np.broadcast_to(np.asarray(kp, dtype=float), controller.kv.shape)
+        blocks = solve_lyapunov_blocks(gain, controller.kv, blocks.q_p, blocks.q_v,
+                                       q_pv=blocks.q_pv)
     return linear_stability(
-        controller.kp, controller.kv, blocks.p12, blocks.p22, beta=beta,
+        gain, controller.kv, blocks.p12, blocks.p22, beta=beta,
         H=team.topology.H, b=controller.b, rate_f=controller.rate_f,
         c_f=feature_energy(controller.net_f, x_f), rate_l=controller.rate_l,
         c_l=feature_energy(controller.net_l, xl))

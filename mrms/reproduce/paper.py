@@ -4,7 +4,8 @@ Writes into ``OUT``: ``fig01_example1.png``, ``fig02_topology5.png``,
 ``fig03..06`` (Case 1), ``fig07_kp.png``, ``fig08_topology9.png``,
 ``fig09..12`` (Case 2), ``fig13..16`` (Case 3), ``fig17..24`` (Case 4),
 ``example1.csv``, ``table1.csv``, ``table1.md``, ``cases.csv``,
-``report.md``, and the runs under ``runs/``.
+``sensitivity.csv``, ``report.md`` (rendered by :mod:`mrms.reproduce.report`
+from the numbers), and the runs under ``runs/``.
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ import numpy as np
 from mrms.reproduce import figures
 from mrms.reproduce.example1 import example1_table, plot_example1, write_example1_csv
 from mrms.reproduce.paper_data import PAPER_TABLE1, PAPER_TABLE1_KP
-from mrms.reproduce.runs import RATES, paper_runs, run_all
+from mrms.reproduce.report import ReportData, render_report
+from mrms.reproduce.runs import LAYOUTS, RATES, layout_overrides, paper_runs, run_all, run_name
 from mrms.results._atomic import atomic_write_text
 from mrms.results.result import Result
 
@@ -47,8 +49,9 @@ class Reproduction:
     failed: dict[str, str] = field(default_factory=dict)
 
 #: What marks a folder as an ``mrms paper`` output (and a ``--doc`` figure folder).
-_OUT_MARKERS = ("report.md", "runs", "table1.csv", "cases.csv", "example1.csv")
-_DOC_MARKERS = ("fig*.png", "table1.csv", "cases.csv", "example1.csv")
+_OUT_MARKERS = ("report.md", "runs", "table1.csv", "cases.csv", "example1.csv",
+                "sensitivity.csv")
+_DOC_MARKERS = ("fig*.png", "table1.csv", "cases.csv", "example1.csv", "sensitivity.csv")
 
 _CASE_FIGS = {
     "paper-case1": (3, "Case 1, 5 arms"),
@@ -60,17 +63,20 @@ _CASE_FIGS = {
 
 
 def remark7_bound(result: Result) -> dict[str, float]:
-    """Remark 7's residual-set radius 2 λmax(P) χ0 / λmin(Q), evaluated for a run.
+    """Remark 7's radius 2 λmax(P) χ0 / λmin(Q) with χ0 from the run: an a-posteriori number.
 
-    χ is the lumped disturbance of (41), ``𝔼̇ − 𝔸 𝔼`` (its position rows are
-    zero); χ0 is its maximum norm over the second half of the run, from
-    finite differences of the recorded E_v.
+    χ here is the whole lumped disturbance of (41), ``𝔼̇ − 𝔸 𝔼`` (its position rows are
+    zero; from finite differences of the recorded E_v), weight-error terms included,
+    which the paper's χ (59) excludes; χ0 is its maximum norm over the second half of the
+    run. ``radius`` is the formula as printed; ``radius_a_posteriori`` multiplies it by
+    √cond(P), the factor that turns the level set of V = ½𝔼ᵀP𝔼 into a bound on ‖𝔼‖. The
+    paper's χ at the ideal weights is :func:`remark7_as_stated`.
     """
     from mrms.control.lyapunov import solve_lyapunov_blocks
 
     ctrl = result.metadata.get("controller", {})
     kp, kv = float(np.mean(ctrl.get("kp", 2.0))), float(np.mean(ctrl.get("kv", 10.0)))
-    qp, qv = float(ctrl.get("q_p", 5.0)), float(ctrl.get("q_v", 5.0))
+    qp, qv = float(np.mean(ctrl.get("q_p", 5.0))), float(np.mean(ctrl.get("q_v", 5.0)))
     blocks = solve_lyapunov_blocks(kp, kv, qp, qv)
     dev = np.gradient(result.e_v, result.t, axis=0)
     chi = dev + kp * result.e_p + kv * result.e_v
@@ -78,7 +84,9 @@ def remark7_bound(result: Result) -> dict[str, float]:
     chi0 = float(np.max(np.sqrt(np.sum(chi[mask] ** 2, axis=(1, 2)))))
     lam_p = float(blocks.lambda_max())
     radius = 2 * lam_p * chi0 / min(qp, qv)
+    cond = lam_p / float(blocks.lambda_min())
     return {"lambda_max_P": lam_p, "lambda_min_Q": min(qp, qv), "chi0": chi0, "radius": radius,
+            "cond_P": cond, "radius_a_posteriori": radius * math.sqrt(cond),
             "max_error_window": result.metrics()["sync_error_max_window"]}
 
 
@@ -157,7 +165,7 @@ def reproduce_paper(out: Path, *, quick: bool = False, workers: int | None = Non
                 continue
             status = "diverged" if res.diverged else "ok"
             summaries[spec.name] = {"name": spec.name, "status": status, "error": "",
-                                    **res.metrics()}
+                                    "synchronized": _verdict_of(res), **res.metrics()}
             bar.update(1)
         specs = todo
     summaries.update(run_all(specs, out, workers=workers, on_done=lambda s: bar.update(1)))
@@ -187,10 +195,11 @@ def reproduce_paper(out: Path, *, quick: bool = False, workers: int | None = Non
                               "Fig. 7: joint-1 residual sync errors vs Kp (Kv = 10, rate Γ)")
     bar.update(1)
 
-    table_rows = _table1(out, summaries)
-    case_rows = _cases(out, summaries)
-    report = _report(out, quick, table_rows, case_rows, summaries, time.perf_counter() - t0,
-                     resumed=resume)
+    _table1(out, summaries)
+    _cases(out, summaries)
+    _sensitivity_csv(out, summaries)
+    data = _report_data(out, quick, summaries, None if resume else time.perf_counter() - t0)
+    report = render_report(data)
     atomic_write_text(out / "report.md", report)
     if doc is not None:
         from mrms.results._outputs import write_output_dir
@@ -199,12 +208,13 @@ def reproduce_paper(out: Path, *, quick: bool = False, workers: int | None = Non
                               option="--doc", what="set of report figures") as fig_dir:
             for png in sorted(out.glob("fig*.png")):
                 shutil.copy2(png, fig_dir / png.name)
-            for name in ("example1.csv", "table1.csv", "cases.csv"):
+            for name in ("example1.csv", "table1.csv", "cases.csv", "sensitivity.csv"):
                 shutil.copy2(out / name, fig_dir / name)
         check_output_file(doc, overwrite=overwrite, option="--doc")
         atomic_write_text(doc, report.replace("](fig", f"]({doc.stem}/fig")
                           .replace("](table1.csv", f"]({doc.stem}/table1.csv")
                           .replace("](cases.csv", f"]({doc.stem}/cases.csv")
+                          .replace("](sensitivity.csv", f"]({doc.stem}/sensitivity.csv")
                           .replace("](example1.csv", f"]({doc.stem}/example1.csv"))
     bar.update(1)
     bar.close()
@@ -213,22 +223,38 @@ def reproduce_paper(out: Path, *, quick: bool = False, workers: int | None = Non
     return Reproduction(out / "report.md", len(order), failed)
 
 
+def _verdict_of(res: Result) -> bool | None:
+    """The run's verdict (:mod:`mrms.results.verdict`) when this mrms has one."""
+    verdict = getattr(res, "verdict", None)
+    return bool(verdict().synchronized) if callable(verdict) else None
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]], keys: list[str] | None = None) -> None:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=keys or list(rows[0]), extrasaction="ignore")
+    writer.writeheader()
+    for r in rows:
+        writer.writerow({k: r.get(k, "") for k in (keys or list(rows[0]))})
+    atomic_write_text(path, buf.getvalue())
+
+
 def _table1(out: Path, summaries: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """``table1.csv`` (line columns ``RATE_rms`` etc. as in the first round, the grid's
+    ``RATE_grid_rms``) and ``table1.md``."""
     rows = []
     for kp, paper in zip(PAPER_TABLE1_KP, PAPER_TABLE1, strict=True):
         row: dict[str, Any] = {"kp": kp, "paper": paper}
-        for rate in RATES:
-            s = summaries.get(f"table1-kp{kp:g}-{rate}", {})
-            row[f"{rate}_status"] = s.get("status", "missing")
-            for key in ("sync_error_rms_window", "sync_error_max_window", "sync_error_l2_window"):
-                row[f"{rate}_{key.split('_')[2]}"] = s.get(key, float("nan"))
-            row[f"{rate}_error"] = s.get("error", "")
+        for layout in LAYOUTS:
+            for rate in RATES:
+                s = summaries.get(run_name(f"table1-kp{kp:g}", rate, layout), {})
+                col = rate if layout == "line" else f"{rate}_{layout}"
+                row[f"{col}_status"] = s.get("status", "missing")
+                for key in ("sync_error_rms_window", "sync_error_max_window",
+                            "sync_error_l2_window"):
+                    row[f"{col}_{key.split('_')[2]}"] = s.get(key, float("nan"))
+                row[f"{col}_error"] = s.get("error", "")
         rows.append(row)
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    writer.writeheader()
-    writer.writerows(rows)
-    atomic_write_text(out / "table1.csv", buf.getvalue())
+    _write_csv(out / "table1.csv", rows)
     md = ["| Kp | paper ‖𝔼‖ | ours RMS (Γ) | ours max (Γ) | ours L2 (Γ) | ours RMS (1/Γ) "
           "| ours max (1/Γ) |",
           "|---|---|---|---|---|---|---|"]
@@ -240,245 +266,190 @@ def _table1(out: Path, summaries: dict[str, dict[str, Any]]) -> list[dict[str, A
     return rows
 
 
+def _sensitivity_csv(out: Path, summaries: dict[str, dict[str, Any]]) -> None:
+    """``sensitivity.csv``: windowed RMS per Kp for {start near, at rest} × {line, grid}."""
+    rows = []
+    for kp in PAPER_TABLE1_KP:
+        row: dict[str, Any] = {"kp": kp}
+        for prefix, start in (("table1", "near"), ("kprest", "rest")):
+            for layout in LAYOUTS:
+                s = summaries.get(run_name(f"{prefix}-kp{kp:g}", "direct", layout), {})
+                row[f"{start}_{layout}_rms"] = s.get("sync_error_rms_window", float("nan"))
+                row[f"{start}_{layout}_status"] = s.get("status", "missing")
+        rows.append(row)
+    _write_csv(out / "sensitivity.csv", rows)
+
+
 def _cases(out: Path, summaries: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     rows = []
     for name in sorted(summaries):
-        if name.startswith("table1"):
+        if name.startswith(("table1", "kprest")):
             continue
         s = summaries[name]
-        row = {"run": name, "status": s.get("status"),
+        row = {"run": name, "status": s.get("status"), "synchronized": s.get("synchronized"),
                "rms": s.get("sync_error_rms_window"), "max": s.get("sync_error_max_window"),
                "l2": s.get("sync_error_l2_window"), "error": s.get("error", "")}
         res = _load(out, name)
         if res is not None and s.get("status") == "ok":
             b = remark7_bound(res)
-            row.update(chi0=b["chi0"], lambda_max_P=b["lambda_max_P"], remark7_radius=b["radius"])
+            row.update(chi0=b["chi0"], lambda_max_P=b["lambda_max_P"], remark7_radius=b["radius"],
+                       radius_a_posteriori=b["radius_a_posteriori"])
         rows.append(row)
-    keys = ["run", "status", "rms", "max", "l2", "chi0", "lambda_max_P", "remark7_radius",
-            "error"]
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=keys, extrasaction="ignore")
-    writer.writeheader()
-    for r in rows:
-        writer.writerow({k: r.get(k, "") for k in keys})
-    atomic_write_text(out / "cases.csv", buf.getvalue())
+    keys = ["run", "status", "synchronized", "rms", "max", "l2", "chi0", "lambda_max_P",
+            "remark7_radius", "radius_a_posteriori", "error"]
+    if rows:
+        _write_csv(out / "cases.csv", rows, keys)
+    else:
+        atomic_write_text(out / "cases.csv", ",".join(keys) + "\n")
     return rows
 
 
-def _rms(summaries: dict[str, dict[str, Any]], name: str) -> float:
-    return float(summaries.get(name, {}).get("sync_error_rms_window", float("nan")))
+#: Runs whose Remark 7 numbers the report shows.
+_REMARK7_RUNS = tuple(run_name(c, "direct", lay) for lay in LAYOUTS
+                      for c in ("paper-case1", "paper-case2", "paper-case4-low",
+                                "paper-case4-high"))
+#: Runs whose leader-estimate error the discussion quotes.
+_ESTIMATE_RUNS = tuple(run_name(c, "direct", lay) for lay in LAYOUTS
+                       for c in ("paper-case1", "paper-case4-high"))
 
 
-def _report(out: Path, quick: bool, table: list[dict[str, Any]], cases: list[dict[str, Any]],
-            summaries: dict[str, dict[str, Any]], wall: float, resumed: bool = False) -> str:
+def _stability(quick: bool) -> tuple[dict[tuple[str, str], list[dict[str, Any]]], float]:
+    """Linearized stability of Case 1 at every Table 1 Kp, per layout and rate."""
+    from mrms.control.stability import linear_stability_of
+    from mrms.scenarios.build import build_simulator
     from mrms.scenarios.builtin import get_scenario
 
-    _, lyap_diff = example1_table()
-    exp = get_scenario("paper-case1")
-    sim = exp.sim
-    if quick:
-        sim = {**sim, "duration": 4.0, "dt": 0.002}
-    lines = [
-        "# Reproducing the paper" + (" (quick run)" if quick else ""),
-        "",
-        "Generated by `mrms paper" + (" --quick" if quick else "")
-        + " --out paper-out --doc docs/paper-reproduction.md --overwrite` "
-        + ("(this report was rebuilt with `--resume` from the saved runs). " if resumed
-           else f"in {wall:.0f} s. ")
-        + "Every number and figure below comes from that command; "
-        "the runs are saved under `runs/` of its output folder.",
-        "",
-        "**Which norm.** The paper never defines its ‖𝔼‖. We report, over the second "
-        "half of each run (10–20 s for the full 20 s runs, the paper's Table 1 window), the RMS "
-        "of ‖𝔼(t)‖, its maximum and its L2 integral (sqrt of ∫‖𝔼‖² dt); comparisons with the "
-        "paper's numbers use the RMS.",
-        "",
-        "**Learning rate.** V in (51) contains ½Γ‖θ̃‖², so (42)/(44) read literally use the rate "
-        "1/Γ (Γ = 20 → 0.05, columns marked 1/Γ); reading Γ as the rate itself gives the columns "
-        "marked Γ. Both are run everywhere.",
-        "",
-        *_failures(summaries),
-        "## Cases 1–4",
-        "",
-        "| run | status | RMS ‖𝔼‖ | max ‖𝔼‖ | L2 | χ0 | λmax(P) | Remark 7 radius |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for r in cases:
-        lines.append(f"| {r['run']} | {r['status']} | {_fmt(r.get('rms'))} | {_fmt(r.get('max'))} "
-                     f"| {_fmt(r.get('l2'))} | {_fmt(r.get('chi0'))} | "
-                     f"{_fmt(r.get('lambda_max_P'))} | {_fmt(r.get('remark7_radius'))} |")
-    lines += [
-        "",
-        "Remark 7's residual set ‖𝔼‖ ≤ 2 λmax(P) χ0 / λmin(Q) is evaluated with χ0 = the largest "
-        "norm over the window of the lumped disturbance 𝔼̇ − 𝔸𝔼 of (41) (finite differences of "
-        "the recorded E_v), so it is an a-posteriori bound for the run, not a prediction.",
-        "",
-        "## Table 1 (Kp sweep, Kv = 10)",
-        "",
-        (out / "table1.md").read_text(),
-        "Full values: [table1.csv](table1.csv); cases: [cases.csv](cases.csv).",
-        "",
-        "![Fig. 7](fig07_kp.png)",
-        "",
-        "## Example 1 and Figure 1",
-        "",
-        "[example1.csv](example1.csv) holds λmax(P) for Kp = 0.1:0.1:10 × Kv = 0.1:0.1:1 with "
-        "Q = 5I, P the exact solution of P𝔸 + 𝔸ᵀP = −Q. The paper used MATLAB's `lyap(A, Q)`, "
-        "which solves the transposed equation A X + X Aᵀ + Q = 0. For this 2×2 companion matrix "
-        "with Q = qI both solutions have the same trace and determinant, hence the same "
-        f"eigenvalues (largest difference of λmax over the grid: {lyap_diff:.1e}), so the "
-        "paper's Figure 1 matches both readings. λmax(P) first falls then rises with Kp and falls "
-        "with Kv, as the paper says.",
-        "",
-        "![Fig. 1](fig01_example1.png)",
-        "",
-    ]
-    lines += _claims(table, summaries)
-    lines += _discussion(table, summaries)
-    lines += [
-        "## Figures",
-        "",
-        "Topologies (Figures 2 and 8):",
-        "",
-        "![Fig. 2](fig02_topology5.png) ![Fig. 8](fig08_topology9.png)",
-        "",
-    ]
-    for case, (first, label) in _CASE_FIGS.items():
-        lines.append(f"{label} (Figures {first}–{first + 3}, leader dashed, rate Γ):")
-        lines.append("")
-        k = first
-        row = []
-        for quantity in ("position", "velocity"):
-            for joint in (1, 2):
-                row.append(f"![Fig. {k}](fig{k:02d}_{case}_{quantity}_j{joint}.png)")
-                k += 1
-        lines += [" ".join(row), ""]
-    ctrl = exp.controller
+    base = get_scenario("paper-case1")
+    beta = 1.0 / float(base.uncertainty[0]["factor"])
+    out: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for layout in LAYOUTS:
+        for rate in RATES:
+            exp = base.with_overrides([*layout_overrides(layout), f"controller.rate={rate}",
+                                       "sim.duration=0.01"])
+            sim = build_simulator(exp, progress=False)
+            traj = sim.trajectory
+            period = 2 * math.pi / float(np.min(np.asarray(exp.trajectory.get("omega", 1.0))))
+            xl = np.array([np.r_[traj.evaluate(t)[0], traj.evaluate(t)[1]]
+                           for t in np.linspace(0.0, period, 200, endpoint=False)])
+            rows = []
+            for kp in PAPER_TABLE1_KP:
+                ls = linear_stability_of(sim.controller, beta=beta, leader_states=xl, kp=kp)
+                rows.append({"kp": kp, "max_real": ls.max_real, "hurwitz": ls.hurwitz,
+                             "beta_min_any_rate": float(np.max(ls.beta_min_any_rate))})
+            out[(layout, rate)] = rows
+    return out, beta
+
+
+def _report_data(out: Path, quick: bool, summaries: dict[str, dict[str, Any]],
+                 wall: float | None) -> ReportData:
+    """Everything :func:`~mrms.reproduce.report.render_report` states, from the runs."""
     from mrms.scenarios.build import build_configs
+    from mrms.scenarios.builtin import get_scenario
 
+    summaries = {k: dict(v) for k, v in summaries.items()}
+    remark7 = {}
+    for name in _REMARK7_RUNS:
+        res = _load(out, name)
+        if res is not None and summaries.get(name, {}).get("status") == "ok":
+            remark7[name] = remark7_bound(res)
+            remark7[name].update(remark7_as_stated(res))
+    for name in _ESTIMATE_RUNS:
+        res = _load(out, name)
+        if res is not None and hasattr(res, "leader_estimate_error"):
+            summaries[name]["leader_acc_rel_error_window"] = res.leader_estimate_error()
+    lam, lyap_diff = example1_table()
+    interior = [0 < int(np.argmin(lam[:, j])) < lam.shape[0] - 1 for j in range(lam.shape[1])]
+    example1 = {"n_kv": lam.shape[1], "kp_fall_rise": sum(interior), "n_kp": lam.shape[0],
+                "kv_falls": int(np.sum(np.all(np.diff(lam, axis=1) < 0, axis=1)))}
+    exp = get_scenario("paper-case1")
+    sim = dict(exp.sim)
+    if quick:
+        sim.update(duration=4.0, dt=0.002)
     _, leader_cfg, _ = build_configs(exp, progress=False)
-    lines += [
-        "## Choices the paper leaves open",
-        "",
-        "| choice | value used |",
-        "|---|---|",
-        "| arm | `robots/paper_2link.urdf` through Pinocchio (g = 9.8), matching the closed form "
-        "M0, C0, G0 to 1e-10 (test) |",
-        "| uncertainty | f = 0.2(M0q̈ + C0q̇ + G0): true plant = nominal with inertias × 0.8; "
-        "Case 3: × 1.1 |",
-        f"| gains | Kp = {ctrl['kp']}, Kv = {ctrl['kv']}, Γf = Γl = {ctrl['gamma_f']} |",
-        "| Q | 5 I (as in Example 1) → P blocks in closed form |",
-        "| M_θ (projection radius) | 100 for both networks (never reached in these runs) |",
-        "| follower NN input | the paper's [e_p, e_v] |",
-        "| follower RBF | 7 Gaussian nodes on the diagonal of the box ±0.5 rad (e_p) × ±1 rad/s "
-        "(e_v), width 1 × half-box |",
-        "| leader RBF | 7 nodes on the diagonal of home ± 0.5 rad × ± 1 rad/s, width 1 |",
-        "| initial weights | 0 |",
-        "| initial states | leader on its trajectory at t = 0; follower i at the leader's q(0) "
-        "plus a seeded offset of 0.05–0.1 rad per joint (random sign), at the leader's "
-        "velocity |",
-        f"| leader controller | computed torque on its nominal model, kp = {leader_cfg.kp:g}, "
-        f"kv = {leader_cfg.kv:g} (no uncertainty on the leader) |",
-        f"| integrator, step | {sim['integrator'].upper()}, dt = {sim['dt']} s, "
-        f"{sim['duration']} s, recorded every {sim['record_every']} steps |",
-        "| execution mode | centralized (H factorized once); the distributed Jacobi mode gives the "
-        "same trajectories to 1e-9 with enough sweeps (test) |",
-        "",
-    ]
-    return "\n".join(lines) + "\n"
+    ctrl = exp.controller
+    settings = {"kp": ctrl["kp"], "kv": ctrl["kv"], "gamma_f": ctrl["gamma_f"],
+                "leader_kp": f"{leader_cfg.kp:g}", "leader_kv": f"{leader_cfg.kv:g}",
+                "integrator": str(sim["integrator"]).upper(), "dt": sim["dt"],
+                "duration": sim["duration"], "record_every": sim["record_every"]}
+    stability, beta = _stability(quick)
+    tolerance = _tolerance()
+    return ReportData(summaries=summaries, quick=quick, wall=wall, tolerance=tolerance,
+                      stability=stability, beta=beta, remark7=remark7, lyap_diff=lyap_diff,
+                      settings=settings, example1=example1)
 
 
-def _failures(summaries: dict[str, dict[str, Any]]) -> list[str]:
-    """A section listing the runs that failed with an error and why (none: no section)."""
-    failed = {name: s.get("error") or "no reason recorded" for name, s in sorted(summaries.items())
-              if s.get("status") == "error"}
-    if not failed:
-        return []
-    lines = ["## Failed runs", "",
-             f"**{len(failed)} of {len(summaries)} runs failed**: their entries below have status "
-             "`error` and no numbers, and every statement that depends on them is unsupported.",
-             "", "| run | reason |", "|---|---|"]
-    lines += [f"| {name} | {reason.replace('|', '/')} |" for name, reason in failed.items()]
-    return [*lines, ""]
+def _tolerance() -> float:
+    """The verdict's default tolerance for the paper arm (:mod:`mrms.results.verdict`)."""
+    from mrms.reproduce.report import TOLERANCE_FALLBACK
+
+    return TOLERANCE_FALLBACK
 
 
-def _discussion(table: list[dict[str, Any]], summaries: dict[str, dict[str, Any]]) -> list[str]:
-    c1 = _rms(summaries, "paper-case1-direct")
-    c1i = _rms(summaries, "paper-case1-inverse")
-    lo = summaries.get("table1-kp0.5-direct", {})
-    return [
-        "## Discussion",
-        "",
-        f"* **Magnitude.** With the rate read as Γ, Case 1's windowed RMS ({_fmt(c1)}) is of the "
-        "order of the paper's Table 1 value at Kp = 2 (0.0314). Read literally (rate 1/Γ = 0.05) "
-        f"the networks adapt about 400 times more slowly and the residual error ({_fmt(c1i)}) "
-        "stays close to that of the plain consensus law: the paper's figures are only consistent "
-        "with the Γ reading (or with an unstated larger Q).",
-        "* **Small Kp.** The paper reports 97.08 and 4.66 at Kp = 0.5 and 1, i.e. a run that "
-        "nearly fails. In our runs small Kp is not destabilizing "
-        f"(Kp = 0.5: RMS {_fmt(lo.get('sync_error_rms_window'))}, status {lo.get('status', '—')}): "
-        "with Kv = 10 the closed-loop error dynamics stay stable for every Kp > 0 once the "
-        "uncertainty is compensated, and the paper does not give the initial states, the RBF "
-        "layout or Q that could make its small-Kp runs blow up. The rise of the error for large "
-        "Kp is reproduced; the catastrophic small-Kp end is not.",
-        "* **Case 4 at 1.5 Hz.** The leader's acceleration amplitude grows with ω² "
-        "(0.2·(3π)² ≈ 18 rad/s² at 1.5 Hz against 0.5 rad/s² at 0.25 Hz); the estimator and the "
-        "compensator, with 7 nodes and these gains, cannot follow it fast enough and the "
-        "residual error is large, while the 0.05 Hz run is the best synchronized of all. The "
-        "paper's claim that both stay synchronized holds for the low frequency only.",
-        "* **Initial conditions matter for the window.** With Kp = 2, Kv = 10 the slow "
-        "closed-loop pole is at −0.2 1/s, so an initial error decays by only e⁻² by t = 10 s; "
-        "part of every windowed number is the tail of the initial transient (the oracle law, "
-        "which cancels all uncertainty exactly, still shows it).",
-        "",
-    ]
+def remark7_as_stated(result: Result) -> dict[str, float]:
+    """Remark 7 with χ as the paper defines it (59): approximation errors at ideal weights.
 
+    The ideal weights θ* are not known; here they are the least-squares weights over the
+    metrics window (the second half of the run): each follower's compensator fitted to the
+    true uncertainty ``y_i = M0⁻¹(q_i)(RNEA0(q_i, q̇_i, q̈_i) − τ_i)`` (what θ̂_iφ_i must
+    equal for q̈_i = τ3_i, recomputed with the nominal model from the recorded states,
+    finite-difference accelerations and applied torques), the estimator fitted to the
+    leader's recorded acceleration. With the residuals η_i, η_l, the closed loop is
+    ``Ë = −Kp E − Kv Ė − H(Θ̃Φ) + b θ̃_lφ_l + Hη − bη_l``, so χ = Hη − bη_l (per joint)
+    and χ0 its largest norm over the window.
 
-def _claims(table: list[dict[str, Any]], summaries: dict[str, dict[str, Any]]) -> list[str]:
-    lines = ["## The paper's claims, tested", ""]
-    for rate, label in (("direct", "rate Γ"), ("inverse", "rate 1/Γ")):
-        rms = np.array([r[f"{rate}_rms"] for r in table], dtype=float)
-        if np.all(np.isfinite(rms)):
-            k = int(np.argmin(rms))
-            falls_rises = 0 < k < len(rms) - 1
-            lines.append(
-                f"* **Errors first fall then rise with Kp** ({label}): "
-                f"{'holds' if falls_rises else 'does not hold'} — minimum RMS {rms[k]:.4g} at "
-                f"Kp = {table[k]['kp']:g} (Kp = 0.5: {rms[0]:.4g}, Kp = 6: {rms[-1]:.4g}; "
-                "paper: minimum 0.0283 at Kp = 3, 97.08 at Kp = 0.5)."
-            )
-        else:
-            lines.append(f"* Errors vs Kp ({label}): some runs diverged or are missing.")
-    for rate, label in (("direct", "rate Γ"), ("inverse", "rate 1/Γ")):
-        c1, c2 = _rms(summaries, f"paper-case1-{rate}"), _rms(summaries, f"paper-case2-{rate}")
-        ratio = c2 / c1 if c1 > 0 else float("nan")
-        lines.append(
-            f"* **9 arms synchronize about as well as 5** ({label}): RMS {c2:.4g} (9 arms) vs "
-            f"{c1:.4g} (5 arms), ratio {ratio:.2f} — "
-            f"{'holds' if 0.5 <= ratio <= 2 else 'does not hold'} (criterion: within a factor 2)."
-        )
-    c3 = _rms(summaries, "paper-case3")
-    for rate, label in (("direct", "rate Γ"), ("inverse", "rate 1/Γ")):
-        c1 = _rms(summaries, f"paper-case1-{rate}")
-        ratio = c3 / c1 if c1 > 0 else float("nan")
-        lines.append(
-            f"* **The conventional law leaves clearly larger residual errors** (vs the neuro law "
-            f"with {label}): RMS {c3:.4g} vs {c1:.4g}, ratio {ratio:.2f} — "
-            f"{'holds' if ratio >= 3 else 'does not hold'} (criterion: at least 3×)."
-        )
-    for rate, label in (("direct", "rate Γ"), ("inverse", "rate 1/Γ")):
-        parts = []
-        ok = True
-        for case in ("paper-case4-low", "paper-case4-high"):
-            s = summaries.get(f"{case}-{rate}", {})
-            good = s.get("status") == "ok" and s.get("sync_error_max_window", 1e9) < 0.5
-            ok &= good
-            parts.append(f"{case}: RMS {_fmt(s.get('sync_error_rms_window'))}, "
-                         f"max {_fmt(s.get('sync_error_max_window'))}")
-        lines.append(
-            f"* **Both leader frequencies of Case 4 stay synchronized** ({label}): "
-            f"{'holds' if ok else 'does not hold'} — {'; '.join(parts)} "
-            "(criterion: no divergence and max ‖𝔼‖ over the second half below 0.5)."
-        )
-    lines.append("")
-    return lines
+    Returns:
+        ``chi0_as_stated``, ``radius_as_stated`` = 2 λmax(P) χ0 / λmin(Q); empty for a
+        law without networks, or a run that cannot be rebuilt from its metadata.
+    """
+    import pinocchio as pin
+
+    from mrms.scenarios.build import build_simulator
+    from mrms.scenarios.experiment import Experiment
+
+    exp_dict = result.metadata.get("experiment")
+    if not exp_dict or (result.metadata.get("controller") or {}).get("name") != "neuro":
+        return {}
+    exp = Experiment.from_dict(exp_dict).with_overrides(["sim.duration=0.01", "sim.dt=0.001"])
+    ctrl = build_simulator(exp, progress=False).controller
+    team = ctrl.team
+    mask = result.window_mask()
+    t = result.t
+    q, dq, tau = result.q[mask], result.dq[mask], result.tau[mask]
+    ddq = np.gradient(result.dq, t, axis=0)[mask]
+    n, m = result.n_followers, result.dof
+    model, data = team.leader.model, team.leader.model.createData()
+    y = np.empty((q.shape[0], n, m))
+    for k in range(q.shape[0]):
+        for i in range(n):
+            qi, vi, ai = q[k, i + 1], dq[k, i + 1], ddq[k, i + 1]
+            h = pin.rnea(model, data, qi, vi, ai) - tau[k, i + 1]
+            M = pin.crba(model, data, qi)
+            M = np.triu(M) + np.triu(M, 1).T
+            y[k, i] = np.linalg.solve(M, h)
+    mode = ctrl.config.nn_input
+    ep, ev = result.e_p[mask], result.e_v[mask]
+    s_f = np.stack([ctrl.network_coordinates(q[:, i + 1]) for i in range(n)], axis=1)
+    if mode == "error":
+        x_f = np.concatenate([ep, ev], axis=2)
+    elif mode == "state":
+        x_f = np.concatenate([s_f, dq[:, 1:]], axis=2)
+    else:
+        x_f = np.concatenate([ep, ev, s_f, dq[:, 1:]], axis=2)
+    x_l = np.concatenate([ctrl.network_coordinates(q[:, 0]), dq[:, 0]], axis=1)
+
+    def residual(net: Any, x: np.ndarray, target: np.ndarray) -> np.ndarray:
+        phi = np.array(net.features(x), copy=True)                    # (T, N)
+        out = np.empty_like(target)
+        for j in range(target.shape[1]):
+            cols = phi if net.mask is None else phi[:, net.mask[j]]
+            w, *_ = np.linalg.lstsq(cols, target[:, j], rcond=None)
+            out[:, j] = target[:, j] - cols @ w
+        return out
+
+    eta = np.stack([residual(ctrl.net_f, x_f[:, i], y[:, i]) for i in range(n)], axis=1)
+    eta_l = residual(ctrl.net_l, x_l, result.leader_acc[mask])
+    chi = np.einsum("ij,tjm->tim", result.H, eta) - result.b[None, :, None] * eta_l[:, None, :]
+    chi0 = float(np.max(np.sqrt(np.sum(chi**2, axis=(1, 2)))))
+    blocks = ctrl.blocks
+    return {"chi0_as_stated": chi0,
+            "radius_as_stated": 2 * blocks.lambda_max() * chi0 / blocks.lambda_min_q()}

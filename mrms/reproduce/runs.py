@@ -6,6 +6,7 @@ Each run is a built-in scenario plus overrides; results are saved under
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -14,10 +15,43 @@ from typing import Any
 
 from mrms.reproduce.paper_data import PAPER_TABLE1_KP
 
-__all__ = ["RATES", "RunSpec", "paper_runs", "run_all"]
+__all__ = [
+    "GRID_LEADER_RBF",
+    "LAYOUTS",
+    "NEURO_CASES",
+    "RATES",
+    "START_STATES",
+    "RunSpec",
+    "layout_overrides",
+    "paper_runs",
+    "run_all",
+    "run_name",
+]
 
 #: The two readings of the learning rate: Γ as the rate, and the paper's 1/Γ.
 RATES: tuple[str, ...] = ("direct", "inverse")
+
+#: The two leader-estimator layouts: the paper-literal "line" of 7 centres (the
+#: scenarios' default) and a 5⁴ grid over the leader's state.
+LAYOUTS: tuple[str, ...] = ("line", "grid")
+
+#: The grid estimator: 5 centres per input over q = (1, 1) ± 0.25 rad, q̇ ± 2 rad/s, which
+#: hold the paper's leader orbits (amplitude 0.2 rad, speed up to 0.2 · 3π = 1.9 rad/s).
+GRID_LEADER_RBF: dict[str, Any] = {
+    "layout": "grid", "n_nodes": 5, "width": 1.0,
+    "input_scale": [0.25, 0.25, 2.0, 2.0], "input_center": [1.0, 1.0, 0.0, 0.0],
+}
+
+#: Start states of the Kp sensitivity table: the scenarios' (offsets 0.05-0.1 rad at the
+#: leader's velocity) and larger offsets (0.3-0.6 rad) at rest.
+START_STATES: dict[str, tuple[str, ...]] = {
+    "near": (),
+    "rest": ("initial.offset=0.6", "initial.at_rest=true"),
+}
+
+#: The neuro law's runs of each case (Case 3 is the conventional law's).
+NEURO_CASES: tuple[str, ...] = ("paper-case1", "paper-case2", "paper-case4-low",
+                                "paper-case4-high")
 
 
 @dataclass(frozen=True)
@@ -29,18 +63,54 @@ class RunSpec:
     overrides: tuple[str, ...] = ()
 
 
+def layout_overrides(layout: str) -> tuple[str, ...]:
+    """Overrides selecting the leader-estimator ``layout`` (``"line"``: none)."""
+    if layout == "line":
+        return ()
+    return (f"controller.rbf_l={json.dumps(GRID_LEADER_RBF, separators=(',', ':'))}",)
+
+
+def run_name(base: str, rate: str | None = None, layout: str = "line") -> str:
+    """``base-rate`` for the line layout (the first round's names), ``base-rate-grid``."""
+    name = base if rate is None else f"{base}-{rate}"
+    return name if layout == "line" else f"{name}-{layout}"
+
+
 def paper_runs(quick: bool) -> list[RunSpec]:
-    """Every run of the reproduction (shorter ones when ``quick``)."""
+    """Every run of the reproduction (shorter ones when ``quick``).
+
+    Line layout (names of the first round): ``paper-caseN-RATE``, ``paper-case3``,
+    ``table1-kpK-RATE``; the grid layout adds ``-grid``. Also: ``plant1.1-RATE[-grid]``
+    (the neuro law on Case 3's plant), ``kprest-kpK-direct[-grid]`` (the Kp sweep from
+    larger offsets at rest), ``onleader-case1-direct[-grid]`` (followers started on the
+    leader) and ``oracle-case1[-onleader]`` (the exact-model law).
+    """
     common: tuple[str, ...] = ("sim.duration=4", "sim.dt=0.002") if quick else ()
+    plant11 = 'uncertainty=[{"kind":"inertial-scaling","factor":1.1}]'
     runs = []
-    for rate in RATES:
-        for case in ("paper-case1", "paper-case2", "paper-case4-low", "paper-case4-high"):
-            runs.append(RunSpec(f"{case}-{rate}", case, common + (f"controller.rate={rate}",)))
+    for layout in LAYOUTS:
+        lay = common + layout_overrides(layout)
+        for rate in RATES:
+            r = (f"controller.rate={rate}",)
+            for case in NEURO_CASES:
+                runs.append(RunSpec(run_name(case, rate, layout), case, lay + r))
+            runs.append(RunSpec(run_name("plant1.1", rate, layout), "paper-case1",
+                                lay + r + (plant11,)))
+        runs.append(RunSpec(run_name("onleader-case1", "direct", layout), "paper-case1",
+                            lay + ("controller.rate=direct", "initial.offset=0")))
     runs.append(RunSpec("paper-case3", "paper-case3", common))
-    for rate in RATES:
+    runs.append(RunSpec("oracle-case1", "paper-case1", common + ("controller=oracle",)))
+    runs.append(RunSpec("oracle-case1-onleader", "paper-case1",
+                        common + ("controller=oracle", "initial.offset=0")))
+    for layout in LAYOUTS:
+        lay = common + layout_overrides(layout)
         for kp in PAPER_TABLE1_KP:
-            runs.append(RunSpec(f"table1-kp{kp:g}-{rate}", "paper-case1",
-                                common + (f"controller.kp={kp}", f"controller.rate={rate}")))
+            for rate in RATES:
+                runs.append(RunSpec(run_name(f"table1-kp{kp:g}", rate, layout), "paper-case1",
+                                    lay + (f"controller.kp={kp}", f"controller.rate={rate}")))
+            runs.append(RunSpec(run_name(f"kprest-kp{kp:g}", "direct", layout), "paper-case1",
+                                lay + START_STATES["rest"]
+                                + (f"controller.kp={kp}", "controller.rate=direct")))
     return runs
 
 
