@@ -76,7 +76,14 @@ def _resting_run(factor: float, kp: float, duration: float) -> tuple[mrms.Result
     arm = mrms.load_arm("paper-2link", gravity=0.0)
     team = mrms.Team.build(arm, mrms.Topology.preset("paper5"),
                            uncertainty=[mrms.InertialScaling(factor)])
-    ctrl = mrms.NeuroSyncController(kp=kp, kv=10.0, gamma_f=20.0, gamma_l=20.0, rate="direct")
+    # every setting written out (the paper scenarios' values), none derived from the run
+    ctrl = mrms.NeuroSyncController(
+        kp=kp, kv=10.0, gamma_f=20.0, gamma_l=20.0, rate="direct", q_p=5.0, q_v=5.0,
+        m_theta_f=100.0, m_theta_l=100.0, nn_input="error", error_scale=0.5,
+        rbf_f=mrms.RBFSpec(layout="line", n_nodes=7, width=1.0, input_scale=(0.5, 0.5, 1.0, 1.0),
+                           input_center=(0.0, 0.0, 0.0, 0.0)),
+        rbf_l=mrms.RBFSpec(layout="line", n_nodes=7, width=1.0, input_scale=(0.5, 0.5, 1.0, 1.0),
+                           input_center=(1.0, 1.0, 0.0, 0.0)))
     traj = Sinusoid(center=[1.0, 1.0], amplitude=[0.0, 0.0], omega=[1.0, 1.0])
     res = mrms.simulate(team, ctrl, traj,
                         sim=mrms.SimConfig(duration=duration, dt=1e-3, progress=False),
