@@ -108,7 +108,8 @@ def test_the_library_call_returns_the_failed_runs(tmp_path):
     done = reproduce_paper(tmp_path, quick=True, workers=1, progress=False,
                            only=["table1-kp2-direct"], resume=True)
     assert isinstance(done, Reproduction) and done.report == tmp_path / "report.md"
-    assert done.n_runs == 1 and list(done.failed) == ["table1-kp2-direct"]
+    # the prefix also selects the grid estimator's run, which succeeds
+    assert done.n_runs == 2 and list(done.failed) == ["table1-kp2-direct"]
     assert done.failed["table1-kp2-direct"].startswith("OutputError: run folder ")
     row = list(csv.DictReader((tmp_path / "table1.csv").open()))[3]
     assert row["direct_status"] == "error" and row["direct_error"].startswith("OutputError")
