@@ -148,10 +148,18 @@ def _header(data: ReportData) -> list[str]:
         "± 1 rad/s, so every output is a function of one direction of the input. *grid*: 5 "
         "centres per input (5⁴ = 625) over q = (1, 1) ± 0.25 rad, q̇ ± 2 rad/s. Both are run "
         "everywhere.", "",
-        f"**Synchronized** is the verdict of `mrms.results.verdict` (windowed RMS of ‖𝔼‖ at "
-        f"most {data.tolerance:.3g} rad, no divergence, within the arm's limits), the same "
-        "as `mrms run` prints.", "",
+        _verdict_sentence(data), "",
     ]
+
+
+def _verdict_sentence(data: ReportData) -> str:
+    if any(s.get("synchronized") is not None for s in data.summaries.values()):
+        return (f"**Synchronized** is the verdict of `mrms.results.verdict` (windowed RMS of "
+                f"‖𝔼‖ at most {data.tolerance:.3g} rad, no divergence, within the arm's limits), "
+                "the same as `mrms run` prints.")
+    return (f"**Synchronized** means here: finished without divergence and windowed RMS of ‖𝔼‖ "
+            f"at most {data.tolerance:.3g} rad (1 % of 2π); the runs carry no verdict of their "
+            "own, so the arm's limits are not part of it.")
 
 
 def _failures(data: ReportData) -> list[str]:
@@ -423,6 +431,23 @@ def _discussion(data: ReportData) -> list[str]:
         lines.append(f"* **Magnitude.** The paper's Table 1 gives {paper:g} at Kp = 2; Case 1 "
                      f"(line) gives {_fmt(c1)} with rate Γ and {_fmt(c1i)} with rate 1/Γ: "
                      f"{which}.")
+    # small Kp: the paper's near-failure against our runs and the linearization
+    small = {f"{st} ({lay})": _rms(data, run_name(f"{pre}-kp0.5", "direct", lay))
+             for pre, st in (("table1", "start near"), ("kprest", "at rest")) for lay in LAYOUTS}
+    known = {k: v for k, v in small.items() if math.isfinite(v)}
+    if known:
+        worst = max(known.values())
+        paper_lo = PAPER_TABLE1[0]
+        stable = (all(r["hurwitz"] for rows in data.stability.values() for r in rows)
+                  if data.stability else None)
+        lin = ("" if stable is None else " The linearization predicts every mode stable at "
+               "every Kp of Table 1." if stable else " The linearization predicts unstable "
+               "modes for some Kp.")
+        lines.append(f"* **Small Kp.** The paper reports {paper_lo:.4g} at Kp = 0.5. Ours at Kp "
+                     "= 0.5 (rate Γ): " + "; ".join(f"{k} {_fmt(v)}" for k, v in known.items())
+                     + (f": the largest is {paper_lo / worst:.3g}× below the paper's, no run "
+                        "comes near its blow-up." if worst < paper_lo / 10 else
+                        ": a run comes within a factor 10 of the paper's blow-up.") + lin)
     # layout: the cause of the residual error
     for base, label in (("paper-case1", "Case 1"), ("paper-case4-high", "Case 4 at 1.5 Hz")):
         ln, gr = run_name(base, "direct", "line"), run_name(base, "direct", "grid")
