@@ -313,8 +313,10 @@ _ESTIMATE_RUNS = tuple(run_name(c, "direct", lay) for lay in LAYOUTS
                        for c in ("paper-case1", "paper-case4-high"))
 
 
-def _stability(quick: bool) -> tuple[dict[tuple[str, str], list[dict[str, Any]]], float]:
-    """Linearized stability of Case 1 at every Table 1 Kp, per layout and rate."""
+def _stability(quick: bool) -> tuple[dict[tuple[str, str], list[dict[str, Any]]], float,
+                                     dict[str, Any]]:
+    """Linearized stability of Case 1 at every Table 1 Kp, per layout and rate; β; the
+    arm's limits and the divergence bound."""
     from mrms.control.stability import linear_stability_of
     from mrms.scenarios.build import build_simulator
     from mrms.scenarios.builtin import get_scenario
@@ -337,7 +339,11 @@ def _stability(quick: bool) -> tuple[dict[tuple[str, str], list[dict[str, Any]]]
                 rows.append({"kp": kp, "max_real": ls.max_real, "hurwitz": ls.hurwitz,
                              "beta_min_any_rate": float(np.max(ls.beta_min_any_rate))})
             out[(layout, rate)] = rows
-    return out, beta
+    arm = sim.team.leader
+    limits = {"velocity": float(np.min(arm.velocity_limits)),
+              "lower": float(np.min(arm.lower_limits)), "upper": float(np.max(arm.upper_limits)),
+              "divergence_bound": float(sim.sim.divergence_bound)}
+    return out, beta, limits
 
 
 def _report_data(out: Path, quick: bool, summaries: dict[str, dict[str, Any]],
@@ -371,11 +377,22 @@ def _report_data(out: Path, quick: bool, summaries: dict[str, dict[str, Any]],
                 "leader_kp": f"{leader_cfg.kp:g}", "leader_kv": f"{leader_cfg.kv:g}",
                 "integrator": str(sim["integrator"]).upper(), "dt": sim["dt"],
                 "duration": sim["duration"], "record_every": sim["record_every"]}
-    stability, beta = _stability(quick)
+    stability, beta, arm_limits = _stability(quick)
+    limits: dict[str, Any] = {}
+    for name, s_run in summaries.items():
+        if name.startswith(("table1", "kprest")) or s_run.get("status") != "ok":
+            continue
+        res = _load(out, name)
+        rep = res.limit_report() if res is not None and hasattr(res, "limit_report") else None
+        if rep is not None:
+            limits[name] = {"velocity": (rep["velocity"].get("worst") or {}).get("value"),
+                            "effort": (rep["effort"].get("worst") or {}).get("value"),
+                            "position_exceeded": bool(rep["position"]["exceeded"])}
     tolerance = _tolerance()
     return ReportData(summaries=summaries, quick=quick, wall=wall, tolerance=tolerance,
                       stability=stability, beta=beta, remark7=remark7, lyap_diff=lyap_diff,
-                      settings=settings, example1=example1)
+                      settings=settings, example1=example1, limits=limits,
+                      arm_limits=arm_limits)
 
 
 def _tolerance() -> float:

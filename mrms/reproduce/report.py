@@ -63,6 +63,10 @@ class ReportData:
         example1: Counts over Example 1's grid: ``n_kv`` curves, ``kp_fall_rise`` of them
             with an interior minimum over Kp, ``n_kp`` rows, ``kv_falls`` of them
             decreasing in Kv.
+        limits: Case run name -> worst peak ``velocity`` and ``effort`` ratios and
+            ``position_exceeded`` (:func:`mrms.results.limits.limit_report`).
+        arm_limits: The paper arm's ``velocity`` limit [rad/s], ``lower``/``upper``
+            [rad] and the simulator's ``divergence_bound``.
     """
 
     summaries: dict[str, dict[str, Any]]
@@ -75,6 +79,8 @@ class ReportData:
     lyap_diff: float = float("nan")
     settings: dict[str, Any] = field(default_factory=dict)
     example1: dict[str, int] = field(default_factory=dict)
+    limits: dict[str, dict[str, Any]] = field(default_factory=dict)
+    arm_limits: dict[str, float] = field(default_factory=dict)
 
 
 # ------------------------------------------------------------------ judgements
@@ -340,6 +346,37 @@ def _remark7(data: ReportData) -> list[str]:
     return [*lines, ""]
 
 
+def _limits(data: ReportData) -> list[str]:
+    a = data.arm_limits
+    if not a:
+        return []
+    lines = ["## Limits and divergence", "",
+             f"A run stops as diverged when a joint speed or coordinate passes "
+             f"`sim.divergence_bound` = {a['divergence_bound']:g} (rad or rad/s): a numerical "
+             f"safety stop, {a['divergence_bound'] / a['velocity']:.3g}× the paper arm's "
+             f"velocity limit ({a['velocity']:g} rad/s) and far outside its position range "
+             f"[{a['lower']:.3g}, {a['upper']:.3g}] rad, so not diverging says nothing about "
+             "staying within what the arm allows."]
+    if not data.limits:
+        lines.append("These runs carry no limit report, so the limits are not checked here.")
+        return [*lines, ""]
+    vel = {k: v["velocity"] for k, v in data.limits.items() if v["velocity"] is not None}
+    eff = {k: v["effort"] for k, v in data.limits.items() if v["effort"] is not None}
+    out = sorted(k for k, v in data.limits.items() if v["position_exceeded"])
+    parts = []
+    if vel:
+        k = max(vel, key=vel.__getitem__)
+        parts.append(f"the largest peak |q̇|/q̇_max is {vel[k]:.3g} ({k})")
+    if eff:
+        k = max(eff, key=eff.__getitem__)
+        parts.append(f"the largest peak |τ|/τ_max {eff[k]:.3g} ({k})")
+    parts.append("no run leaves the position limits" if not out else
+                 f"{len(out)} leave the position limits ({', '.join(out)})")
+    lines.append(f"The verdict checks the limits (`mrms.results.limits`): over the "
+                 f"{len(data.limits)} case runs, " + ", ".join(parts) + ".")
+    return [*lines, ""]
+
+
 def _example1(data: ReportData) -> list[str]:
     return [
         "## Example 1 and Figure 1", "",
@@ -558,6 +595,7 @@ def _choices(data: ReportData) -> list[str]:
 def render_report(data: ReportData) -> str:
     """The whole report (Markdown; links relative to the output folder)."""
     lines = [*_header(data), *_failures(data), *_claims(data), *_cases(data), *_table1(data),
-             *_sensitivity(data), *_stability(data), *_remark7(data), *_example1(data),
+             *_sensitivity(data), *_stability(data), *_remark7(data), *_limits(data),
+             *_example1(data),
              *_discussion(data), *_figures(), *_choices(data)]
     return "\n".join(lines) + "\n"

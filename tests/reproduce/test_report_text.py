@@ -110,3 +110,19 @@ def test_judgement_helpers() -> None:
     assert synchronized({"status": "ok", "synchronized": False,
                          "sync_error_rms_window": 0.01}) is False      # the verdict decides
     assert synchronized({"status": "error"}) is None and synchronized(None) is None
+
+
+def test_limits_section_follows_the_limit_reports(data: ReportData) -> None:
+    data.arm_limits = {"velocity": 10.0, "lower": -3.1416, "upper": 3.1416,
+                       "divergence_bound": 1000.0}
+    text = render_report(data)
+    assert "100× the paper arm's velocity limit (10 rad/s)" in text
+    assert "These runs carry no limit report" in text
+    data.limits = {"paper-case1-direct": {"velocity": 0.2, "effort": 0.05,
+                                          "position_exceeded": False},
+                   "paper-case4-high-direct": {"velocity": 1.3, "effort": 0.1,
+                                               "position_exceeded": True}}
+    text = render_report(data)
+    assert ("over the 2 case runs, the largest peak |q̇|/q̇_max is 1.3 "
+            "(paper-case4-high-direct)") in text
+    assert "1 leave the position limits (paper-case4-high-direct)" in text
