@@ -29,7 +29,10 @@ class SimConfig:
             velocity). Configurations are integrated on the manifold.
         record_every: Record one sample every this many steps.
         divergence_bound: A joint speed [rad/s] or position coordinate beyond
-            this (or any non-finite value) stops the run as diverged.
+            this (or any non-finite value) stops the run as diverged. A numerical
+            safety stop (default 1e3, 100× the paper arm's 10 rad/s), not a physical
+            check: the arms' velocity, position and effort limits are checked by the
+            verdict and the summary's limit report, never by this bound.
         progress: Show a progress bar (None: only on an interactive terminal).
     """
 
