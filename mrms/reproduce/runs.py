@@ -144,7 +144,7 @@ def run_all(specs: Sequence[RunSpec], out: Path, *, workers: int | None = None,
     for outcome in outcomes:
         name = specs[outcome["point"]].name
         done[name] = {"name": name, "status": outcome["status"], "error": outcome["error"],
-                      **outcome["metrics"]}
+                      "synchronized": outcome.get("synchronized"), **outcome["metrics"]}
         if on_done:
             on_done(done[name])
     return done
