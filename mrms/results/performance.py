@@ -7,7 +7,8 @@ on multi-arm synchronization report how fast the team gets close and what it cos
     The time after which the error stays inside the band ``ε`` for the rest of the run:
     the first recorded sample ``t_k`` with ``‖𝔼(t_j)‖ <= ε`` for every ``j >= k`` (per
     follower: ``‖[e_i^p, e_i^v]‖``, the same ``ε``). None (``null``) when the last
-    sample is outside the band: the run never settled.
+    sample is outside the band: the run never settled (then ``settled`` is false;
+    ``settled`` says it, so ``null_reasons`` keeps meaning "not finite").
 ``rms_after_settling``
     RMS of the same norm from ``settling_time`` to the end (None if it never settled).
 ``torque_peak`` [N·m]
@@ -30,16 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = [
-    "NEVER_SETTLED_REASON",
-    "default_band",
-    "never_settled_paths",
-    "performance",
-    "settling_index",
-]
-
-#: Why ``settling_time`` / ``rms_after_settling`` are null.
-NEVER_SETTLED_REASON = "the error was still outside the band ε at the end of the run"
+__all__ = ["default_band", "performance", "settling_index"]
 
 
 def default_band(result: Any) -> float:
@@ -108,7 +100,7 @@ def performance(result: Any, band: float | None = None) -> dict[str, Any]:
 
     Returns:
         ``{"band": ε, "team": {...}, "followers": [{...}, ...]}`` with the keys
-        ``settling_time``, ``rms_after_settling``, ``torque_peak``, ``torque_rms``,
+        ``settled``, ``settling_time``, ``rms_after_settling``, ``torque_peak``, ``torque_rms``,
         ``control_energy`` (each follower's entry also has ``follower``, 1-based as in
         the paper, ``rms_window`` and ``max_window``). Unsettled values are None.
     """
@@ -116,7 +108,8 @@ def performance(result: Any, band: float | None = None) -> dict[str, Any]:
     t = result.t
     team_norm = result.sync_error_norm()
     ts, rms_after = _settle(t, team_norm, eps)
-    team: dict[str, Any] = {"settling_time": ts, "rms_after_settling": rms_after,
+    team: dict[str, Any] = {"settled": ts is not None, "settling_time": ts,
+                            "rms_after_settling": rms_after,
                             **_torque(t, result.tau[:, 1:, :])}
     per = np.sqrt(np.sum(result.e_p**2, axis=2) + np.sum(result.e_v**2, axis=2))   # (T, n)
     mask = result.window_mask()
@@ -128,19 +121,7 @@ def performance(result: Any, band: float | None = None) -> dict[str, Any]:
             "follower": i + 1,
             "rms_window": float(np.sqrt(np.mean(win**2))) if win.size else float("nan"),
             "max_window": float(np.max(win)) if win.size else float("nan"),
-            "settling_time": ts_i, "rms_after_settling": rms_i,
+            "settled": ts_i is not None, "settling_time": ts_i, "rms_after_settling": rms_i,
             **_torque(t, result.tau[:, 1 + i: 2 + i, :]),
         })
     return {"band": eps, "team": team, "followers": followers}
-
-
-def never_settled_paths(perf: dict[str, Any], prefix: str = "performance") -> list[str]:
-    """Key paths of ``perf`` whose settling values are None (for ``null_reasons``)."""
-    paths = []
-    for key in ("settling_time", "rms_after_settling"):
-        if perf["team"][key] is None:
-            paths.append(f"{prefix}.team.{key}")
-        for i, f in enumerate(perf["followers"]):
-            if f[key] is None:
-                paths.append(f"{prefix}.followers[{i}].{key}")
-    return paths

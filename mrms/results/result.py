@@ -219,8 +219,7 @@ class Result:
         }
         out.update(self.metrics())
         out["per_follower_rms_window"] = self.per_follower_rms().tolist()
-        perf = self.performance()
-        out["performance"] = perf
+        out["performance"] = self.performance()
         out["wall_time_s"] = md.get("wall_time_s")
         out["diverged"] = self.diverged
         if self.diverged:
@@ -231,9 +230,6 @@ class Result:
 
             out["network"] = network_summary(md["network"])
         reasons: dict[str, str] = {}
-        from mrms.results.performance import NEVER_SETTLED_REASON, never_settled_paths
-
-        reasons.update({p: NEVER_SETTLED_REASON for p in never_settled_paths(perf)})
         if not self.window_mask().any():
             reasons.update({k: EMPTY_WINDOW_REASON for k in self.metrics()})
             reasons.update({f"per_follower_rms_window[{i}]": EMPTY_WINDOW_REASON

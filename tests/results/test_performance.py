@@ -10,12 +10,7 @@ import numpy as np
 import pytest
 
 from mrms.results import Result
-from mrms.results.performance import (
-    NEVER_SETTLED_REASON,
-    default_band,
-    performance,
-    settling_index,
-)
+from mrms.results.performance import default_band, performance, settling_index
 
 T, N, M = 2001, 2, 2
 
@@ -51,6 +46,7 @@ def test_analytic_decay_and_torques() -> None:
     # e^{-t} <= eps from t = ln(1/eps) on (to one sample); e^{-0.2 t} never by t = 10
     assert f1["settling_time"] == pytest.approx(math.log(1 / eps), abs=dt)
     assert f2["settling_time"] is None and f2["rms_after_settling"] is None
+    assert f1["settled"] and not f2["settled"]
     # RMS of e^{-t} over [ts, 10]: sqrt((e^{-2ts} - e^{-20}) / (2 (10 - ts)))
     ts = f1["settling_time"]
     expect = math.sqrt((math.exp(-2 * ts) - math.exp(-20)) / (2 * (10 - ts)))
@@ -82,14 +78,14 @@ def test_band_defaults() -> None:
     assert default_band(_decaying(np.ones(N), metadata=md)) == pytest.approx(0.02 * math.pi)
 
 
-def test_summary_has_the_metrics_and_null_reasons(tmp_path: Path) -> None:
+def test_summary_has_the_metrics(tmp_path: Path) -> None:
     res = _decaying(np.array([1.0, 0.2]))
     res.save(tmp_path)
     s = json.loads((tmp_path / "summary.json").read_text())
     perf = s["performance"]
-    assert perf["team"]["settling_time"] is None
-    assert s["null_reasons"]["performance.team.settling_time"] == NEVER_SETTLED_REASON
-    assert s["null_reasons"]["performance.followers[1].rms_after_settling"] == NEVER_SETTLED_REASON
-    assert "performance.followers[0].settling_time" not in s["null_reasons"]
+    assert perf["team"]["settled"] is False and perf["team"]["settling_time"] is None
+    assert [f["settled"] for f in perf["followers"]] == [True, False]
+    assert perf["followers"][1]["rms_after_settling"] is None
+    assert s["null_reasons"] == {}          # "never settled" is said by settled, not a NaN
     assert perf["followers"][0]["settling_time"] == pytest.approx(math.log(1 / perf["band"]),
                                                                   abs=0.01)
