@@ -138,13 +138,14 @@ def plot_network(rows: Sequence[dict[str, Any]], study: str, path: str | Path) -
         xs = [max(r["x"], _floor(study)) for r in rs]
         ax.plot(xs, [max(r[ykey], 1e-6) for r in rs], "o-", color=f"C{k}",
                 label=f"{sc}, {var}")
-        th = [(x, r["theory"]) for x, r in zip(xs, rs, strict=True)
-              if isinstance(r.get("theory"), float) and math.isfinite(r["theory"])
-              and r["theory"] > 0]
+        # delay, loss: the linear theory plus the error without a network (theory_total);
+        # trigger: the oracle law's a-priori bound, drawn once
+        tkey = "theory" if study == "trigger" else "theory_total"
+        th = [(x, r[tkey]) for x, r in zip(xs, rs, strict=True) if _positive(r.get(tkey))]
         if th and (study != "trigger" or k == 0):
-            ax.plot(*zip(*th, strict=True), "--", color=f"C{k}" if study == "delay" else "k",
-                    label=f"{sc}: linear theory" if study == "delay"
-                    else "a-priori bound B(δ) (oracle law)")
+            ax.plot(*zip(*th, strict=True), "--", color="k" if study == "trigger" else f"C{k}",
+                    label="a-priori bound B(δ) (oracle law)" if study == "trigger"
+                    else f"{sc}, {var}: {_THEORY[study]} ⊕ RMS at 0")
         if study != "trigger":
             ax.axhline(rs[0]["tolerance"], color=f"C{k}", lw=0.8, ls=":")
     if study in ("delay", "dwell", "trigger"):
@@ -177,6 +178,10 @@ def plot_network(rows: Sequence[dict[str, Any]], study: str, path: str | Path) -
     path = Path(path)
     atomic_write_bytes(path, buf.getvalue())
     return path
+
+
+def _positive(v: Any) -> bool:
+    return isinstance(v, float) and math.isfinite(v) and v > 0
 
 
 def _floor(study: str) -> float:
