@@ -234,8 +234,14 @@ def network_cases(study: str, settings: NetworkStudySettings) -> list[NetworkCas
                                                      f"bursty-{p:g}")))
     elif study == "dwell":
         graphs = [[list(e) for e in g] for g in DWELL_GRAPHS]
+        # a run shorter than one cycle never has both graphs: the leader cannot reach
+        # every follower and the simulator refuses it (mrms.network.graphs)
+        dwells = [dw for dw in DWELLS if len(DWELL_GRAPHS) * dw <= d * (1 + 1e-12)]
+        if len(dwells) < len(DWELLS):
+            log.info("dwell study: %g s runs leave out dwells %s (longer than half the run)",
+                     d, [dw for dw in DWELLS if dw not in dwells])
         for on_down in ("hold", "forget"):
-            for dw in DWELLS:
+            for dw in dwells:
                 net = {"schedule": {"graphs": graphs, "dwell": dw, "on_down": on_down}}
                 cases.append(NetworkCase("dwell", "paper-case1", on_down, dw,
                                          _experiment("paper-case1", d, net,

@@ -18,6 +18,7 @@ from mrms.scenarios.builtin import get_scenario
 from mrms.studies.network import (
     DELAYS,
     DWELL_GRAPHS,
+    DWELLS,
     LOSSES,
     NETWORK_COLUMNS,
     ORACLE_DELAYS,
@@ -80,6 +81,9 @@ def test_dwell_graphs_each_lack_a_spanning_tree_and_their_union_is_paper5() -> N
     assert union == edges
     cases = network_cases("dwell", TINY)
     assert {c.variant for c in cases} == {"hold", "forget"}
+    # 0.2 s runs hold one cycle of two graphs only for dwells <= 0.1 s
+    assert sorted({c.x for c in cases}) == [dw for dw in DWELLS if dw <= 0.1]
+    assert len(network_cases("dwell", replace(TINY, duration=20.0))) == 2 * len(DWELLS)
     sim = build_simulator(cases[0].experiment, progress=False)   # accepted: union connected
     assert sim is not None
 
@@ -185,7 +189,7 @@ def test_cli_quick_dwell_study_writes_its_files(tmp_path) -> None:  # type: igno
     assert main(["scaling", "dwell", "--quick", "--duration", "0.3", "--out",
                  str(tmp_path)]) == 0
     rows = read_network_csv(tmp_path / "network-dwell.csv")
-    assert len(rows) == 2 * len(network_cases("dwell", TINY)) // 2
+    assert len(rows) == 2 * 5          # two dwells of up to 0.1 s fit in 0.3 s (0.2 s not)
     assert all(r["jointly_connected"] is True for r in rows)
     assert "Regenerate: `mrms scaling dwell --out DIR --quick --duration 0.3`" in (
         tmp_path / "network-dwell.md").read_text()
