@@ -234,6 +234,67 @@ def bench_case(label: str, exp: Experiment, integrator: str, refs: bool, reps: i
     return med
 
 
+# ---------------------------------------------------- interleaved team scaling
+def _loop_us(exp: Experiment, one_step: Experiment, n: int) -> float:
+    """µs per arm-step of ``exp``'s loop: its run minus a one-step run (the set-up)."""
+    _, c1, _ = _timed(build_simulator(one_step, progress=False).run)
+    sim = build_simulator(exp, progress=False)
+    _, c, _ = _timed(sim.run)
+    return (c - c1) / (sim.sim.n_steps * (n + 1)) * 1e6
+
+
+def scaling(sizes: tuple[int, ...], integrators: list[str], reps: int, duration: float
+            ) -> list[dict[str, Any]]:
+    """Team-size scaling with every team size *interleaved* in each repetition.
+
+    Every repetition runs each ``panda xN`` team once (the same ``duration`` for all
+    sizes, loop only: run minus a one-step run, CPU time), in an order that alternates
+    between repetitions, and takes the ratio of the largest team to the smallest
+    within the repetition; the medians and the spread are over the repetitions.
+    """
+    out = []
+    for integ in integrators:
+        exps = {n: _with_sim(panda_team(n), duration, integ) for n in sizes}
+        ones = {n: dataclasses.replace(e, sim={**e.sim, "duration": 1e-3}) for n, e in exps.items()}
+        engines = set()
+        for n in sizes:  # warm-up, and the engine that runs
+            sim = build_simulator(ones[n], progress=False)
+            sim.run()
+            engines.add(sim.engine)
+        per: dict[int, list[float]] = {n: [] for n in sizes}
+        ratios: list[float] = []
+        for r in range(reps):
+            order = sizes if r % 2 == 0 else tuple(reversed(sizes))
+            row = {n: _loop_us(exps[n], ones[n], n) for n in order}
+            for n in sizes:
+                per[n].append(row[n])
+            ratios.append(row[sizes[-1]] / row[sizes[0]])
+            print(f"  scaling {integ:5s} rep {r + 1}: "
+                  + ", ".join(f"n={n} {row[n]:.2f}" for n in sizes)
+                  + f" µs/arm-step, ratio {ratios[-1]:.3f}", flush=True)
+        out.append({"integrator": integ, "sizes": list(sizes), "reps": reps,
+                    "duration_s": duration, "engine": "/".join(sorted(engines)),
+                    "median": {n: statistics.median(v) for n, v in per.items()},
+                    "ratio": statistics.median(ratios), "ratio_min": min(ratios),
+                    "ratio_max": max(ratios), "ratios": ratios})
+    return out
+
+
+def scaling_report(rows: list[dict[str, Any]]) -> str:
+    """Markdown table of :func:`scaling`."""
+    sizes = rows[0]["sizes"]
+    lines = [f"Team-size scaling, interleaved ({rows[0]['reps']} repetitions of "
+             f"{rows[0]['duration_s']:g} s, loop only, CPU time), µs per arm-step:", "",
+             "| integrator | engine | " + " | ".join(f"n={n}" for n in sizes)
+             + f" | ratio n={sizes[-1]} / n={sizes[0]} (median) | min–max |",
+             "|" + "---|" * (4 + len(sizes))]
+    for r in rows:
+        lines.append(f"| {r['integrator']} | {r['engine']} | "
+                     + " | ".join(f"{r['median'][n]:.2f}" for n in sizes)
+                     + f" | {r['ratio']:.3f} | {r['ratio_min']:.3f}–{r['ratio_max']:.3f} |")
+    return "\n".join(lines)
+
+
 # ------------------------------------------------------------------- report
 def _f(x: Any, fmt: str = ".1f") -> str:
     return "–" if x is None else format(x, fmt)
@@ -304,10 +365,30 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--only", default="", help="comma-separated case labels to run")
     p.add_argument("--integrators", default="euler,rk4")
     p.add_argument("--json", type=Path, default=None, help="also write the medians here")
+    p.add_argument("--scaling", action="store_true",
+                   help="only the team-size scaling, every size interleaved in each repetition "
+                        "(default 9 repetitions)")
+    p.add_argument("--sizes", default="4,64", help="team sizes of --scaling")
+    p.add_argument("--duration", type=float, default=0.5, help="simulated s per --scaling run")
     args = p.parse_args(argv)
-    reps = args.reps or (2 if args.quick else 5)
     info = machine()
     print("machine: " + ", ".join(f"{k} {v}" for k, v in info.items()), flush=True)
+    import os
+
+    if args.scaling:
+        sizes = tuple(sorted(int(x) for x in args.sizes.split(",")))
+        if len(sizes) < 2 or sizes[0] < 1:
+            p.error(f"--sizes needs two or more positive team sizes, got {args.sizes!r}")
+        if not args.duration > 0:
+            p.error(f"--duration must be positive, got {args.duration}")
+        rows = scaling(sizes, args.integrators.split(","), args.reps or 9, args.duration)
+        print(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+        print()
+        print(scaling_report(rows))
+        if args.json:
+            args.json.write_text(json.dumps({"machine": info, "scaling": rows}, indent=1))
+        return 0
+    reps = args.reps or (2 if args.quick else 5)
     wanted = {s.strip() for s in args.only.split(",") if s.strip()}
     results = []
     for label, exp, refs in cases(args.quick):
@@ -321,8 +402,6 @@ def main(argv: list[str] | None = None) -> int:
                   f"Python fast {r['python']:.2f}, "
                   f"fast/bare {r['ratio_bare']:.2f}, fast/native {r['ratio_native']:.2f}, "
                   f"×loop {_f(r['speedup_loop'])}", flush=True)
-    import os
-
     print(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print()
     print(report(results))

@@ -21,6 +21,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <vector>
 
@@ -28,16 +29,21 @@ namespace mrms {
 
 enum JointKind : int { REVOLUTE = 0, PRISMATIC = 1, REVOLUTE_UNBOUNDED = 2 };
 
-struct Joint {
+// Field order and alignment are chosen for the cache: the world-frame RNEA/ABA of a
+// true plant (whose joint kinematics come from its nominal model) read only the
+// first 128 bytes -- the indices and the inertial parameters -- so a team's distinct
+// plant models cost two cache lines per joint.
+struct alignas(64) Joint {
     int kind = REVOLUTE;
     int parent = -1;        // index into Model::joints, -1 for the fixed base
     int iq = 0, iv = 0;     // first index in q and v
+    double mass = 0, com[3] = {0, 0, 0}, Ic[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+    double armature = 0;
     double axis[3] = {0, 0, 1};
     double R[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};  // placement rotation, row-major
     double p[3] = {0, 0, 0};
-    double mass = 0, com[3] = {0, 0, 0}, Ic[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-    double armature = 0;
 };
+static_assert(offsetof(Joint, axis) == 128 && sizeof(Joint) == 256, "Joint layout (see above)");
 
 // Per-body work arrays of one model (one per arm row, so rows never share them).
 struct Work {

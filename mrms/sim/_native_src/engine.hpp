@@ -12,6 +12,10 @@
 #include <stdexcept>
 #include <vector>
 
+#if defined(_OPENMP)
+#include <omp.h>
+#endif
+
 #include "dynamics.hpp"
 #include "network.hpp"
 
@@ -47,8 +51,12 @@ struct Engine {
     std::vector<int> cont_q, cont_v;  // continuous joints: index of cos in q, index in v
     std::vector<Model> models;
     std::vector<ArmRow> arms;         // n + 1 rows, leader first
-    std::vector<Work> work;           // one per arm row
-    std::vector<WorldKin> kin;        // one per arm row: joint kinematics at its q
+    // Scratch of one arm's dynamics (joint kinematics at its q, RNEA/ABA work arrays):
+    // written in full by every arm before it is read, so one set per thread serves
+    // every arm that thread computes. One set per arm row would make the working set
+    // of a 65-arm team (about 7 KB of scratch per arm) overflow the L2 cache.
+    std::vector<Work> work;           // one per thread
+    std::vector<WorldKin> kin;        // one per thread
     // topology
     std::vector<double> bgain;        // (n) leader gains b_i
     std::vector<int> e_send, e_recv;  // edges j -> i (send -1: the leader)
@@ -86,6 +94,8 @@ struct Engine {
 
     void setup();
     void evaluate(int stage, double t, int which, int row, bool base);
+    // follower i's RNEA on its nominal model and ABA on its plant, in thread tid's scratch
+    void follower_dynamics(int i, int tid, double t, const double* y, double* k);
     void errors(const double* y);
     void law_eval(const double* y, double* k, bool base);
     void extra_torque(const ArmRow& a, double t, const double* v, double* out) const;
@@ -125,15 +135,19 @@ inline void Engine::setup() {
     n_ad = th_f + th_l;
     ly = arm_y + n_ad;
     lk = arm_k + n_ad;
-    work.resize(n + 1);
-    kin.resize(n + 1);
+    int nj = 1;
     for (int i = 0; i <= n; ++i) {
         ArmRow& a = arms[i];
         a.shared = same_kinematics(models[a.nominal], models[a.plant]);
-        const int nj = static_cast<int>(std::max(models[a.plant].joints.size(),
-                                                 models[a.nominal].joints.size())) + 1;
-        work[i].resize(nj);
-        kin[i].resize(nj);
+        nj = std::max(nj, static_cast<int>(std::max(models[a.plant].joints.size(),
+                                                    models[a.nominal].joints.size())) + 1);
+    }
+    const int sets = std::max(threads, 1);
+    work.resize(sets);
+    kin.resize(sets);
+    for (int s = 0; s < sets; ++s) {
+        work[s].resize(nj);
+        kin[s].resize(nj);
     }
     xf.assign(static_cast<size_t>(n) * (df > 0 ? df : 1), 0.0);
     phi_f.assign(static_cast<size_t>(n) * (per_joint ? m * nf : nf) + 1, 0.0);
@@ -548,7 +562,6 @@ inline void Engine::evaluate(int stage, double t, int which, int row, bool base)
     double* y = Y[stage];
     double* k = K[stage];
     if (base) clip(y);
-    const int rq = nq + m, w2 = 2 * m;
     const size_t tr = static_cast<size_t>(which) * chunk + row;
     const double* qd = tab_q + tr * nq;
     const double* vd = tab_v + tr * m;
@@ -591,25 +604,36 @@ inline void Engine::evaluate(int stage, double t, int which, int row, bool base)
     law_eval(y, k, base);
     if (net.on && base && net.distributed)
         for (int i = 0; i < n * m; ++i) net.tau3_last[i] = t3[i];
-    // every follower: τ = RNEA0(q, q̇, a_cmd) (29), q̈ = ABA_true(q, q̇, τ + τ_extra)
+    // every follower: τ = RNEA0(q, q̇, a_cmd) (29), q̈ = ABA_true(q, q̇, τ + τ_extra).
+    // One thread runs a plain loop: an OpenMP region, even of one thread, allocates and
+    // frees its team on every entry (libgomp), and this runs once per stage.
 #if defined(_OPENMP)
-#pragma omp parallel for num_threads(threads) if (threads > 1) schedule(static)
-#endif
-    for (int i = 1; i <= n; ++i) {
-        const ArmRow& A = arms[i];
-        const double* qi = y + i * rq;
-        const double* vi = qi + nq;
-        double* ti = tau_all + i * m;
-        double* ki = k + i * w2;
-        world_kinematics(models[A.nominal], kin[i], qi);
-        rnea_world(models[A.nominal], kin[i], work[i], vi, a_cmd + (i - 1) * m, ti);
-        double* ex = &extra[i * m];
-        extra_torque(A, t, vi, ex);
-        for (int j = 0; j < m; ++j) ex[j] += ti[j];
-        if (!A.shared) world_kinematics(models[A.plant], kin[i], qi);
-        aba_world(models[A.plant], kin[i], work[i], vi, ex, ki + m);
-        for (int j = 0; j < m; ++j) ki[j] = vi[j];
+    if (threads > 1) {
+#pragma omp parallel for num_threads(threads) schedule(static)
+        for (int i = 1; i <= n; ++i) follower_dynamics(i, omp_get_thread_num(), t, y, k);
+        return;
     }
+#endif
+    for (int i = 1; i <= n; ++i) follower_dynamics(i, 0, t, y, k);
+}
+
+inline void Engine::follower_dynamics(int i, int tid, double t, const double* y, double* k) {
+    const int rq = nq + m, w2 = 2 * m;
+    WorldKin& KN = kin[tid];
+    Work& W = work[tid];
+    const ArmRow& A = arms[i];
+    const double* qi = y + i * rq;
+    const double* vi = qi + nq;
+    double* ti = tau_all + i * m;
+    double* ki = k + i * w2;
+    world_kinematics(models[A.nominal], KN, qi);
+    rnea_world(models[A.nominal], KN, W, vi, a_cmd + (i - 1) * m, ti);
+    double* ex = &extra[i * m];
+    extra_torque(A, t, vi, ex);
+    for (int j = 0; j < m; ++j) ex[j] += ti[j];
+    if (!A.shared) world_kinematics(models[A.plant], KN, qi);
+    aba_world(models[A.plant], KN, W, vi, ex, ki + m);
+    for (int j = 0; j < m; ++j) ki[j] = vi[j];
 }
 
 inline bool Engine::diverged(const double* y) const {

@@ -1,0 +1,146 @@
+"""Where the compiled loop's time per arm-step goes as the team grows: counted, not timed.
+
+Run ``python benchmarks/native_profile.py [--sizes 4,64] [--integrator rk4]`` (needs
+Valgrind: ``apt-get install valgrind``; about 5-10 min under load, Valgrind runs the
+loop ~50x slower).
+
+For each ``panda xN`` team of ``benchmarks/bench_sim.py`` it runs one short simulation
+under Valgrind's ``callgrind`` with collection switched on only inside the compiled
+loop (``Engine.run``, the C++ call that integrates a chunk of steps) and a simulated
+cache of the machine's L2 size, and prints per arm-step (steps x (followers + leader)):
+
+* **instr** -- instructions executed (deterministic: independent of the load);
+* **D1 miss** -- first-level data cache misses (32 KiB, 8-way);
+* **L2 miss** -- misses of the simulated last level (``--l2`` bytes, 8-way, 64 B lines,
+  default 512 KiB: this machine's L2 per core); a team whose working set per step
+  overflows it pays these as L3 accesses;
+* **heap calls** -- calls to ``malloc``/``calloc``/``realloc``/``memalign``/
+  ``posix_memalign``/``aligned_alloc``/``free``/``operator new``/``delete`` made inside
+  the loop, over the whole run (0: the loop allocates nothing per step).
+
+The ratios of the largest team to the smallest are printed last. Valgrind's cache
+model is a simulation (two levels, LRU, no prefetcher): it says how much the working
+set overflows, not how many nanoseconds that costs; ``bench_sim.py --scaling`` times it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+CHILD = """
+import sys
+sys.path.insert(0, {here!r})
+from bench_sim import panda_team, _with_sim
+from mrms.scenarios.build import build_simulator
+sim = build_simulator(_with_sim(panda_team({n}), {duration}, {integ!r}), progress=False)
+sim.run()
+print("STEPS", sim.sim.n_steps, sim.engine)
+"""
+
+HEAP = re.compile(r"^(malloc|calloc|realloc|free|memalign|posix_memalign|aligned_alloc|"
+                  r"_mid_memalign.*|_int_.*|operator new.*|operator delete.*)$")
+
+
+def _base(name: str) -> str:
+    return name.split(" [")[0].split("'")[0].split(":")[-1]
+
+
+def parse(path: Path) -> tuple[dict[str, int], int]:
+    """Totals by event name, and the heap calls made from outside the allocator itself."""
+    names: dict[str, str] = {}
+    events: list[str] = []
+    totals: list[int] = []
+    heap = 0
+    current = target = ""
+    for line in path.read_text(errors="replace").splitlines():
+        if line.startswith("events:"):
+            events = line.split()[1:]
+        elif line.startswith(("summary:", "totals:")):
+            totals = [int(x) for x in line.split()[1:]]
+        elif line.startswith(("fn=", "cfn=")):
+            m = re.match(r"c?fn=\((\d+)\)(?: (.*))?", line)
+            if m:
+                if m.group(2):
+                    names[m.group(1)] = m.group(2)
+                name = _base(names.get(m.group(1), ""))
+                if line.startswith("fn="):
+                    current = name
+                else:
+                    target = name
+        elif line.startswith("calls=") and target:
+            if HEAP.match(target) and not HEAP.match(current):
+                heap += int(line.split()[0].split("=")[1])
+            target = ""
+    return dict(zip(events, totals, strict=False)), heap
+
+
+def profile(n: int, integ: str, duration: float, l2: int, workdir: Path) -> dict[str, float]:
+    """Counts per arm-step of one ``panda x<n>`` run (see the module docstring)."""
+    out = workdir / f"callgrind.{n}.out"
+    code = CHILD.format(here=str(HERE), n=n, duration=duration, integ=integ)
+    cmd = ["valgrind", "--tool=callgrind", "--toggle-collect=*Engine_run*", "--cache-sim=yes",
+           f"--LL={l2},8,64", f"--callgrind-out-file={out}", sys.executable, "-c", code]
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
+    m = re.search(r"STEPS (\d+) (\w+)", proc.stdout)
+    if proc.returncode != 0 or m is None:
+        raise SystemExit(f"valgrind run of n={n} failed (exit {proc.returncode}):\n"
+                         f"{proc.stderr[-2000:]}")
+    if m.group(2) != "compiled":
+        raise SystemExit(f"n={n} ran the {m.group(2)} loop, not the compiled one "
+                         "(build the extension: pip install -e .)")
+    tot, heap = parse(out)
+    arm_steps = int(m.group(1)) * (n + 1)
+    return {"n": n, "instr": tot["Ir"] / arm_steps,
+            "d1": (tot.get("D1mr", 0) + tot.get("D1mw", 0)) / arm_steps,
+            "l2": (tot.get("DLmr", 0) + tot.get("DLmw", 0) + tot.get("ILmr", 0)) / arm_steps,
+            "heap": heap, "arm_steps": arm_steps}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--sizes", default="4,64", help="follower counts (panda xN teams)")
+    p.add_argument("--integrator", default="rk4", choices=("rk4", "euler"))
+    p.add_argument("--duration", type=float, default=0.05, help="simulated s per run")
+    p.add_argument("--l2", type=int, default=512 * 1024, help="simulated last-level bytes")
+    args = p.parse_args(argv)
+    if shutil.which("valgrind") is None:
+        print("valgrind not found: apt-get install valgrind", file=sys.stderr)
+        return 2
+    sizes = sorted(int(x) for x in args.sizes.split(","))
+    if len(sizes) < 2 or sizes[0] < 1 or not args.duration > 0:
+        p.error("--sizes needs two or more positive sizes and --duration a positive time")
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="mrms-profile-") as tmp:
+        for n in sizes:
+            rows.append(profile(n, args.integrator, args.duration, args.l2, Path(tmp)))
+            r = rows[-1]
+            print(f"  n={n}: {r['instr']:.0f} instr, {r['d1']:.1f} D1 misses, {r['l2']:.1f} "
+                  f"L2 misses per arm-step; {r['heap']} heap calls in the loop", flush=True)
+    print()
+    print(f"{args.integrator}, {args.duration:g} s at dt = 1 ms, simulated L2 "
+          f"{args.l2 // 1024} KiB, per arm-step:")
+    print()
+    print("| followers | instr | D1 miss | L2 miss | heap calls in the loop (whole run) |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['n']} | {r['instr']:.0f} | {r['d1']:.1f} | {r['l2']:.1f} | {r['heap']} |")
+    a, b = rows[0], rows[-1]
+    print()
+    print(f"n={b['n']} / n={a['n']}: instructions {b['instr'] / a['instr']:.3f}, "
+          f"D1 misses {b['d1'] / max(a['d1'], 1e-9):.2f}, L2 misses "
+          f"{b['l2'] / max(a['l2'], 1e-9):.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
