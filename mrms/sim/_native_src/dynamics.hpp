@@ -45,7 +45,7 @@ struct alignas(64) Joint {
 };
 static_assert(offsetof(Joint, axis) == 128 && sizeof(Joint) == 256, "Joint layout (see above)");
 
-// Per-body work arrays of one model (one per arm row, so rows never share them).
+// Per-body work arrays of one RNEA/ABA (the engine keeps one set per thread).
 struct Work {
     std::vector<double> R, p, v, a, f, c, IA, pA, U, Dinv, u;
     void resize(int nj) {
