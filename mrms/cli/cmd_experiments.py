@@ -73,7 +73,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     check_output_dir(out, **policy)
     result = Result.load(args.dir)
     with write_output_dir(out, **policy) as tmp:
-        paths = plot_result(result, tmp, formats=tuple(args.format or ("png",)))
+        paths = plot_result(result, tmp, formats=tuple(args.format or ("png",)), dpi=args.dpi)
     for p in paths:
         print(out / p.name)
     return 0
@@ -137,6 +137,8 @@ def register(sub: Any) -> None:
     plot.add_argument("--out", help="folder for the figures (default DIR/plots)")
     plot.add_argument("--overwrite", action="store_true",
                       help="replace existing figures (the whole folder --out goes)")
+    plot.add_argument("--dpi", type=float, default=150,
+                      help="resolution of PNG figures [dots per inch] (default 150)")
     plot.set_defaults(func=_cmd_plot)
 
     sw = sub.add_parser(

@@ -196,6 +196,33 @@ class Result:
 
         return performance(self, band)
 
+    def per_follower_metrics(self, window: tuple[float, float] | None = None
+                             ) -> dict[str, FloatArray]:
+        """Each follower's metrics over the window (default the second half), shape ``(n,)`` each.
+
+        Returns:
+            ``sync_error_rms_window``, ``sync_error_max_window``, ``sync_error_final``
+            (of ‖[e_i^p, e_i^v]‖), ``position_error_rms_window`` (‖e_i^p‖) and
+            ``control_effort_rms`` (RMS of ‖τ_i‖) [N·m]; NaN for an empty window.
+        """
+        mask = self.window_mask(window)
+        n = self.n_followers
+        if not mask.any():
+            nan = np.full(n, np.nan)
+            return {k: nan.copy() for k in ("sync_error_rms_window", "sync_error_max_window",
+                                            "sync_error_final", "position_error_rms_window",
+                                            "control_effort_rms")}
+        e = np.sqrt(np.sum(self.e_p**2, axis=2) + np.sum(self.e_v**2, axis=2))  # (T, n)
+        ep = np.sqrt(np.sum(self.e_p[mask] ** 2, axis=2))
+        tau = np.sum(self.tau[mask, 1:, :] ** 2, axis=2)
+        return {
+            "sync_error_rms_window": np.sqrt(np.mean(e[mask] ** 2, axis=0)),
+            "sync_error_max_window": np.max(e[mask], axis=0),
+            "sync_error_final": e[-1].copy(),
+            "position_error_rms_window": np.sqrt(np.mean(ep**2, axis=0)),
+            "control_effort_rms": np.sqrt(np.mean(tau, axis=0)),
+        }
+
     def summary(self) -> dict[str, Any]:
         """The ``summary.json`` content: metadata essentials plus metrics.
 

@@ -322,6 +322,7 @@ class Simulator:
             "nq": team.nq,
             "arms": [team.leader.name] + [a.name for a in team.followers],
             "joint_names": list(team.leader.joint_names),
+            "joint_kinds": [j.kind for j in team.leader.joints],
             "topology": team.topology.to_dict(),
             "uncertainty": [p.describe() for p in team.plants],
             "trajectory": self.trajectory.to_dict(),

@@ -53,13 +53,18 @@ def draw_topology(topology: Topology, ax: Axes | None = None, *, layout: str = "
         ax = fig.add_subplot()
     else:
         fig = ax.get_figure()  # type: ignore[assignment]
+    from mrms.palette import team_colors
+
     radius = 13.0  # marker radius [pt]; s is an area in pt^2
-    colors = ["tab:red"] + ["tab:blue"] * n
-    nodes = ax.scatter(pos[:, 0], pos[:, 1], s=np.pi * radius**2, c=colors, zorder=3)
+    colors = team_colors(n + 1)  # the leader gold, follower i as in the plots and the replay
+    nodes = ax.scatter(pos[:, 0], pos[:, 1], s=np.pi * radius**2, c=colors, zorder=3,
+                       edgecolors="0.25", linewidths=0.6)
     nodes.set_gid("topology-nodes")
     for k in range(n + 1):
+        luminance = float(np.dot(colors[k], [0.299, 0.587, 0.114]))
         ax.text(pos[k, 0], pos[k, 1], "L" if k == 0 else str(k), ha="center", va="center",
-                color="white", fontweight="bold", zorder=4)  # fmt: skip
+                color="0.1" if luminance > 0.55 else "white", fontweight="bold",
+                zorder=4)  # fmt: skip
     show_weights = any(w != 1.0 for _, _, w in topology.edges)
     rad = 0.2
     for j, i, w in topology.edges:

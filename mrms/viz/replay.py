@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from mrms import _validate as _v
 from mrms.errors import ConfigError, ResultFileError
-from mrms.viz.colors import COLOR_MODES, LEADER_COLOR, error_colors, follower_colors
+from mrms.viz.colors import COLOR_MODES, LEADER_COLOR, error_colors, team_colors
 from mrms.viz.server import DEFAULT_HOST
 
 __all__ = ["Replay", "export_html", "frame_samples", "load_team_arms", "replay", "team_colors"]
@@ -257,11 +257,6 @@ def frame_samples(t: FloatArray, *, speed: float = 1.0, fps: float = 30) -> NDAr
         return np.zeros(n, dtype=np.intp)
     nearer_left = (times - t[left]) <= (t[right] - times)
     return np.where(nearer_left, left, right).astype(np.intp)
-
-
-def team_colors(n_arms: int) -> FloatArray:
-    """Gold leader, then follower colours by index; shape ``(n_arms, 3)``."""
-    return np.vstack([np.array(LEADER_COLOR)[None], follower_colors(n_arms - 1)])
 
 
 def load_team_arms(result: Any, arms: Sequence[Any] | None = None, *,

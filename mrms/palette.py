@@ -1,0 +1,113 @@
+"""The team's colours, one palette for plots, topology drawings and the replay.
+
+The leader is gold everywhere; follower ``i`` (1-based) has the same colour
+in every figure, in ``Topology.draw()`` and in the Meshcat replay:
+``follower_colors(n)[i - 1]``. Follower hues run from green (125°) through
+cyan, blue and violet to pink (330°), at least 75° from the leader's gold
+(47°), so the leader stands out in every view.
+The sync-error map (the replay's ``color_by="error"`` and its colour bar)
+runs from blue (0) through violet to red (the run's maximum).
+
+All colours are RGB triples in [0, 1]; nothing heavy is imported here
+(:func:`error_colormap` imports matplotlib when called).
+"""
+
+from __future__ import annotations
+
+import colorsys
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mrms.errors import ConfigError
+
+__all__ = [
+    "ERROR_STOPS",
+    "LEADER_COLOR",
+    "error_colormap",
+    "error_colors",
+    "follower_colors",
+    "rgb_to_hex",
+    "rgb_to_int",
+    "team_colors",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: The leader's colour (gold).
+LEADER_COLOR: tuple[float, float, float] = (1.0, 0.72, 0.0)
+#: Follower hues as fractions of a turn: 125° (green) to 330° (pink); gold is 47°.
+_HUE_RANGE = (125.0 / 360.0, 330.0 / 360.0)
+_SATURATION, _VALUE = 0.78, 0.82
+#: The sync-error map: small error blue, then violet, large error red.
+ERROR_STOPS = np.array([
+    [0.10, 0.35, 0.95],
+    [0.55, 0.25, 0.80],
+    [0.85, 0.10, 0.15],
+])
+
+
+def follower_colors(n: int) -> FloatArray:
+    """``n`` distinct follower colours by index, shape ``(n, 3)``.
+
+    Hues are spread evenly over the follower range (one follower is blue), so
+    neighbours differ by ``205° / (n - 1)``: 68° for 4 followers, 29° for 8.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise ConfigError(f"number of followers must be an integer >= 0, got {n!r}")
+    lo, hi = _HUE_RANGE
+    hues = [0.6] if n == 1 else list(np.linspace(lo, hi, int(n)))
+    return np.array([colorsys.hsv_to_rgb(h, _SATURATION, _VALUE) for h in hues]).reshape(n, 3)
+
+
+def team_colors(n_arms: int) -> FloatArray:
+    """Gold leader, then the followers' colours; shape ``(n_arms, 3)``."""
+    if isinstance(n_arms, bool) or not isinstance(n_arms, (int, np.integer)) or n_arms < 1:
+        raise ConfigError(f"a team has at least one arm (the leader), got {n_arms!r}")
+    return np.vstack([np.array(LEADER_COLOR)[None], follower_colors(int(n_arms) - 1)])
+
+
+def error_colors(error: FloatArray, vmax: float | None = None) -> FloatArray:
+    """Map sync-error norms to colours, blue (0) through violet to red (``vmax``).
+
+    Args:
+        error: Non-negative error norms of any shape.
+        vmax: Error drawn fully red; default the largest finite value.
+
+    Returns:
+        Array of shape ``error.shape + (3,)``.
+    """
+    err = np.asarray(error, dtype=float)
+    if vmax is None:
+        finite = err[np.isfinite(err)]
+        vmax = float(finite.max()) if finite.size else 1.0
+    if not vmax > 0:
+        vmax = 1.0
+    x = np.clip(np.nan_to_num(err / vmax, nan=1.0, posinf=1.0), 0.0, 1.0)
+    pos = x * (len(ERROR_STOPS) - 1)
+    k = np.minimum(pos.astype(int), len(ERROR_STOPS) - 2)
+    frac = (pos - k)[..., None]
+    return ERROR_STOPS[k] * (1.0 - frac) + ERROR_STOPS[k + 1] * frac
+
+
+def error_colormap() -> Any:
+    """The sync-error map as a matplotlib colormap (for colour bars)."""
+    from matplotlib.colors import LinearSegmentedColormap
+
+    return LinearSegmentedColormap.from_list("mrms-sync-error", [tuple(c) for c in ERROR_STOPS])
+
+
+def rgb_to_int(rgb: FloatArray | tuple[float, float, float]) -> int:
+    """``0xRRGGBB`` of an RGB triple in [0, 1] (what meshcat materials take).
+
+    Channels are truncated, ``int(255 c)``, as Pinocchio's MeshcatVisualizer
+    does, so lines and meshes of one colour get the same integer.
+    """
+    r, g, b = (int(255 * min(max(float(c), 0.0), 1.0)) for c in list(rgb)[:3])
+    return (r << 16) | (g << 8) | b
+
+
+def rgb_to_hex(rgb: FloatArray | tuple[float, float, float]) -> str:
+    """``"#rrggbb"`` of an RGB triple in [0, 1]."""
+    return f"#{rgb_to_int(rgb):06x}"
