@@ -30,6 +30,7 @@ __all__ = [
     "follower_colors",
     "rgb_to_hex",
     "rgb_to_int",
+    "run_colors",
     "team_colors",
 ]
 
@@ -66,6 +67,26 @@ def team_colors(n_arms: int) -> FloatArray:
     if isinstance(n_arms, bool) or not isinstance(n_arms, (int, np.integer)) or n_arms < 1:
         raise ConfigError(f"a team has at least one arm (the leader), got {n_arms!r}")
     return np.vstack([np.array(LEADER_COLOR)[None], follower_colors(int(n_arms) - 1)])
+
+
+#: Colours of whole runs in comparisons (Okabe-Ito, colour-blind safe; no yellow).
+_RUN_COLORS = ("#000000", "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9")
+
+
+def run_colors(n: int) -> FloatArray:
+    """``n`` colours for runs compared side by side (``mrms compare``), shape ``(n, 3)``.
+
+    The first seven are the Okabe-Ito colours (black first); more runs cycle
+    through them with lighter shades.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise ConfigError(f"number of runs must be an integer >= 0, got {n!r}")
+    base = np.array([[int(h[k:k + 2], 16) / 255.0 for k in (1, 3, 5)] for h in _RUN_COLORS])
+    out = np.empty((int(n), 3))
+    for k in range(int(n)):
+        shade = k // len(base)
+        out[k] = base[k % len(base)] + (1.0 - base[k % len(base)]) * min(0.6, 0.3 * shade)
+    return out
 
 
 def error_colors(error: FloatArray, vmax: float | None = None) -> FloatArray:

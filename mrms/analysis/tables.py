@@ -57,12 +57,16 @@ def _md_cell(value: Any) -> str:
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]],
-                   labels: dict[str, str] | None = None) -> str:
-    """A GitHub-flavoured Markdown table; ``labels`` renames header cells."""
+                   labels: dict[str, str] | None = None, text_columns: int = 2) -> str:
+    """A GitHub-flavoured Markdown table; ``labels`` renames header cells.
+
+    The first ``text_columns`` columns are left-aligned, the others right-aligned.
+    """
     labels = labels or {}
     head = [labels.get(h, h) for h in header]
     lines = ["| " + " | ".join(_md_cell(h) for h in head) + " |",
-             "|" + "|".join("---:" if k >= 2 else ":---" for k in range(len(head))) + "|"]
+             "|" + "|".join("---:" if k >= text_columns else ":---"
+                            for k in range(len(head))) + "|"]
     lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in rows]
     return "\n".join(lines) + "\n"
 

@@ -1,4 +1,4 @@
-"""Experiment commands: ``config show|check``, ``plot``, ``sweep``."""
+"""Experiment commands: ``config show|check``, ``sweep``."""
 
 from __future__ import annotations
 
@@ -62,23 +62,6 @@ def _cmd_config_check(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_plot(args: argparse.Namespace) -> int:
-    from mrms.analysis.plots import FIGURES, plot_result
-    from mrms.results._outputs import check_output_dir, run_files, write_output_dir
-    from mrms.results.result import Result
-
-    out = Path(args.out) if args.out else Path(args.dir) / "plots"
-    policy = {"overwrite": args.overwrite, "markers": [f"{stem}.*" for stem in FIGURES],
-              "inputs": run_files(args.dir), "what": "set of plots"}
-    check_output_dir(out, **policy)
-    result = Result.load(args.dir)
-    with write_output_dir(out, **policy) as tmp:
-        paths = plot_result(result, tmp, formats=tuple(args.format or ("png",)), dpi=args.dpi)
-    for p in paths:
-        print(out / p.name)
-    return 0
-
-
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from mrms.cli._exit import EXIT_OK, runs_failed
     from mrms.errors import ConfigError
@@ -129,17 +112,6 @@ def register(sub: Any) -> None:
     check.add_argument("target", help="built-in scenario name or .toml file")
     check.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a setting")
     check.set_defaults(func=_cmd_config_check)
-
-    plot = sub.add_parser("plot", help="standard figures of a saved run")
-    plot.add_argument("dir", help="folder with result.npz (from `mrms run --out DIR`)")
-    plot.add_argument("--format", action="append", choices=("png", "pdf", "svg"),
-                      help="image format (repeatable; default png)")
-    plot.add_argument("--out", help="folder for the figures (default DIR/plots)")
-    plot.add_argument("--overwrite", action="store_true",
-                      help="replace existing figures (the whole folder --out goes)")
-    plot.add_argument("--dpi", type=float, default=150,
-                      help="resolution of PNG figures [dots per inch] (default 150)")
-    plot.set_defaults(func=_cmd_plot)
 
     sw = sub.add_parser(
         "sweep", help="run a grid of settings x seeds into a CSV, locally or on Dask",

@@ -330,6 +330,9 @@ class Result:
             raise ResultFileError(f"{path}: no such result file")
         if path.stat().st_size > _MAX_FILE_BYTES:
             raise ResultFileError(f"{path}: file larger than {_MAX_FILE_BYTES} bytes")
+        if path.suffix.lower() == ".csv":
+            raise ResultFileError(f"{path}: is a table, not a result file (result.npz); a sweep's "
+                                  "table is plotted with `mrms plot FILE.csv`")
         try:
             with np.load(path, allow_pickle=False) as npz:
                 missing = [k for k in ARRAY_KEYS + ("metadata_json",) if k not in npz.files]

@@ -1,0 +1,106 @@
+"""Figures from the command line: ``mrms plot`` (a run, runs, or a sweep) and ``mrms compare``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+ORDER = 15
+
+_METRIC_HELP = ("sweep metric to plot (default sync_error_rms_window; also sync_error_max_window, "
+                "sync_error_l2_window, sync_error_final, position_error_rms_window, "
+                "control_effort_rms, wall_time_s)")
+
+
+def _formats(args: argparse.Namespace) -> tuple[str, ...]:
+    return tuple(args.format or ("png",))
+
+
+def _compare(paths: list[str], out: str | None, args: argparse.Namespace) -> list[Path]:
+    from mrms.analysis.compare import compare_runs, run_labels
+    from mrms.results.result import Result
+
+    results = [Result.load(p) for p in paths]
+    folder = Path(out) if out else Path("compare")
+    return compare_runs(results, folder, labels=run_labels(paths), formats=_formats(args),
+                        dpi=args.dpi)
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from mrms.errors import ConfigError
+
+    targets = list(args.targets)
+    csvs = [t for t in targets if Path(t).suffix.lower() == ".csv"]
+    if csvs:
+        if len(targets) != 1:
+            raise ConfigError(f"plot one sweep table at a time, got {targets}")
+        from mrms.analysis.sweep_plots import plot_sweep
+
+        axes = [a.strip() for a in args.axes.split(",")] if args.axes else None
+        paths = plot_sweep(targets[0], args.out, metric=args.metric, axes=axes,
+                           formats=_formats(args), dpi=args.dpi)
+    elif len(targets) > 1:
+        _no_sweep_options(args)
+        paths = _compare(targets, args.out, args)
+    else:
+        _no_sweep_options(args)
+        from mrms.analysis.plots import plot_result
+        from mrms.results.result import Result
+
+        result = Result.load(targets[0])
+        out = Path(args.out) if args.out else Path(targets[0]) / "plots"
+        paths = plot_result(result, out, formats=_formats(args), dpi=args.dpi)
+    for p in paths:
+        print(p)
+    return 0
+
+
+def _no_sweep_options(args: argparse.Namespace) -> None:
+    from mrms.errors import ConfigError
+
+    if args.axes or args.metric != "sync_error_rms_window":
+        raise ConfigError("--metric and --axes are for sweep tables (mrms plot SWEEP.csv)")
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    paths = _compare(list(args.runs), args.out, args)
+    table = next(p for p in paths if p.name == "compare.md")
+    print(table.read_text(encoding="utf-8"))
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def _output_options(p: Any, out_help: str) -> None:
+    p.add_argument("--out", help=out_help)
+    p.add_argument("--format", action="append", choices=("png", "pdf", "svg"),
+                   help="image format (repeatable; default png)")
+    p.add_argument("--dpi", type=float, default=150,
+                   help="resolution of PNG figures [dots per inch] (default 150)")
+
+
+def register(sub: Any) -> None:
+    """Add ``mrms plot`` and ``mrms compare`` to the ``mrms`` parser."""
+    plot = sub.add_parser(
+        "plot", help="figures of a saved run, of several runs side by side, or of a sweep CSV",
+        description="mrms plot DIR: the standard figures and per-follower tables of a run. "
+        "mrms plot A B [...]: the same as mrms compare A B. mrms plot SWEEP.csv: the metric "
+        "against the swept value (mean and 95%% interval over seeds) or a heatmap of two "
+        "swept keys.")
+    plot.add_argument("targets", nargs="+", metavar="DIR_OR_CSV",
+                      help="run folder(s) holding result.npz, or one sweep table (.csv)")
+    _output_options(plot, "folder for the files (default DIR/plots; for several runs "
+                    "./compare; for a sweep SWEEP-plots beside the CSV)")
+    plot.add_argument("--metric", default="sync_error_rms_window", help=_METRIC_HELP)
+    plot.add_argument("--axes", metavar="KEY[,KEY]",
+                      help="sweep keys to plot against when the sweep has more than two "
+                      "(the others are pooled)")
+    plot.set_defaults(func=_cmd_plot)
+
+    cmp = sub.add_parser(
+        "compare", help="compare runs: overlaid errors and every summary metric side by side",
+        description="Overlays ‖𝔼(t)‖ and the per-joint position errors of the runs and "
+        "tabulates every summary metric with its ratio to the first run (PNG and Markdown).")
+    cmp.add_argument("runs", nargs="+", metavar="RUN", help="two or more run folders")
+    _output_options(cmp, "folder for the figures and tables (default ./compare)")
+    cmp.set_defaults(func=_cmd_compare)
