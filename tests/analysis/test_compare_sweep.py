@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mrms.analysis.compare import comparison_table, compare_runs, run_labels
+from mrms.analysis.compare import compare_runs, comparison_table, run_labels
 from mrms.analysis.sweep_plots import figure_sweep, plot_sweep, read_sweep, sweep_summary
 from mrms.cli.main import EXIT_ERROR, main
 from mrms.errors import ConfigError, ResultFileError
