@@ -3,8 +3,8 @@
 The leader is gold everywhere; follower ``i`` (1-based) has the same colour
 in every figure, in ``Topology.draw()`` and in the Meshcat replay:
 ``follower_colors(n)[i - 1]``. Follower hues run from green (125°) through
-cyan, blue and violet to pink (330°), at least 75° from the leader's gold
-(47°), so the leader stands out in every view.
+cyan, blue and violet to pink (325°), at least 75° from the leader's gold
+(43°), so the leader stands out in every view.
 The sync-error map (the replay's ``color_by="error"`` and its colour bar)
 runs from blue (0) through violet to red (the run's maximum).
 
@@ -38,8 +38,8 @@ FloatArray = NDArray[np.float64]
 
 #: The leader's colour (gold).
 LEADER_COLOR: tuple[float, float, float] = (1.0, 0.72, 0.0)
-#: Follower hues as fractions of a turn: 125° (green) to 330° (pink); gold is 47°.
-_HUE_RANGE = (125.0 / 360.0, 330.0 / 360.0)
+#: Follower hues as fractions of a turn: 125° (green) to 325° (pink); gold is 43°.
+_HUE_RANGE = (125.0 / 360.0, 325.0 / 360.0)
 _SATURATION, _VALUE = 0.78, 0.82
 #: The sync-error map: small error blue, then violet, large error red.
 ERROR_STOPS = np.array([
@@ -53,7 +53,7 @@ def follower_colors(n: int) -> FloatArray:
     """``n`` distinct follower colours by index, shape ``(n, 3)``.
 
     Hues are spread evenly over the follower range (one follower is blue), so
-    neighbours differ by ``205° / (n - 1)``: 68° for 4 followers, 29° for 8.
+    neighbours differ by ``200° / (n - 1)``: 67° for 4 followers, 29° for 8.
     """
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
         raise ConfigError(f"number of followers must be an integer >= 0, got {n!r}")

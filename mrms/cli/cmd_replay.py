@@ -24,6 +24,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         "trails": not args.no_trails, "speed": args.speed, "fps": args.fps,
         "geometry": args.geometry, "loop": not args.once,
         "arm_files": args.arm, "package_dirs": args.package_dir,
+        "labels": not args.no_labels, "ghost": args.ghost,
     }
     if args.html:
         from pathlib import Path
@@ -83,9 +84,15 @@ def register(sub: Any) -> None:
     p.add_argument("--color-by", choices=("index", "error", "material"), default="index",
                    help="colours: one per follower (default), by current sync error (blue to "
                    "red), or the description's own materials")
-    p.add_argument("--layout", choices=("row", "circle"), default="row", help="arm placement")
+    p.add_argument("--layout", choices=("auto", "row", "rows", "circle"), default="auto",
+                   help="arm placement: auto (default: one row or several, whichever draws "
+                   "the arms largest), row, rows, circle")
     p.add_argument("--spacing", type=float, help="distance between bases [m] (from the reach)")
     p.add_argument("--no-trails", action="store_true", help="do not draw end-effector paths")
+    p.add_argument("--no-labels", action="store_true",
+                   help="do not write 'leader' / 'follower i' over the arms")
+    p.add_argument("--ghost", action="store_true",
+                   help="draw the leader's pose as a translucent ghost on every follower")
     p.add_argument("--once", action="store_true", help="play once instead of looping")
     p.add_argument("--host", default="127.0.0.1",
                    help="interface to serve on (default 127.0.0.1: this machine only)")

@@ -20,6 +20,7 @@ scaled). Primitives (cylinders, boxes) are Pinocchio's.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -36,7 +37,24 @@ from mrms.viz._meshes import (
     source_kind,
 )
 from mrms.viz.colors import rgb_to_int
-from mrms.viz.layout import base_placements, camera_pose, default_spacing, reach
+from mrms.viz.colors import LEADER_COLOR
+from mrms.viz.layout import (
+    ROW_ELEVATION,
+    ROWS_ELEVATION,
+    auto_yaw,
+    base_placements,
+    choose_rows,
+    box_corners,
+    FOV_DEG,
+    FRAME_BORDER,
+    camera_fit,
+    camera_pose,
+    frame_points,
+    default_spacing,
+    reach,
+    row_spacing,
+    swept_boxes,
+)
 
 __all__ = ["GEOMETRY_KINDS", "LIGHT_TRIANGLES_PER_ARM", "PackedTrack", "TeamScene", "arm_meshes"]
 
@@ -45,6 +63,11 @@ FloatArray = NDArray[np.float64]
 #: Accepted values of ``geometry``: decimated visual meshes (default), full visual
 #: meshes, collision meshes.
 GEOMETRY_KINDS: tuple[str, ...] = ("light", "visual", "collision")
+#: Opacity of the leader's ghosts on the followers.
+GHOST_OPACITY = 0.3
+#: Label height as a fraction of the tallest arm, and its gap above the arm.
+_LABEL_HEIGHT, _LABEL_GAP = 0.11, 0.05
+_GRID_SIZE = 20.0  # [m], meshcat's default grid
 
 _ROOT = "mrms"
 _MAX_TRAIL_POINTS = 2000
@@ -95,11 +118,20 @@ class TeamScene:
             ``"collision"`` meshes.
         material_colors: Draw meshes in their own material colours (the
             team colours then only tint primitives and trails).
+        motion: Sampled configurations ``(S, n_arms, nq)`` of the run: the
+            default spacing, the arms' turn and the camera then follow the
+            boxes the arms actually sweep (else the reach bound).
+        yaw: Turn of every arm about z in the row layout [rad]; default: -90°
+            (facing the camera) when that makes the row at least 20 % narrower.
+        ghosts: Also draw the leader as a translucent gold copy on every
+            follower's base (animated with the leader), so lag shows at a glance.
     """
 
     def __init__(self, vis: Any, arms: Sequence[Any], colors: FloatArray, *,
                  layout: str = "row", spacing: float | None = None,
-                 geometry: str = "light", material_colors: bool = False) -> None:
+                 geometry: str = "light", material_colors: bool = False,
+                 motion: FloatArray | None = None, yaw: float | None = None,
+                 ghosts: bool = False) -> None:
         if geometry not in GEOMETRY_KINDS:
             raise ConfigError(f"geometry must be one of {list(GEOMETRY_KINDS)}, got {geometry!r}")
         from pinocchio.visualize import MeshcatVisualizer
@@ -109,12 +141,41 @@ class TeamScene:
         self.geometry = geometry
         kind = source_kind(geometry)
         self.reach = max(reach(a, kind) for a in self.arms)
-        self.spacing = default_spacing(self.arms, kind) if spacing is None else spacing
-        self.bases = base_placements(len(self.arms), layout, self.spacing)
+        self.boxes: FloatArray | None = None
+        if motion is not None:
+            self.boxes = swept_boxes(self.arms, np.asarray(motion), geometry)
+        rowlike = layout in ("auto", "row", "rows")
+        self.yaw = 0.0 if yaw is None and (self.boxes is None or not rowlike) else (
+            auto_yaw(self.boxes) if yaw is None else float(yaw))
+        if spacing is not None:
+            self.spacing = float(spacing)
+        elif self.boxes is None:
+            self.spacing = default_spacing(self.arms, kind)
+        elif rowlike:
+            self.spacing = row_spacing(self.boxes, self.yaw)
+        else:  # circle: neighbours may face any way, keep the larger horizontal size apart
+            self.spacing = max(row_spacing(self.boxes, 0.0), row_spacing(self.boxes, math.pi / 2))
+        self.rows, row_depth = 1, 0.0
+        if layout in ("auto", "rows") and len(self.arms) > 1:
+            if self.boxes is not None:
+                self.rows, row_depth = choose_rows(self.boxes, self.yaw, self.spacing,
+                                                   min_rows=2 if layout == "rows" else 1)
+            elif layout == "rows":
+                self.rows, row_depth = 2, 2.0 * self.reach + self.reach / math.tan(
+                    math.radians(ROWS_ELEVATION))
+        self.layout = layout if layout != "auto" else ("rows" if self.rows > 1 else "row")
+        #: Camera elevation above the horizon [deg] (None: from the framed box's shape).
+        self.elevation: float | None = (ROWS_ELEVATION if self.rows > 1 else ROW_ELEVATION) \
+            if self.layout in ("row", "rows") else None
+        self.bases = base_placements(len(self.arms), self.layout, self.spacing, self.yaw,
+                                     self.rows, row_depth)
         self.roots: list[str] = []
         self.vizs: list[Any] = []
+        self.ghost_vizs: list[Any] = []
+        self._label_points: list[FloatArray] = []
         self.camera: tuple[FloatArray, FloatArray] = (np.zeros(3), np.ones(3))  # (target, eye)
         self._moving: list[list[tuple[int, str]]] = []
+        self._ghost_moving: list[list[tuple[int, str]]] = []
         vis[_ROOT].delete()
         for k, (arm, rgb) in enumerate(zip(self.arms, colors, strict=True)):
             role = "leader" if k == 0 else f"follower{k}"
@@ -133,6 +194,8 @@ class TeamScene:
                 (gid, viz.getViewerNodeName(obj, _visual()))
                 for gid, obj in enumerate(gm.geometryObjects) if obj.parentJoint > 0
             ])
+        if ghosts:
+            self._add_ghosts(geometry)
         self._style()
 
     # ----------------------------------------------------------- scene setup
@@ -158,15 +221,48 @@ class TeamScene:
             self.vis[viz.getViewerNodeName(obj, _visual())].set_object(
                 PackedMeshGeometry(mesh, vertex_colors=own), material)
 
+    def _add_ghosts(self, geometry: str) -> None:
+        """A translucent gold leader on every follower's base (see ``ghosts``)."""
+        from pinocchio.visualize import MeshcatVisualizer
+
+        leader = self.arms[0]
+        kind = source_kind(geometry)
+        meshes = arm_meshes(leader, geometry)
+        for k in range(1, len(self.arms)):
+            root = f"{_ROOT}/{k:02d}_ghost_leader_on_follower{k}"
+            gm = colored_geometry(leader.geometry(kind), LEADER_COLOR, meshes,
+                                  opacity=GHOST_OPACITY)
+            viz = MeshcatVisualizer(leader.model, None, gm)
+            viz.initViewer(viewer=self.vis, loadModel=False)
+            viz.loadViewerModel(rootNodeName=root,
+                                visual_color=[*map(float, LEADER_COLOR), GHOST_OPACITY])
+            self._send_meshes(viz, gm, meshes, False)
+            self.vis[root].set_transform(self.bases[k])
+            self.ghost_vizs.append(viz)
+            self._ghost_moving.append([
+                (gid, viz.getViewerNodeName(obj, _visual()))
+                for gid, obj in enumerate(gm.geometryObjects) if obj.parentJoint > 0
+            ])
+
+    def world_boxes(self) -> list[FloatArray]:
+        """Corners (8, 3) of each arm's box in the world: swept boxes, else reach cylinders."""
+        out = []
+        for k in range(len(self.arms)):
+            if self.boxes is not None:
+                local = box_corners(self.boxes[k, 0], self.boxes[k, 1])
+            else:
+                r = self.reach
+                local = box_corners(np.array([-r, -r, 0.0]), np.array([r, r, r]))
+            out.append(local @ self.bases[k, :3, :3].T + self.bases[k, :3, 3])
+        return out
+
     def _style(self) -> None:
-        """Plain white background (arms stand out), no axes, camera on every arm's reach."""
+        """Plain white background (arms stand out), no axes, camera on every arm's box."""
         # meshcat 0.3.2 garbles re-set gradient colours (a 3-byte-row texture): hide it,
         # the transparent canvas then shows the page's white.
         self.vis["/Background"].set_property("visible", False)
         self.vis["/Axes"].set_property("visible", False)
-        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (0, 1)])
-        pts = (self.bases[:, None, :3, 3] + self.reach * corners[None]).reshape(-1, 3)
-        self.frame(pts)
+        self.frame(np.vstack(self.world_boxes()))
 
     def frame(self, points: FloatArray, margin: float = 0.0) -> None:
         """Point meshcat's camera so that every world point in ``points`` (N, 3) is in view.
@@ -176,12 +272,21 @@ class TeamScene:
         the ``mrms`` node is shifted by ``-target`` and the grid follows in z,
         which puts the framed box's centre at the origin.
         """
-        target, position = camera_pose(points, margin)
+        target, position = camera_pose(points, margin, elevation=self.elevation)
+        _, half, elevation = camera_fit(points, margin, self.elevation)
         self.camera = (target, position)
+        rel = frame_points(points, target, margin)
+        #: What the offline page needs to refit the camera to the window's aspect.
+        self.camera_fit = {"points": np.round(rel, 4).tolist(), "elevation": float(elevation),
+                           "fov": FOV_DEG, "border": FRAME_BORDER}
+        if hasattr(self.vis.window, "camera_fit"):  # a SceneRecorder: the page refits too
+            self.vis.window.camera_fit = self.camera_fit
         shift = np.eye(4)
         shift[:3, 3] = -target
         self.vis[_ROOT].set_transform(shift)
         grid = np.eye(4)
+        # meshcat's grid is 20 m wide: grow it to 1.5 times the framed box
+        grid[:2, :2] *= max(1.0, 3.0 * float(max(half[0], half[1])) / _GRID_SIZE)
         grid[2, 3] = -target[2]
         self.vis["/Grid"].set_transform(grid)
         offset = position - target
@@ -191,6 +296,7 @@ class TeamScene:
             "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
         self.vis["/Cameras/default/rotated/<object>"].set_property(
             "far", float(max(100.0, 4.0 * np.linalg.norm(offset))))
+        self.vis["/Cameras/default/rotated/<object>"].set_property("fov", FOV_DEG)
 
     def tip_paths(self, q_all: FloatArray) -> list[FloatArray]:
         """Each arm's tip positions in its base frame [m], at most 2000 samples.
@@ -206,10 +312,64 @@ class TeamScene:
         return [tip_positions(arm, q_all[idx, k]) for k, arm in enumerate(self.arms)]
 
     def frame_motion(self, paths: Sequence[FloatArray]) -> None:
-        """Frame the bases and the recorded tip paths (from :meth:`tip_paths`)."""
-        world = [self.bases[k, :3, :3] @ p.T + self.bases[k, :3, 3:4] for k, p in enumerate(paths)]
-        pts = np.vstack([self.bases[:, :3, 3], *[w.T for w in world]])
-        self.frame(pts, margin=0.15 * self.reach)
+        """Frame the arms' boxes, labels, colour bar and the recorded tip paths.
+
+        Args:
+            paths: Tip positions per arm in its base frame (:meth:`tip_paths`).
+        """
+        world = [(self.bases[k, :3, :3] @ p.T + self.bases[k, :3, 3:4]).T
+                 for k, p in enumerate(paths) if len(p)]
+        trails = [box_corners(w.min(axis=0), w.max(axis=0)) for w in world]
+        pts = np.vstack([self.bases[:, :3, 3], *trails, *self.world_boxes(),
+                         *self._label_points])
+        self.frame(pts, margin=0.0 if self.boxes is not None else 0.15 * self.reach)
+
+    def _height(self) -> float:
+        """Height of the tallest arm's box [m]."""
+        if self.boxes is not None:
+            return float(np.max(self.boxes[:, 1, 2] - np.minimum(self.boxes[:, 0, 2], 0.0)))
+        return self.reach
+
+    def draw_labels(self, texts: Sequence[str], colors: FloatArray) -> None:
+        """A label over each arm (``"leader"``, ``"follower 1"``...), in its colour.
+
+        Labels stand just above the arm's box, facing the camera's side (-y).
+        """
+        from mrms.viz._overlay import image_material, label_png, textured_quad
+
+        height = _LABEL_HEIGHT * self._height()
+        boxes = self.world_boxes()
+        for k, (text, rgb) in enumerate(zip(texts, colors, strict=True)):
+            png, aspect = label_png(text, rgb)
+            w = min(height * aspect, 0.95 * self.spacing) if len(self.arms) > 1 \
+                else height * aspect
+            h = w / aspect
+            corners = boxes[k]
+            mid = 0.5 * (corners.min(axis=0) + corners.max(axis=0))
+            center = np.array([mid[0], mid[1],
+                               float(corners[:, 2].max()) + _LABEL_GAP * self._height() + h / 2])
+            M = np.eye(4)
+            M[:3, 3] = center
+            self.vis[f"{_ROOT}/labels/{k:02d}"].set_object(textured_quad(w, h),
+                                                           image_material(png))
+            self.vis[f"{_ROOT}/labels/{k:02d}"].set_transform(M)
+            self._label_points.append(center + np.array([[-w / 2, 0, -h / 2], [w / 2, 0, h / 2]]))
+
+    def draw_colorbar(self, vmax: float, label: str = "‖[e_p, e_v]‖") -> None:
+        """The sync-error colour scale (0 to ``vmax``) beside the row, right of the last arm."""
+        from mrms.viz._overlay import colorbar_png, image_material, textured_quad
+
+        png, aspect = colorbar_png(vmax, label)
+        h = 0.8 * self._height()
+        w = h * aspect
+        pts = np.vstack(self.world_boxes())
+        center = np.array([float(pts[:, 0].max()) + 0.6 * w, float(pts[:, 1].min()),
+                           float(max(pts[:, 2].min(), 0.0)) + 0.55 * self._height()])
+        M = np.eye(4)
+        M[:3, 3] = center
+        self.vis[f"{_ROOT}/colorbar"].set_object(textured_quad(w, h), image_material(png))
+        self.vis[f"{_ROOT}/colorbar"].set_transform(M)
+        self._label_points.append(center + np.array([[-w / 2, 0, -h / 2], [w / 2, 0, h / 2]]))
 
     def draw_trails(self, paths: Sequence[FloatArray], colors: FloatArray) -> None:
         """End-effector paths as lines, one per arm.
@@ -228,6 +388,13 @@ class TeamScene:
             self.vis[f"{self.roots[k]}/trail"].set_object(line)
 
     # -------------------------------------------------------------- drawing
+    def _drawn(self, q_all: FloatArray) -> list[tuple[Any, list[tuple[int, str]], FloatArray]]:
+        """(visualizer, moving nodes, configuration) of every arm and ghost for ``q_all``."""
+        out = [(v, m, q) for v, m, q in zip(self.vizs, self._moving, q_all, strict=True)]
+        out += [(v, m, q_all[0]) for v, m in zip(self.ghost_vizs, self._ghost_moving,
+                                                 strict=True)]
+        return out
+
     def display(self, q_all: FloatArray) -> None:
         """Place every arm at its configuration; ``q_all`` has shape ``(n_arms, nq)``.
 
@@ -238,10 +405,10 @@ class TeamScene:
 
         items = []
         prefix = self.vis.path.lower()
-        for k, (viz, q) in enumerate(zip(self.vizs, q_all, strict=True)):
+        for viz, moving, q in self._drawn(q_all):
             pin.forwardKinematics(viz.model, viz.data, np.asarray(q, dtype=float))
             pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
-            for gid, node in self._moving[k]:
+            for gid, node in moving:
                 items.append((f"{prefix}/{node}", viz.visual_data.oMg[gid].homogeneous))
         window = self.vis.window
         if hasattr(window, "send_transforms"):
@@ -266,22 +433,26 @@ class TeamScene:
 
         anim = ma.Animation(default_framerate=fps)
         n_frames = q_frames.shape[0]
-        for k, viz in enumerate(self.vizs):
-            n = len(self._moving[k])
+        drawn = [(v, m, k) for k, (v, m) in enumerate(zip(self.vizs, self._moving, strict=True))]
+        drawn += [(v, m, 0) for v, m in zip(self.ghost_vizs, self._ghost_moving, strict=True)]
+        for idx, (viz, moving, k) in enumerate(drawn):
+            n = len(moving)
             pos = np.empty((n_frames, n, 3))
             quat = np.empty((n_frames, n, 4))
             for j in range(n_frames):
                 pin.forwardKinematics(viz.model, viz.data, q_frames[j, k])
                 pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
-                for i, (gid, _) in enumerate(self._moving[k]):
+                for i, (gid, _) in enumerate(moving):
                     M = viz.visual_data.oMg[gid]
                     pos[j, i] = M.translation
                     quat[j, i] = pin.Quaternion(M.rotation).coeffs()  # x, y, z, w (three.js order)
-            for i, (_, node) in enumerate(self._moving[k]):
+            for i, (_, node) in enumerate(moving):
                 clip = ma.AnimationClip(fps=fps)
                 clip.tracks["position"] = PackedTrack("position", "vector3", pos[:, i])
                 clip.tracks["quaternion"] = PackedTrack("quaternion", "quaternion", quat[:, i])
                 anim.clips[self.vis.path.append(node)] = clip
+            if idx >= len(self.vizs):  # ghosts keep their colour
+                continue
             if frame_colors is not None and np.ptp(frame_colors[:, k], axis=0).max() > 0:
                 for obj in viz.visual_model.geometryObjects:
                     node = viz.getViewerNodeName(obj, _visual()) + "/<object>"

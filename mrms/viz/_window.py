@@ -47,11 +47,52 @@ _HTML = r"""<!DOCTYPE html>
         viewer.handle_command_bytearray(mrms_decode(mrms_commands[i]));
         mrms_commands[i] = null;
       }}
+      // The nearest camera distance from which every framed point is in view in this
+      // window's aspect (the search of mrms.viz.layout.camera_distance), on every resize.
+      var mrms_fit = {fit};
+      function mrms_fits(d, aspect) {{
+        var e = mrms_fit.elevation * Math.PI / 180, tv = Math.tan(mrms_fit.fov * Math.PI / 360);
+        var c = Math.cos(e), s = Math.sin(e), lim = 1 - mrms_fit.border;
+        for (var i = 0; i < mrms_fit.points.length; i++) {{
+          var p = mrms_fit.points[i];
+          // camera at d (0, -c, s) looking at the origin; right (1, 0, 0), up (0, s, c)
+          var rx = p[0], ry = p[1] + d * c, rz = p[2] - d * s;
+          var depth = ry * c - rz * s;
+          if (depth <= 0.05) return false;
+          if (Math.abs(rx) / (depth * tv * aspect) > lim) return false;
+          if (Math.abs(ry * s + rz * c) / (depth * tv) > lim) return false;
+        }}
+        return true;
+      }}
+      function mrms_refit() {{
+        if (!mrms_fit) return;
+        var aspect = window.innerWidth / Math.max(window.innerHeight, 1);
+        var lo = 0, hi = 1;
+        while (!mrms_fits(hi, aspect) && hi < 1e6) hi *= 2;
+        for (var k = 0; k < 40; k++) {{
+          var mid = 0.5 * (lo + hi);
+          if (mrms_fits(mid, aspect)) hi = mid; else lo = mid;
+        }}
+        var d = Math.max(hi, 0.3), e = mrms_fit.elevation * Math.PI / 180;
+        // world offset (0, -d cos e, d sin e) in the camera's y-up frame: (x, z, -y)
+        viewer.handle_command({{type: "set_property", path: "/Cameras/default/rotated/<object>",
+                               property: "position", value: [0, d * Math.sin(e), d * Math.cos(e)]}});
+      }}
+      mrms_refit();
+      window.addEventListener("resize", mrms_refit);
+      // Show playback time t [s], paused (video frames and #t= links use this).
+      function mrms_seek(t) {{
+        if (viewer.animator.actions.length > 0) {{
+          viewer.animator.pause();
+          viewer.animator.seek(t);
+        }}
+        viewer.render();
+        return t;
+      }}
       // replay.html#t=2.5 opens paused at 2.5 s of playback (the time slider's unit).
-      var mrms_seek = /[#&]t=([0-9]*\.?[0-9]+)/.exec(window.location.hash);
-      if (mrms_seek && viewer.animator.actions.length > 0) {{
-        viewer.animator.pause();
-        viewer.animator.seek(parseFloat(mrms_seek[1]));
+      var mrms_hash = /[#&]t=([0-9]*\.?[0-9]+)/.exec(window.location.hash);
+      if (mrms_hash && viewer.animator.actions.length > 0) {{
+        mrms_seek(parseFloat(mrms_hash[1]));
       }}
       document.title = {title_done};
     </script>
@@ -109,6 +150,8 @@ class SceneRecorder:
         self.web_url = getattr(live, "web_url", None)
         self._state: OrderedDict[tuple[str, str, str], bytes] = OrderedDict()
         self._animation: bytes | None = None
+        #: Camera framing the page recomputes for its window (see TeamScene.frame).
+        self.camera_fit: dict[str, Any] | None = None
 
     # ----------------------------------------------------- window protocol
     def send(self, command: Any) -> None:
@@ -165,8 +208,10 @@ class SceneRecorder:
             '"' + base64.b64encode(c).decode("ascii") + '"'
             for c in self.commands())
         safe = title.replace("<", "").replace(">", "").replace("&", "")
+        import json
+
         return _HTML.format(title=safe, mainjs=mainjs, commands=commands,
-                            title_done=repr(safe + " (loaded)"))
+                            fit=json.dumps(self.camera_fit), title_done=repr(safe + " (loaded)"))
 
     def save_html(self, path: str | os.PathLike[str], title: str = "mrms replay") -> Path:
         """Write :meth:`static_html` to ``path`` atomically (temp file + ``os.replace``)."""

@@ -25,12 +25,15 @@ from mrms.errors import ConfigError, ResultFileError
 from mrms.viz.colors import COLOR_MODES, LEADER_COLOR, error_colors, team_colors
 from mrms.viz.server import DEFAULT_HOST
 
-__all__ = ["Replay", "export_html", "frame_samples", "load_team_arms", "replay", "team_colors"]
+__all__ = ["Replay", "arm_labels", "export_html", "frame_samples", "load_team_arms", "replay",
+           "team_colors"]
 
 log = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
 _TRAIL_GREY = (0.35, 0.35, 0.38)
+_LABEL_GREY = (0.25, 0.25, 0.28)
+_MOTION_SAMPLES = 48  # configurations sampled to find the boxes the arms sweep
 _MAX_FPS = 240.0
 
 
@@ -93,7 +96,7 @@ class Replay:
 def replay(
     result: Any,
     *,
-    layout: str = "row",
+    layout: str = "auto",
     spacing: float | None = None,
     color_by: str = "index",
     trails: bool = True,
@@ -108,12 +111,16 @@ def replay(
     arms: Sequence[Any] | None = None,
     arm_files: Sequence[str | os.PathLike[str]] | None = None,
     package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+    labels: bool = True,
+    ghost: bool = False,
 ) -> Replay:
     """Build a Meshcat scene of every arm of a run and animate it.
 
     Args:
         result: A :class:`mrms.Result` or the folder / ``result.npz`` of one.
-        layout: ``"row"`` (bases on the x axis) or ``"circle"``.
+        layout: ``"auto"`` (default: one row, or several rows one behind the
+            other, whichever draws every arm largest), ``"row"``, ``"rows"``
+            or ``"circle"``.
         spacing: Distance between bases [m]; default 2.2 x the largest reach.
         color_by: ``"index"`` (each follower its own colour), ``"error"``
             (each follower coloured by its current ‖[e_p, e_v]‖, blue = 0 to
@@ -138,6 +145,9 @@ def replay(
             every arm, or one per distinct description, leader's first); the
             recorded loading options (locked joints, home, ...) still apply.
         package_dirs: Mesh folders replacing the recorded ``package_dirs``.
+        labels: Write "leader" / "follower i" over each arm, in its colour.
+        ghost: Draw the leader's pose as a translucent gold ghost on every
+            follower, so that lag shows at a glance.
 
     Returns:
         A :class:`Replay`; close it (or use it as a context manager) to stop
@@ -166,12 +176,16 @@ def replay(
     idx = frame_samples(result.t, speed=speed, fps=fps)
     colors = team_colors(len(team))
     frame_colors = None
+    vmax: float | None = None
     if color_by == "error":
         err = np.sqrt(np.sum(result.e_p**2, axis=2) + np.sum(result.e_v**2, axis=2))  # (T, n)
         frame_colors = np.empty((idx.size, len(team), 3))
         frame_colors[:, 0] = LEADER_COLOR
         vmax = float(np.nanmax(err)) if err.size else None
         frame_colors[:, 1:] = error_colors(err[idx], vmax=vmax)
+    T = result.t.size
+    motion = result.q[np.unique(np.linspace(0, T - 1, min(T, _MOTION_SAMPLES)).round()
+                                .astype(int))]
 
     server = None
     live = None
@@ -185,7 +199,16 @@ def replay(
         vis = meshcat.Visualizer(window=recorder)
         start_colors = colors if frame_colors is None else frame_colors[0]
         scene = TeamScene(vis, team, start_colors, layout=layout, spacing=spacing,
-                          geometry=geometry, material_colors=color_by == "material")
+                          geometry=geometry, material_colors=color_by == "material",
+                          motion=motion, ghosts=ghost)
+        if labels:
+            label_colors = colors.copy()
+            if color_by == "error":  # follower colours change: labels in plain dark grey
+                label_colors[1:] = _LABEL_GREY
+            scene.draw_labels(arm_labels(team), label_colors)
+        if color_by == "error":
+            scene.draw_colorbar(vmax if vmax and vmax > 0 else 1.0,
+                                "‖[e_p, e_v]‖ [rad, rad/s]")
         paths = scene.tip_paths(result.q)
         scene.frame_motion(paths)
         if trails:
@@ -210,6 +233,16 @@ def replay(
 
         webbrowser.open(rep.url, new=2)
     return rep
+
+
+def arm_labels(arms: Sequence[Any]) -> list[str]:
+    """``"leader"``, ``"follower 1"``, ...; with the arm's name when the team mixes arms."""
+    mixed = len({a.name for a in arms}) > 1
+    out = []
+    for k, arm in enumerate(arms):
+        role = "leader" if k == 0 else f"follower {k}"
+        out.append(f"{role} ({arm.name})" if mixed else role)
+    return out
 
 
 def export_html(result: Any, path: str | os.PathLike[str], **options: Any) -> Path:

@@ -45,7 +45,7 @@ pytestmark = pytest.mark.skipif(
 WIDTH, HEIGHT = 800, 600
 EARLY_MS, LATE_MS = 500, 3000  # virtual time of the two screenshots [ms]
 EARLY_T, LATE_T = 0.0, 3.0  # playback times they are seeked to [s]
-FOV_DEG = 75.0  # meshcat's default camera
+from mrms.viz.layout import FOV_DEG  # noqa: E402 - the scene sets it on the camera
 
 
 def screenshot(html: Path, png: Path, budget_ms: int, seek: float | None = None) -> np.ndarray:
@@ -82,12 +82,13 @@ def project(points: np.ndarray, target: np.ndarray, eye: np.ndarray) -> np.ndarr
 
 
 def arm_boxes(rep, result) -> list[tuple[int, int, int, int]]:
-    """Screen box (x0, y0, x1, y1) around each arm's base and recorded tip path."""
+    """Screen box (x0, y0, x1, y1) around each arm's swept box, base and recorded tip path."""
     scene = rep.scene
     boxes = []
+    swept = scene.world_boxes()
     for k, path in enumerate(scene.tip_paths(result.q)):
         world = (scene.bases[k, :3, :3] @ path.T).T + scene.bases[k, :3, 3]
-        pts = np.vstack([scene.bases[k, :3, 3], world])
+        pts = np.vstack([scene.bases[k, :3, 3], world, swept[k]])
         px = project(pts, *scene.camera)
         pad = 12
         x0, y0 = np.floor(px.min(axis=0)).astype(int) - pad
@@ -186,9 +187,9 @@ def test_colour_by_error_turns_a_follower_from_blue_to_red(tmp_path):
     t = np.arange(401) * 0.01  # 4 s
     q = np.tile(arm.q_home, (t.size, 2, 1))
     result = synthetic_result(["paper-2link"] * 2, q, t=t, errors=(t / t[-1])[:, None])
-    html = replay(result, serve=False, color_by="error", trails=False).save_html(
-        tmp_path / "error.html")
-    follower = (WIDTH // 2, 0, WIDTH, HEIGHT)
+    rep = replay(result, serve=False, color_by="error", trails=False, labels=False)
+    html = rep.save_html(tmp_path / "error.html")
+    follower = arm_boxes(rep, result)[1]  # the colour bar stands beside it, outside this box
     means = []
     for seek in (0.1, 3.9):
         img = screenshot(html, tmp_path / f"error_t{seek:g}s.png", EARLY_MS, seek=seek)

@@ -217,7 +217,7 @@ def test_html_size_scales_with_frames_not_with_samples(paper_run):
 def test_bad_options_name_the_valid_choices(paper_run):
     cases = [
         ({"color_by": "speed"}, r"color_by must be one of \['index', 'error', 'material'\]"),
-        ({"layout": "grid"}, r"layout must be one of \['row', 'circle'\]"),
+        ({"layout": "grid"}, r"layout must be one of \['auto', 'row', 'rows', 'circle'\]"),
         ({"geometry": "mesh"}, r"geometry must be one of \['light', 'visual', 'collision'\]"),
         ({"speed": 0}, r"speed \(1 = real time\) must be a finite number > 0, got 0"),
         ({"speed": float("inf")}, r"speed \(1 = real time\) must be a finite number > 0"),
