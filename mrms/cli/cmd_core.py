@@ -169,6 +169,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         view = start_live_view(sim, args)
     out = Path(args.out) if args.out else None
+    _print_header(sim, exp.name)  # before the progress bar (which counts simulated seconds)
     try:
         result = sim.run()
     except SimulationDiverged as exc:
@@ -187,9 +188,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_header(sim: Any, name: str) -> None:
+    """What is about to run, printed (and flushed) before the progress bar starts."""
+    team, cfg = sim.team, sim.sim
+    print(f"scenario {name}: controller {sim.controller.name}, {team.n_followers} followers, "
+          f"{team.nv} joints, {cfg.duration:.3g} s at dt = {cfg.dt} s ({cfg.integrator})",
+          flush=True)
+
+
 def _print_summary(s: dict[str, Any], out: Path | None) -> None:
-    print(f"scenario {s['scenario']}: controller {s['controller']}, {s['n_followers']} followers, "
-          f"{s['dof']} joints, {s['duration_s']:.3g} s at dt = {s['dt_s']} s ({s['integrator']})")
     if s.get("learning_rate_reading"):
         print(f"  learning rate: {s['learning_rate_reading']}")
     print(f"  ‖𝔼‖ over the second half: RMS {_num(s['sync_error_rms_window'])}, "
@@ -209,6 +216,9 @@ def _print_summary(s: dict[str, Any], out: Path | None) -> None:
     _print_performance(s.get("performance"))
     if out is not None:
         print(f"  wrote {out / 'result.npz'} and {out / 'summary.json'}")
+    else:
+        print("  nothing was saved: add --out DIR to write result.npz and summary.json "
+              "(then mrms plot DIR, mrms replay DIR)")
 
 
 def _print_performance(perf: dict[str, Any] | None) -> None:

@@ -26,6 +26,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         "arm_files": args.arm, "package_dirs": args.package_dir,
         "labels": not args.no_labels, "ghost": args.ghost,
     }
+    if args.mp4 or args.gif:
+        return _video(result, args, options)
     if args.html:
         from pathlib import Path
 
@@ -48,6 +50,31 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         print("stopped", file=sys.stderr)
     finally:
         rep.close()
+    return 0
+
+
+def _video(result: Any, args: argparse.Namespace, options: dict[str, Any]) -> int:
+    from pathlib import Path
+
+    from mrms.errors import ConfigError
+    from mrms.viz.video import render_video
+
+    if args.html:
+        raise ConfigError("write a video or an HTML file, not both (--html with --mp4/--gif)")
+    try:
+        w, h = (int(x) for x in args.video_size.lower().split("x"))
+    except ValueError as exc:
+        raise ConfigError(f"--video-size must be WIDTHxHEIGHT, e.g. 1280x800, got "
+                          f"{args.video_size!r}") from exc
+    options = {k: v for k, v in options.items() if k not in ("fps", "speed", "loop")}
+    for target in (args.mp4, args.gif):
+        if not target:
+            continue
+        fps = args.video_fps
+        path = render_video(result, target, width=w, height=h, fps=fps, speed=args.speed,
+                            progress=None if not args.quiet else False, **options)
+        size = Path(path).stat().st_size
+        print(f"wrote {path} ({size / 1e6:.2f} MB, {w}x{h})")
     return 0
 
 
@@ -74,6 +101,14 @@ def register(sub: Any) -> None:
                    "or edited); once for every arm, or once per description the run used")
     p.add_argument("--package-dir", action="append", metavar="DIR",
                    help="folder for package:// meshes, replacing the recorded ones (repeatable)")
+    p.add_argument("--mp4", metavar="OUT.mp4",
+                   help="render a video (headless Chromium + ffmpeg) instead of serving")
+    p.add_argument("--gif", metavar="OUT.gif", help="render an animated GIF instead of serving")
+    p.add_argument("--video-size", default="1280x800", metavar="WxH",
+                   help="video frame size in pixels (default 1280x800)")
+    p.add_argument("--video-fps", type=float,
+                   help="video frames per second (default 30 for MP4, 10 for GIF)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar while rendering")
     p.add_argument("--fps", type=float, default=30, help="animation frames per second (30)")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed, 1 = real time")
     p.add_argument("--geometry", choices=("light", "visual", "collision"), default="light",

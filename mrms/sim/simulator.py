@@ -420,6 +420,28 @@ def _progress(cfg: SimConfig, total: int) -> Any:
     show = cfg.progress if cfg.progress is not None else sys.stderr.isatty()
     if not show:
         return None
-    from tqdm import tqdm
+    return _SimTimeBar(total, cfg.dt)
 
-    return tqdm(total=total, unit="step", desc="simulating", leave=False)
+
+class _SimTimeBar:
+    """A progress bar in simulated seconds; the loops report integration steps."""
+
+    def __init__(self, n_steps: int, dt: float) -> None:
+        from tqdm import tqdm
+
+        self.dt = dt
+        self.steps = 0
+        self.n_steps = n_steps
+        self.bar = tqdm(total=round(n_steps * dt, 6), unit="s", desc="simulated", leave=False,
+                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s "
+                                   "[{elapsed}<{remaining}]")
+
+    def update(self, steps: int) -> None:
+        """Advance by ``steps`` integration steps."""
+        new = min(self.steps + int(steps), self.n_steps)
+        self.bar.update(round(new * self.dt, 6) - round(self.steps * self.dt, 6))
+        self.steps = new
+
+    def close(self) -> None:
+        """Close the bar (idempotent)."""
+        self.bar.close()
