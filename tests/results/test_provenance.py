@@ -81,6 +81,14 @@ def test_a_bad_recorded_arm_source_is_refused(data, match):  # type: ignore[no-u
         ArmOrigin.from_dict(data)
 
 
+def test_package_name_mappings_keep_their_name(arm_file, monkeypatch):
+    from mrms.robots.origin import _abs_dir as _absolute
+
+    monkeypatch.chdir(arm_file.parent)
+    assert _absolute("my_pkg=meshes") == f"my_pkg={arm_file.parent.resolve() / 'meshes'}"
+    assert _absolute("meshes") == str(arm_file.parent.resolve() / "meshes")
+
+
 def test_builtin_and_generated_arms_record_their_name():
     panda = mrms.load_arm("panda")
     assert panda.origin.kind == "builtin" and panda.origin.name == "panda"

@@ -92,6 +92,14 @@ COMMANDS: dict[str, str | tuple[str, str]] = {
         f"mrms run iiwa14-team.toml {FAST} --out runs/iiwa14",
     "mrms inspect vendor/robosuite/models/assets/robots/ur5e/robot.xml": RUN,
     "mrms run ur5e-team.toml --out runs/ur5e": f"mrms run ur5e-team.toml {FAST} --out runs/ur5e",
+    "mrms run paper-case1 --duration 2 --set controller=pd --out runs/case1-pd":
+        "mrms run paper-case1 --duration 0.2 --dt 0.005 --set controller=pd --out runs/case1-pd",
+    "mrms compare runs/case1 runs/case1-pd --out runs/compare": RUN,
+    "mrms replay runs/case1 --mp4 runs/case1/replay.mp4 --speed 2":
+        (SKIP, "needs Chromium; tests/viz/test_framing_video.py renders MP4 and GIF clips"),
+    "mrms config show runs/case1 > case1-again.toml": RUN,
+    "mrms run runs/case1 --out runs/case1-again": RUN,
+    "mrms plot results.csv --metric sync_error_rms_window": RUN,
 }
 
 
@@ -195,8 +203,12 @@ def test_guide_install_run_arms_files_plots_replay(workspace: Path) -> None:
     assert (workspace / "runs" / "exp" / "result.npz").is_file()
     assert (workspace / "runs" / "mine" / "result.npz").is_file()
     assert (workspace / "runs" / "case1" / "plots" / "sync_error.png").is_file()
-    assert sorted(p.suffix for p in (workspace / "figures").iterdir()).count(".svg") == 5
-    assert len(list((workspace / "py-figures").glob("*.svg"))) == 5
+    assert sorted(p.suffix for p in (workspace / "figures").iterdir()).count(".svg") == 6
+    assert len(list((workspace / "py-figures").glob("*.svg"))) == 6
+    assert (workspace / "runs" / "compare" / "compare.md").is_file()
+    assert (workspace / "runs" / "case1-again" / "result.npz").is_file()
+    assert "[[arms]]" in (workspace / "case1-again.toml").read_text() or \
+        "arms = " in (workspace / "case1-again.toml").read_text()
     assert (workspace / "runs" / "case1" / "replay.html").stat().st_size > 1000
 
 
@@ -211,6 +223,8 @@ def test_guide_sweeps_local_and_dask(workspace: Path) -> None:
                      ("py-sweep.csv", 6)):
         _cols, rows = read_table(workspace / table)
         assert len(rows) == n and {r["status"] for r in rows} == {"ok"}, table
+    heatmap = workspace / "results-plots" / "sweep_sync_error_rms_window.png"
+    assert heatmap.stat().st_size > 10_000  # kp x kv: a heatmap with its colour bar
 
 
 def test_guide_vendor_arm_urdf_and_mjcf(workspace: Path) -> None:
