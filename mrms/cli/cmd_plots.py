@@ -17,14 +17,25 @@ def _formats(args: argparse.Namespace) -> tuple[str, ...]:
     return tuple(args.format or ("png",))
 
 
+def _written(out: Path, paths: list[Path]) -> list[Path]:
+    """Paths of the files as installed in ``out`` (they were written in a temporary folder)."""
+    return [out / p.name for p in paths]
+
+
 def _compare(paths: list[str], out: str | None, args: argparse.Namespace) -> list[Path]:
-    from mrms.analysis.compare import compare_runs, run_labels
+    from mrms.analysis.compare import COMPARE_FILES, compare_runs, run_labels
+    from mrms.results._outputs import check_output_dir, run_files, write_output_dir
     from mrms.results.result import Result
 
-    results = [Result.load(p) for p in paths]
     folder = Path(out) if out else Path("compare")
-    return compare_runs(results, folder, labels=run_labels(paths), formats=_formats(args),
-                        dpi=args.dpi)
+    policy = {"overwrite": args.overwrite, "markers": [f"{m}*" for m in COMPARE_FILES],
+              "inputs": [f for p in paths for f in run_files(p)], "what": "comparison"}
+    check_output_dir(folder, **policy)
+    results = [Result.load(p) for p in paths]
+    with write_output_dir(folder, **policy) as tmp:
+        written = compare_runs(results, tmp, labels=run_labels(paths), formats=_formats(args),
+                               dpi=args.dpi)
+    return _written(folder, written)
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -36,21 +47,36 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         if len(targets) != 1:
             raise ConfigError(f"plot one sweep table at a time, got {targets}")
         from mrms.analysis.sweep_plots import plot_sweep
+        from mrms.results._outputs import check_output_dir, write_output_dir
+        from mrms.sweep.table import sidecar_path
 
         axes = [a.strip() for a in args.axes.split(",")] if args.axes else None
-        paths = plot_sweep(targets[0], args.out, metric=args.metric, axes=axes,
-                           formats=_formats(args), dpi=args.dpi)
+        csv = Path(targets[0])
+        out = Path(args.out) if args.out else csv.with_name(csv.stem + "-plots")
+        policy = {"overwrite": args.overwrite, "markers": ["sweep_*"],
+                  "inputs": [csv, sidecar_path(csv)], "what": "set of sweep plots"}
+        check_output_dir(out, **policy)
+        with write_output_dir(out, **policy) as tmp:
+            paths = _written(out, plot_sweep(csv, tmp, metric=args.metric, axes=axes,
+                                             formats=_formats(args), dpi=args.dpi))
     elif len(targets) > 1:
         _no_sweep_options(args)
         paths = _compare(targets, args.out, args)
     else:
         _no_sweep_options(args)
-        from mrms.analysis.plots import plot_result
+        from mrms.analysis.plots import FIGURES, TABLES, plot_result
+        from mrms.results._outputs import check_output_dir, run_files, write_output_dir
         from mrms.results.result import Result
 
-        result = Result.load(targets[0])
         out = Path(args.out) if args.out else Path(targets[0]) / "plots"
-        paths = plot_result(result, out, formats=_formats(args), dpi=args.dpi)
+        policy = {"overwrite": args.overwrite,
+                  "markers": [*(f"{stem}.*" for stem in FIGURES), *TABLES],
+                  "inputs": run_files(targets[0]), "what": "set of plots"}
+        check_output_dir(out, **policy)
+        result = Result.load(targets[0])
+        with write_output_dir(out, **policy) as tmp:
+            paths = _written(out, plot_result(result, tmp, formats=_formats(args),
+                                              dpi=args.dpi))
     for p in paths:
         print(p)
     return 0
@@ -77,6 +103,8 @@ def _output_options(p: Any, out_help: str) -> None:
                    help="image format (repeatable; default png)")
     p.add_argument("--dpi", type=float, default=150,
                    help="resolution of PNG figures [dots per inch] (default 150)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace existing figures (the whole output folder goes)")
 
 
 def register(sub: Any) -> None:

@@ -66,7 +66,14 @@ def _video(result: Any, args: argparse.Namespace, options: dict[str, Any]) -> in
     except ValueError as exc:
         raise ConfigError(f"--video-size must be WIDTHxHEIGHT, e.g. 1280x800, got "
                           f"{args.video_size!r}") from exc
+    from mrms.results._outputs import check_output_file, run_files
+
     options = {k: v for k, v in options.items() if k not in ("fps", "speed", "loop")}
+    inputs = [*run_files(args.run), *(args.arm or ())]
+    for target in (args.mp4, args.gif):
+        if target:
+            option = "--mp4" if target == args.mp4 else "--gif"
+            check_output_file(target, overwrite=args.overwrite, inputs=inputs, option=option)
     for target in (args.mp4, args.gif):
         if not target:
             continue
@@ -95,7 +102,8 @@ def register(sub: Any) -> None:
     p.add_argument("run", metavar="DIR", help="folder holding result.npz (or the file itself)")
     p.add_argument("--html", metavar="OUT.html",
                    help="write one self-contained HTML file instead of serving")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --html file")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing --html, --mp4 or --gif file")
     p.add_argument("--arm", action="append", metavar="PATH",
                    help="description file to use instead of the one the run recorded (moved "
                    "or edited); once for every arm, or once per description the run used")

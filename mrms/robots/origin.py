@@ -20,7 +20,6 @@ import functools
 import hashlib
 import inspect
 import logging
-import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path

@@ -36,21 +36,20 @@ from mrms.viz._meshes import (
     arm_meshes,
     source_kind,
 )
-from mrms.viz.colors import rgb_to_int
-from mrms.viz.colors import LEADER_COLOR
+from mrms.viz.colors import LEADER_COLOR, rgb_to_int
 from mrms.viz.layout import (
+    FOV_DEG,
+    FRAME_BORDER,
     ROW_ELEVATION,
     ROWS_ELEVATION,
     auto_yaw,
     base_placements,
-    choose_rows,
     box_corners,
-    FOV_DEG,
-    FRAME_BORDER,
     camera_fit,
     camera_pose,
-    frame_points,
+    choose_rows,
     default_spacing,
+    frame_points,
     reach,
     row_spacing,
     swept_boxes,

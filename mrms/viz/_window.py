@@ -75,8 +75,9 @@ _HTML = r"""<!DOCTYPE html>
         }}
         var d = Math.max(hi, 0.3), e = mrms_fit.elevation * Math.PI / 180;
         // world offset (0, -d cos e, d sin e) in the camera's y-up frame: (x, z, -y)
-        viewer.handle_command({{type: "set_property", path: "/Cameras/default/rotated/<object>",
-                               property: "position", value: [0, d * Math.sin(e), d * Math.cos(e)]}});
+        viewer.handle_command({{type: "set_property", property: "position",
+                               path: "/Cameras/default/rotated/<object>",
+                               value: [0, d * Math.sin(e), d * Math.cos(e)]}});
       }}
       mrms_refit();
       window.addEventListener("resize", mrms_refit);

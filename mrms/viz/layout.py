@@ -21,10 +21,10 @@ from numpy.typing import NDArray
 
 from mrms import _validate as _v
 
-__all__ = ["DEEP_ELEVATION", "FOV_DEG", "FRAME_BORDER", "LAYOUTS", "ROWS_ELEVATION", "ROW_ELEVATION",
-           "auto_yaw", "choose_rows", "base_placements", "box_corners", "camera_distance",
-           "camera_fit", "camera_pose", "frame_points",
-           "default_spacing", "reach", "row_spacing", "swept_boxes"]
+__all__ = ["DEEP_ELEVATION", "FOV_DEG", "FRAME_BORDER", "LAYOUTS", "ROWS_ELEVATION",
+           "ROW_ELEVATION", "auto_yaw", "base_placements", "box_corners", "camera_distance",
+           "camera_fit", "camera_pose", "choose_rows", "default_spacing", "frame_points", "reach",
+           "row_spacing", "swept_boxes"]
 
 FloatArray = NDArray[np.float64]
 
@@ -186,8 +186,9 @@ def choose_rows(boxes: FloatArray, yaw: float, spacing: float, *, min_rows: int 
     """``(rows, row_depth)`` that draw the smallest arm largest (at ``aspect``, ``height_px``).
 
     Each candidate (1 to 4 rows) is framed like the scene and the vertical
-    centre line of every arm's box is projected; back rows stand ``depth + height / tan(35°)`` behind the
-    row in front, so that they are seen over it.
+    centre line of every arm's box is projected; back rows stand
+    ``depth + height / tan(35°)`` behind the row in front, so that they are
+    seen over it.
     """
     n = len(boxes)
     turned = [_turned(b, yaw) for b in boxes]

@@ -98,7 +98,7 @@ def test_plot_refuses_existing_figures_and_overwrite_replaces_the_folder(run_dir
     assert main(["plot", str(run_dir)]) == EXIT_ERROR
     assert f"--out {run_dir / 'plots'} already holds a set of plots" in _err(capsys)
     assert main(["plot", str(run_dir), "--overwrite", "--format", "svg"]) == 0
-    assert sorted(p.suffix for p in (run_dir / "plots").iterdir()) == [".svg"] * 5
+    assert sorted(p.suffix for p in (run_dir / "plots").iterdir()) == [".csv", ".md"] + [".svg"] * 6
     # The run folder itself as --out: replacing it would destroy the input.
     assert main(["plot", str(run_dir), "--out", str(run_dir), "--overwrite"]) == EXIT_ERROR
     assert f"holds {run_dir / 'result.npz'}, an input of this command" in _err(capsys)

@@ -118,7 +118,7 @@ def test_the_ghost_is_the_leader_drawn_translucent_on_every_follower(paper_run):
 
 
 def test_spacing_follows_the_motion_and_the_camera_sees_every_point(paper_run):
-    from mrms.viz.layout import FRAME_BORDER, FOV_DEG
+    from mrms.viz.layout import FOV_DEG, FRAME_BORDER
 
     rep = replay(paper_run, serve=False, fps=5, layout="row")
     scene = rep.scene
@@ -136,8 +136,9 @@ def test_spacing_follows_the_motion_and_the_camera_sees_every_point(paper_run):
     rel = pts - eye
     depth = rel @ f
     tan_v = np.tan(np.radians(FOV_DEG) / 2)
-    assert np.all(np.abs(rel @ r) / (depth * tan_v * 4 / 3) <= 1 - FRAME_BORDER + 1e-3)  # points rounded to 0.1 mm
-    assert np.all(np.abs(rel @ u) / (depth * tan_v) <= 1 - FRAME_BORDER + 1e-3)  # points rounded to 0.1 mm
+    limit = 1 - FRAME_BORDER + 1e-3  # the page's points are rounded to 0.1 mm
+    assert np.all(np.abs(rel @ r) / (depth * tan_v * 4 / 3) <= limit)
+    assert np.all(np.abs(rel @ u) / (depth * tan_v) <= limit)
 
 
 # ------------------------------------------------------------------ pictures

@@ -90,7 +90,8 @@ def test_circle_layout_keeps_neighbours_apart_and_faces_the_centre(n_arms):
 
 
 def test_bad_layout_and_spacing_are_refused():
-    with pytest.raises(ConfigError, match=r"layout must be one of \['auto', 'row', 'rows', 'circle'\]"):
+    with pytest.raises(ConfigError,
+                       match=r"layout must be one of \['auto', 'row', 'rows', 'circle'\]"):
         base_placements(3, "grid", 1.0)
     for bad in (0.0, -1.0, float("nan"), "2"):
         with pytest.raises(ConfigError, match=r"spacing must be a finite number > 0 \[m\]"):
