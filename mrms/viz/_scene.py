@@ -338,11 +338,13 @@ class TeamScene:
 
         height = _LABEL_HEIGHT * self._height()
         boxes = self.world_boxes()
-        for k, (text, rgb) in enumerate(zip(texts, colors, strict=True)):
-            png, aspect = label_png(text, rgb)
-            w = min(height * aspect, 0.95 * self.spacing) if len(self.arms) > 1 \
-                else height * aspect
-            h = w / aspect
+        images = [label_png(text, rgb) for text, rgb in zip(texts, colors, strict=True)]
+        if len(self.arms) > 1:  # one text size for all labels, each fitting its spacing
+            widest = max(aspect for _, aspect in images)
+            height = min(height, 0.95 * self.spacing / widest)
+        for k, (png, aspect) in enumerate(images):
+            h = height
+            w = h * aspect
             corners = boxes[k]
             mid = 0.5 * (corners.min(axis=0) + corners.max(axis=0))
             center = np.array([mid[0], mid[1],
