@@ -124,9 +124,9 @@ def add_legend(fig: Figure, handles: Sequence[Any] | None = None,
         labels, handles = list(seen), list(seen.values())
     if not labels:
         return None
-    opts = {"loc": "outside right upper", "fontsize": "small", "frameon": False}
+    opts: dict[str, Any] = {"loc": "outside right upper", "fontsize": "small", "frameon": False}
     opts.update(kwargs)
-    return fig.legend(handles, labels, **opts)
+    return fig.legend(list(handles), list(labels), **opts)
 
 
 def _metadata(fmt: str) -> dict[str, Any] | None:

@@ -144,8 +144,12 @@ class TeamScene:
         if motion is not None:
             self.boxes = swept_boxes(self.arms, np.asarray(motion), geometry)
         rowlike = layout in ("auto", "row", "rows")
-        self.yaw = 0.0 if yaw is None and (self.boxes is None or not rowlike) else (
-            auto_yaw(self.boxes) if yaw is None else float(yaw))
+        if yaw is not None:
+            self.yaw = float(yaw)
+        elif self.boxes is not None and rowlike:
+            self.yaw = auto_yaw(self.boxes)
+        else:
+            self.yaw = 0.0
         if spacing is not None:
             self.spacing = float(spacing)
         elif self.boxes is None:

@@ -125,7 +125,7 @@ def swept_boxes(arms: Sequence[Any], q_samples: FloatArray, geometry: str = "lig
             local = []
             for obj, mesh in zip(gm.geometryObjects, arm_meshes(arm, geometry), strict=True):
                 if mesh is not None and mesh.n_triangles:
-                    local.append(_extreme_points(mesh.vertices))
+                    local.append(_extreme_points(np.asarray(mesh.vertices, dtype=float)))
                 else:
                     geo = obj.geometry
                     geo.computeLocalAABB()
