@@ -126,6 +126,20 @@ def _load_experiment(target: str) -> Any:
     return get_scenario(target)
 
 
+def _check_rerun(target: str) -> None:
+    """A saved run re-runs only on the files it read (descriptions, SRDFs, estimate meshes)."""
+    from mrms.scenarios.from_result import is_run_path
+
+    if not is_run_path(target):
+        return
+    from mrms.results.provenance import check_run_sources
+    from mrms.results.result import Result
+
+    check_run_sources(Result.load(target).metadata, hint=(
+        f"; `mrms run {target}` re-runs the run on the files it read; to run it on the files "
+        f"as they are now: mrms config show {target} > exp.toml && mrms run exp.toml"))
+
+
 def experiment_inputs(target: str, exp: Any) -> list[Path]:
     """Files a run reads: the experiment file (or saved run) and the arm files it names."""
     from mrms.results._outputs import run_files
@@ -151,6 +165,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from mrms.scenarios.build import build_simulator
 
     exp = _load_experiment(args.scenario)
+    _check_rerun(args.scenario)
     inputs = experiment_inputs(args.scenario, exp)
     if args.out:  # before the run: a long run is not wasted on a target it may not write
         check_output_dir(args.out, overwrite=args.overwrite, markers=RUN_MARKERS,

@@ -30,7 +30,8 @@ from typing import Any
 
 from mrms.errors import ArmSourceError, DimensionError, MrmsError, ResultFileError
 
-__all__ = ["arm_sources", "distinct_sources", "load_run_arms", "roles_text", "run_provenance"]
+__all__ = ["arm_sources", "check_run_sources", "distinct_sources", "load_run_arms", "roles_text",
+           "run_provenance"]
 
 log = logging.getLogger(__name__)
 
@@ -119,6 +120,27 @@ def distinct_sources(metadata: dict[str, Any]) -> list[tuple[list[int], Any]]:
         else:
             groups.append(([k], origin))
     return groups
+
+
+def check_run_sources(metadata: dict[str, Any], *, hint: str = "") -> None:
+    """Raise if a description the run loaded (its SRDF, its estimate's meshes) moved or changed.
+
+    What re-running a saved run needs: the same files as the run read.
+
+    Args:
+        metadata: The run's metadata (``arm_sources``).
+        hint: Appended to the message (what to do instead).
+
+    Raises:
+        ArmSourceError: A recorded file is missing, unreadable or changed
+            (:meth:`mrms.robots.origin.ArmOrigin.check`).
+        ResultFileError: Malformed ``arm_sources``.
+    """
+    for idx, origin in distinct_sources(metadata):
+        try:
+            origin.check(f"the {roles_text(idx)}")
+        except ArmSourceError as exc:
+            raise ArmSourceError(f"{exc}{hint}", origin=origin) from None
 
 
 def _role(k: int) -> str:

@@ -352,7 +352,7 @@ def _shape(
 def estimate_inertials(
     root: ET.Element, estimate: InertiaEstimate, *, source: str, base_dir: Path | None,
     package_dirs: Sequence[Path],
-) -> tuple[list[Finding], list[str]]:
+) -> tuple[list[Finding], list[str], list[Path]]:
     """Add an estimated ``<inertial>`` to every link of ``root`` that has none.
 
     Args:
@@ -363,10 +363,12 @@ def estimate_inertials(
         package_dirs: Folders for ``package://`` meshes (mapped names already rewritten).
 
     Returns:
-        ``(findings, massless)``: one ``inertia-estimated`` warning per link
-        (plus ``inertia-convex-hull`` / ``inertia-geometry-flat`` warnings and
-        an ``inertia-not-estimated`` info), and the links left without an
-        ``<inertial>`` (no geometry of that kind).
+        ``(findings, massless, meshes)``: one ``inertia-estimated`` warning per
+        link (plus ``inertia-convex-hull`` / ``inertia-geometry-flat`` warnings
+        and an ``inertia-not-estimated`` info), the links left without an
+        ``<inertial>`` (no geometry of that kind), and the mesh files the
+        estimate read, resolved, in the order read (the arm's origin hashes
+        them, so that a changed mesh is noticed like a changed description).
 
     Raises:
         ConfigError: ``link_masses`` names an unknown link, one with its own
@@ -407,7 +409,7 @@ def estimate_inertials(
             f"{source}: inertia_from={kind!r}: nothing to estimate: "
             + (f"the links without <inertial> ({_list(massless)}) have no {kind} geometry"
                if massless else "every link has an <inertial>")))
-        return findings, massless
+        return findings, massless, list(meshes)
     factors = _mass_factors(root, estimate, bodies, source=source, own=own)
     for name, (link_el, unit, shapes) in bodies.items():
         body = unit.scaled(factors[name])
@@ -426,7 +428,7 @@ def estimate_inertials(
             "info", "inertia-not-estimated", "robot",
             f"{source}: links without <inertial> and without {kind} geometry stay massless: "
             f"{_list(massless)}"))
-    return findings, massless
+    return findings, massless, list(meshes)
 
 
 def _mass_factors(

@@ -81,6 +81,8 @@ class Arm:
         origin: How :func:`mrms.load_arm` loaded it (description file, its
             SHA-256 and the keywords; :class:`mrms.robots.origin.ArmOrigin`),
             recorded in results so that runs can be replayed and re-run.
+        inertia_meshes: Absolute paths of the mesh files an ``inertia_from``
+            estimate read (empty without one); the origin hashes them.
     """
 
     name: str
@@ -95,6 +97,7 @@ class Arm:
     findings: tuple[Finding, ...] = ()
     ee_frame: str = ""
     origin: Any = None
+    inertia_meshes: tuple[str, ...] = ()
     _geometry_builder: Any = field(default=None, repr=False)
     _geometry_cache: dict[str, Any] = field(default_factory=dict, repr=False)
 

@@ -234,12 +234,14 @@ def _describe(
     data: bytes, *, source: str, base_dir: Path | None, path: Path | None,
     plain: list[Path], mapped: dict[str, Path], geometry: bool, repair_inertia: bool,
     xacro_args: Any, estimate: Any, xacro_properties: Any = None,
-) -> tuple[Any, Any, str, list[_val.Finding], dict[str, list[str]], dict[str, float], str]:
+) -> tuple[Any, Any, str, list[_val.Finding], dict[str, list[str]], dict[str, float], str,
+           list[Path]]:
     """Parse, expand, normalize and validate; build the full Pinocchio model.
 
-    Returns ``(full, root, text, findings, mimic groups, effort limits, inertia hint)``;
-    ``text`` is the URDF the model was built from ("" for MJCF); the hint completes
-    the refusal of a joint without inertia (:func:`_inertia_hint`).
+    Returns ``(full, root, text, findings, mimic groups, effort limits, inertia hint,
+    estimate meshes)``; ``text`` is the URDF the model was built from ("" for MJCF);
+    the hint completes the refusal of a joint without inertia (:func:`_inertia_hint`);
+    the meshes are the files an ``inertia_from`` estimate read.
     """
     import xml.etree.ElementTree as ET
 
@@ -259,7 +261,7 @@ def _describe(
         full = _mjcf.build_mjcf_model(path, source=source)
         findings += _mjcf.check_model_inertias(full, source=source, repair=repair_inertia)
         return (full, root, "", findings, _mjcf.mjcf_mimic_groups(root),
-                _mjcf.mjcf_effort_limits(root), "")
+                _mjcf.mjcf_effort_limits(root), "", [])
     expanded = _xacro.uses_xacro(path, root)
     if expanded:
         if path is None:
@@ -280,13 +282,14 @@ def _describe(
                                               package_map=mapped)
     without = [str(el.get("name")) for el in root.findall("link")
                if el.get("name") and el.find("inertial") is None]
+    estimate_meshes: list[Path] = []
     if estimate is not None:
         from mrms.robots._inertia import estimate_inertials
 
         # Before validation, so the estimated inertials are checked like the file's own.
-        estimated, without = estimate_inertials(root, estimate, source=source,
-                                                base_dir=base_dir,
-                                                package_dirs=plain + list(mapped.values()))
+        estimated, without, estimate_meshes = estimate_inertials(
+            root, estimate, source=source, base_dir=base_dir,
+            package_dirs=plain + list(mapped.values()))
         rewrites += estimated
     if repair_inertia:
         rewrites += _conventions.repair_inertias(root, source=source)
@@ -313,7 +316,7 @@ def _describe(
     from mrms.robots._frames import mimic_groups
 
     return (full, root, text, findings + list(mass_findings), mimic_groups(root), {},
-            _inertia_hint(root, without, estimate))
+            _inertia_hint(root, without, estimate), estimate_meshes)
 
 
 def _inertia_hint(root: Any, massless: Sequence[str], estimate: Any) -> str:
@@ -368,7 +371,7 @@ def _load(
     from mrms.robots._conventions import split_package_dirs
 
     plain, mapped = split_package_dirs(package_dirs)
-    full, root, text, findings, groups, efforts, inertia_hint = _describe(
+    full, root, text, findings, groups, efforts, inertia_hint, estimate_meshes = _describe(
         data, source=source, base_dir=base_dir, path=path, plain=plain, mapped=mapped,
         geometry=geometry, repair_inertia=repair_inertia, xacro_args=xacro_args,
         estimate=estimate, xacro_properties=xacro_properties,
@@ -493,7 +496,8 @@ def _load(
         name=name, model=model, data=model.createData(), source=source, joints=joints,
         q_home=q_home, home_source=home_source, urdf_text=text,
         package_dirs=tuple(plain) + tuple(mapped.values()), findings=tuple(findings),
-        ee_frame=ee_frame, _geometry_builder=build_geometry,
+        ee_frame=ee_frame, inertia_meshes=tuple(str(p) for p in estimate_meshes),
+        _geometry_builder=build_geometry,
     )
     if geometry:
         arm.geometry("visual")

@@ -4,10 +4,13 @@
 (``arm.origin``): the name or path it was given, the resolved description
 file and the SHA-256 of its bytes, and every keyword it was called with
 (package folders, locked joints, SRDF, home, gravity, and any option added
-later), with relative paths made absolute. Results store one origin per arm
+later), with relative paths made absolute, and the SHA-256 of every mesh file an
+``inertia_from`` estimate read (those meshes set the arm's masses and
+inertias as much as the description does). Results store one origin per arm
 (``metadata["arm_sources"]``), so a run can be replayed, plotted and re-run
 from its folder alone, and a description that moved or changed since the run
-is refused with its path and hashes instead of being drawn wrongly.
+(or whose estimate's meshes did) is refused with its path and hashes instead of
+being drawn or re-run wrongly.
 
 :func:`record_origin` is the decorator that does the recording; it is
 generic over ``load_arm``'s keywords, so a new loading option is recorded
@@ -66,6 +69,8 @@ class ArmOrigin:
         sha256: SHA-256 of the description file's bytes (``""`` if generated).
         options: Every other keyword ``load_arm`` was called with (paths absolute).
         srdf_sha256: SHA-256 of the SRDF file, if one was given.
+        inertia_meshes: ``{absolute path: SHA-256}`` of the mesh files an
+            ``inertia_from`` estimate read, in the order read (empty without one).
     """
 
     kind: Literal["builtin", "generated", "file"]
@@ -74,12 +79,18 @@ class ArmOrigin:
     sha256: str = ""
     options: dict[str, Any] = field(default_factory=dict)
     srdf_sha256: str = ""
+    inertia_meshes: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         _v.choice(self.kind, "arm origin kind", ORIGIN_KINDS, error=ResultFileError)
         _v.string(self.name, "arm origin name", empty=False, error=ResultFileError)
         object.__setattr__(self, "options",
                            _v.table(self.options, "arm origin options", error=ResultFileError))
+        meshes = _v.table(self.inertia_meshes, "arm origin inertia_meshes", error=ResultFileError)
+        if not all(isinstance(k, str) and isinstance(v, str) for k, v in meshes.items()):
+            raise ResultFileError("arm origin inertia_meshes must be a table of mesh path -> "
+                                  f"sha256 strings, got {self.inertia_meshes!r}")
+        object.__setattr__(self, "inertia_meshes", meshes)
 
     # ------------------------------------------------------------ plain data
     def to_dict(self) -> dict[str, Any]:
@@ -88,6 +99,8 @@ class ArmOrigin:
                                "sha256": self.sha256, "options": dict(self.options)}
         if self.srdf_sha256:
             out["srdf_sha256"] = self.srdf_sha256
+        if self.inertia_meshes:
+            out["inertia_meshes"] = dict(self.inertia_meshes)
         return out
 
     @classmethod
@@ -99,7 +112,8 @@ class ArmOrigin:
         """
         data = _v.table(data, "an arm source", error=ResultFileError)
         _v.known_keys(data, "arm source", ("kind", "name", "path", "sha256", "options",
-                                           "srdf_sha256"), error=ResultFileError)
+                                           "srdf_sha256", "inertia_meshes"),
+                      error=ResultFileError)
         for key in ("kind", "name", "path", "sha256", "srdf_sha256"):
             if key in data:
                 _v.string(data[key], f"arm source.{key}", error=ResultFileError)
@@ -122,17 +136,22 @@ class ArmOrigin:
         return f"{what} (sha256 {short}…)"
 
     # -------------------------------------------------------------- loading
-    def check(self, who: str = "") -> None:
+    def check(self, who: str = "", *, meshes: bool = True) -> None:
         """Raise if the description file is gone or its bytes changed since the load.
 
-        Built-in arms are identified by their name: a different file (another
-        ``example-robot-data`` install) is logged, not refused.
+        The SRDF and the meshes an ``inertia_from`` estimate read are checked
+        the same way. Built-in arms are identified by their name: a different
+        file (another ``example-robot-data`` install) is logged, not refused.
 
         Args:
             who: Whose description it is, for the message (``"the leader"``).
+            meshes: Also check the estimate's meshes at their recorded paths
+                (:meth:`load` skips this when other package folders are given,
+                and compares the meshes it then reads by content instead).
 
         Raises:
-            ArmSourceError: A file arm whose file is missing, unreadable or changed.
+            ArmSourceError: A file arm whose description, SRDF or estimate mesh
+                is missing, unreadable or changed.
         """
         if self.kind == "generated" or not self.path:
             return
@@ -166,6 +185,58 @@ class ArmOrigin:
             if srdf_now != self.srdf_sha256:
                 raise ArmSourceError(f"the SRDF {srdf}{of} has changed since the run: sha256 was "
                                      f"{self.srdf_sha256}, now {srdf_now}", origin=self)
+        if meshes:
+            self._check_meshes(of)
+
+    def _estimate_text(self) -> str:
+        return (f"from which its inertials were estimated (inertia_from="
+                f"{self.options.get('inertia_from')!r})")
+
+    def _check_meshes(self, of: str) -> None:
+        """The estimate's meshes at their recorded paths (see :meth:`check`)."""
+        for mesh, recorded in self.inertia_meshes.items():
+            try:
+                now = file_sha256(mesh)
+            except OSError as exc:
+                if self.kind == "builtin":
+                    continue
+                raise ArmSourceError(
+                    f"the mesh {mesh}{of} (sha256 {recorded}), {self._estimate_text()}, cannot be "
+                    f"read: {exc.strerror or exc}; it was moved or deleted (if its package "
+                    "moved, pass --package-dir DIR)", origin=self) from exc
+            if now != recorded:
+                if self.kind == "builtin":
+                    log.warning("built-in arm %r: mesh %s changed since the run (sha256 was %s, "
+                                "now %s)", self.name, mesh, recorded, now)
+                    continue
+                raise ArmSourceError(
+                    f"the mesh {mesh}{of}, {self._estimate_text()}, has changed since the run: "
+                    f"sha256 was {recorded}, now {now}; the arm's masses and inertias would "
+                    "differ from the run's", origin=self)
+
+    def _check_same_estimate(self, arm: Any, of: str) -> None:
+        """The meshes the reloaded ``arm``'s estimate read hold the run's bytes.
+
+        Compared by content in the order read, so meshes found in other package
+        folders (``package_dirs=``) are accepted when they are the same files.
+        """
+        if self.kind == "builtin" or not self.inertia_meshes:
+            return
+        now = [(p, file_sha256(p)) for p in getattr(arm, "inertia_meshes", ())]
+        was = list(self.inertia_meshes.items())
+        for (old_path, old_hash), (new_path, new_hash) in zip(was, now, strict=False):
+            if old_hash != new_hash:
+                raise ArmSourceError(
+                    f"the mesh {new_path}{of} (the run read {old_path}), "
+                    f"{self._estimate_text()}, differs from the run's: sha256 was {old_hash}, "
+                    f"now {new_hash}; the arm's masses and inertias would differ from the run's",
+                    origin=self)
+        if len(now) != len(was):
+            raise ArmSourceError(
+                f"the inertia estimate{of} (inertia_from={self.options.get('inertia_from')!r}) "
+                f"read {len(now)} mesh files where the run read {len(was)} "
+                f"({', '.join(was_p for was_p, _ in was)}); the arm's masses and inertias would "
+                "differ from the run's", origin=self)
 
     def load(self, *, path: str | Path | None = None,
              package_dirs: Sequence[str | Path] | None = None, verify: bool = True,
@@ -193,9 +264,16 @@ class ArmOrigin:
         if path is not None:
             return load_arm(path, **options)
         if verify:
-            self.check(who)
+            self.check(who, meshes=package_dirs is None)
         target = self.path if self.kind == "file" else self.name
-        return load_arm(target, **options)
+        arm = load_arm(target, **options)
+        if verify:
+            try:
+                self._check_same_estimate(arm, f" of {who}" if who else "")
+            except OSError as exc:  # pragma: no cover - read a moment ago by the loader
+                raise ArmSourceError(f"cannot hash the meshes of the inertia estimate: {exc}",
+                                     origin=self) from exc
+        return arm
 
 
 # ------------------------------------------------------------------ recording
@@ -231,15 +309,17 @@ def make_origin(name_or_path: Any, arm: Any, options: Mapping[str, Any]) -> ArmO
     recorded = {k: _plain(k, v) for k, v in options.items() if not _is_default(v)}
     srdf = recorded.get("srdf")
     srdf_hash = file_sha256(srdf) if isinstance(srdf, str) and Path(srdf).is_file() else ""
+    meshes = {str(p): file_sha256(p) for p in getattr(arm, "inertia_meshes", ())}
     source = str(getattr(arm, "source", ""))
     if key in ARM_SPECS:
         path = source if Path(source).is_file() else ""
         return ArmOrigin("builtin", key, path, file_sha256(path) if path else "", recorded,
-                         srdf_hash)
+                         srdf_hash, meshes)
     if source.startswith("generated:"):
-        return ArmOrigin("generated", key, "", "", recorded, srdf_hash)
+        return ArmOrigin("generated", key, "", "", recorded, srdf_hash, meshes)
     resolved = Path(key).expanduser().resolve()
-    return ArmOrigin("file", key, str(resolved), file_sha256(resolved), recorded, srdf_hash)
+    return ArmOrigin("file", key, str(resolved), file_sha256(resolved), recorded, srdf_hash,
+                     meshes)
 
 
 def _is_default(value: Any) -> bool:

@@ -282,3 +282,91 @@ def _write_stl_box(path: Path, half: float = 0.03) -> None:
         out += struct.pack("<3f", 0, 0, 0) + b"".join(struct.pack("<3f", *c[i]) for i in f)
         out += b"\0\0"
     path.write_bytes(bytes(out))
+
+
+# ------------------------------------------------ meshes read by an inertia estimate
+def _estimated_arm(tmp_path: Path) -> tuple[Path, Path]:
+    """A 2-link URDF without inertials and ``package://`` collision cubes: ``inertia_from``
+    reads both meshes. Returns ``(urdf, share folder)``."""
+    share = tmp_path / "share"
+    (share / "cubes").mkdir(parents=True)
+    _write_stl_box(share / "cubes" / "upper.stl", half=0.05)
+    _write_stl_box(share / "cubes" / "fore.stl", half=0.04)
+    limit = '<limit lower="-2" upper="2" effort="50" velocity="3"/>'
+
+    def link(name: str, mesh: str) -> str:
+        return (f'<link name="{name}"><collision><origin xyz="0 0 0.2"/><geometry><mesh '
+                f'filename="package://cubes/{mesh}"/></geometry></collision></link>')
+
+    urdf = tmp_path / "desc" / "est.urdf"
+    urdf.parent.mkdir()
+    urdf.write_text(f"""<robot name="est"><link name="base"/>{link("upper", "upper.stl")}
+  {link("fore", "fore.stl")}
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/>
+    <axis xyz="0 1 0"/>{limit}</joint>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/>
+    <origin xyz="0 0 0.4"/><axis xyz="0 1 0"/>{limit}</joint></robot>""")
+    return urdf, share
+
+
+def test_meshes_of_an_inertia_estimate_are_hashed_in_the_origin(tmp_path):
+    urdf, share = _estimated_arm(tmp_path)
+    arm = mrms.load_arm(urdf, package_dirs=[share], inertia_from="collision")
+    meshes = [share.resolve() / "cubes" / n for n in ("upper.stl", "fore.stl")]
+    assert arm.origin.inertia_meshes == {str(p): _sha(p) for p in meshes}
+    back = ArmOrigin.from_dict(json.loads(json.dumps(arm.origin.to_dict())))
+    assert back == arm.origin
+    plain = mrms.load_arm(ROBOTS / "paper_2link.urdf")
+    assert plain.origin.inertia_meshes == {} and "inertia_meshes" not in plain.origin.to_dict()
+    with pytest.raises(ResultFileError, match=r"inertia_meshes must be a table of mesh path"):
+        ArmOrigin.from_dict({**arm.origin.to_dict(), "inertia_meshes": {"a.stl": 3}})
+
+
+def test_a_changed_estimate_mesh_is_refused_like_a_changed_description(tmp_path, capsys):
+    urdf, share = _estimated_arm(tmp_path)
+    _python_run(urdf, tmp_path / "run", package_dirs=[share], inertia_from="collision")
+    run = str(tmp_path / "run")
+    # Positive control: the unchanged files replay and re-run.
+    assert main(["replay", run, "--html", str(tmp_path / "ok.html"), "--fps", "5"]) == 0
+    assert main(["run", run, "--quiet", "--out", str(tmp_path / "again")]) == 0
+    mesh = share / "cubes" / "fore.stl"
+    old = _sha(mesh)
+    _write_stl_box(mesh, half=0.06)  # a larger cube: a heavier forearm
+    new = _sha(mesh)
+    what = (rf"the mesh {mesh.resolve()} of the leader and followers 1-4, from which its "
+            rf"inertials were estimated \(inertia_from='collision'\), has changed since the run: "
+            rf"sha256 was {old}, now {new}; the arm's masses and inertias would differ")
+    with pytest.raises(ArmSourceError, match=what + r".*--arm PATH"):
+        load_run_arms(Result.load(tmp_path / "run"))
+    capsys.readouterr()
+    assert main(["replay", run, "--html", str(tmp_path / "x.html")]) == EXIT_ERROR
+    assert old in capsys.readouterr().err and not (tmp_path / "x.html").exists()
+    assert main(["run", run, "--quiet", "--out", str(tmp_path / "third")]) == EXIT_ERROR
+    err = capsys.readouterr().err
+    assert new in err and "mrms config show" in err and not (tmp_path / "third").exists()
+    # Re-running on the files as they are now is what config show is for.
+    assert main(["config", "show", run]) == 0
+
+
+def test_moved_estimate_meshes_need_package_dir_and_are_compared_by_content(tmp_path, capsys):
+    urdf, share = _estimated_arm(tmp_path)
+    _python_run(urdf, tmp_path / "run", package_dirs=[share], inertia_from="collision")
+    moved = tmp_path / "moved-share"
+    share.rename(moved)
+    with pytest.raises(ArmSourceError, match=rf"the mesh {share.resolve()}/cubes/upper\.stl of "
+                                             r"the leader .*cannot be read: No such file.*"
+                                             r"pass --package-dir DIR"):
+        load_run_arms(Result.load(tmp_path / "run"))
+    arms = load_run_arms(Result.load(tmp_path / "run"), package_dirs=[moved])  # same bytes
+    assert arms[0].inertia_meshes == (str(moved.resolve() / "cubes" / "upper.stl"),
+                                      str(moved.resolve() / "cubes" / "fore.stl"))
+    other = tmp_path / "other-share"
+    shutil.copytree(moved, other)
+    _write_stl_box(other / "cubes" / "upper.stl", half=0.07)
+    with pytest.raises(ArmSourceError, match=rf"the mesh {other.resolve()}/cubes/upper\.stl of "
+                                             rf"the leader .*\(the run read {share.resolve()}"
+                                             r"/cubes/upper\.stl\), from which .* differs from "
+                                             r"the run's"):
+        load_run_arms(Result.load(tmp_path / "run"), package_dirs=[other])
+    assert main(["replay", str(tmp_path / "run"), "--html", str(tmp_path / "r.html"),
+                 "--package-dir", str(moved), "--fps", "5"]) == 0
