@@ -239,7 +239,7 @@ def test_gif_frames_differ_and_bad_options_are_refused(paper_run, tmp_path):
     from PIL import Image, ImageSequence
 
     from mrms.errors import ConfigError
-    from mrms.viz.video import render_video
+    from mrms.viz import render_video  # the public name (examples use it)
 
     out = render_video(paper_run, tmp_path / "clip.gif", width=240, height=180, fps=2,
                        speed=2.0, progress=False)
