@@ -362,7 +362,8 @@ def _report_data(out: Path, quick: bool, summaries: dict[str, dict[str, Any]],
     for name in _ESTIMATE_RUNS:
         res = _load(out, name)
         if res is not None and hasattr(res, "leader_estimate_error"):
-            summaries[name]["leader_acc_rel_error_window"] = res.leader_estimate_error()
+            summaries[name]["leader_acc_rel_error_window_unbiased"] = \
+                res.leader_estimate_error(unbiased=True)
     lam, lyap_diff = example1_table()
     interior = [0 < int(np.argmin(lam[:, j])) < lam.shape[0] - 1 for j in range(lam.shape[1])]
     example1 = {"n_kv": lam.shape[1], "kp_fall_rise": sum(interior), "n_kp": lam.shape[0],

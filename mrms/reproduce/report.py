@@ -493,12 +493,13 @@ def _discussion(data: ReportData) -> list[str]:
             continue
         sl = synchronized(data.summaries.get(ln), data.tolerance)
         sg = synchronized(data.summaries.get(gr), data.tolerance)
-        rel_l = data.summaries.get(ln, {}).get("leader_acc_rel_error_window")
-        rel_g = data.summaries.get(gr, {}).get("leader_acc_rel_error_window")
+        rel_l = data.summaries.get(ln, {}).get("leader_acc_rel_error_window_unbiased")
+        rel_g = data.summaries.get(gr, {}).get("leader_acc_rel_error_window_unbiased")
         est = ""
         if rel_l and rel_g and None not in rel_l and None not in rel_g:
-            est = (" The estimator's relative error on the leader's acceleration (per joint) "
-                   f"is {', '.join(f'{x:.2g}' for x in rel_l)} with the line and "
+            est = (" The estimator's relative error on the leader's acceleration per joint "
+                   "(second half, without the constant it shares with the compensators) is "
+                   f"{', '.join(f'{x:.2g}' for x in rel_l)} with the line and "
                    f"{', '.join(f'{x:.2g}' for x in rel_g)} with the grid.")
         if rg < rl / 3 and sg and not sl:
             cause = (f"the grid lowers it {rl / rg:.3g}× and synchronizes the team at the same "
