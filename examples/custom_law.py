@@ -11,7 +11,7 @@ comparison shows what that buys.
     python examples/custom_law.py [--out DIR] [--quick]
 
 ``--quick`` (or ``MRMS_EXAMPLE_QUICK=1``) simulates 2 s instead of 20 s. Writes
-DIR/neuro/, DIR/saturated_pd/ (saved runs) and DIR/custom_law.png.
+DIR/neuro/, DIR/saturated_pd/ (saved runs) and DIR/compare/ (figures and tables).
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 import mrms
+from mrms.analysis.compare import compare_runs
 from mrms.control import controller_from_dict
 
 
@@ -70,23 +71,13 @@ def main() -> None:
         results[label] = mrms.simulate(team, law, mrms.Sinusoid.paper(), sim=sim)
         results[label].save(out / label)
 
-    # side by side: the windowed metrics of both runs, and their ‖𝔼(t)‖
-    keys = ("sync_error_rms_window", "sync_error_max_window", "control_effort_rms")
-    print(f"{'metric':<24}" + "".join(f"{label:>14}" for label in results))
-    for key in keys:
-        print(f"{key:<24}" + "".join(f"{r.metrics()[key]:>14.4g}" for r in results.values()))
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    for label, r in results.items():
-        ax.semilogy(r.t, np.maximum(r.sync_error_norm(), 1e-12), label=label)
-    ax.set(xlabel="t [s]", ylabel="‖𝔼(t)‖")
-    ax.legend()
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "custom_law.png", dpi=110)
-    print(f"wrote {out / 'custom_law.png'}")
-
+    # side by side, as `mrms compare DIR/neuro DIR/saturated_pd --out DIR/compare` does:
+    # ‖𝔼(t)‖ of both runs, their per-joint errors, and every summary metric with ratios
+    compare_runs(list(results.values()), out / "compare", labels=list(results))
+    table = (out / "compare" / "compare.md").read_text(encoding="utf-8")
+    print(table[table.index("| metric"):])
+    print(f"wrote {out / 'compare'}: compare_sync_error.png, compare_joint_errors.png, "
+          "compare.md, compare.csv")
 
 if __name__ == "__main__":
     main()

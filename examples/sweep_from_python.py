@@ -12,7 +12,7 @@ tables hold the same numbers. ``mrms sweep`` does the same from the shell.
 ``--quick`` (or ``MRMS_EXAMPLE_QUICK=1``): 2 gains x 2 seeds of 1 s runs instead
 of 4 gains x 4 seeds of 10 s. Dask is the optional extra ``pip install 'mrms[cluster]'``;
 without it the Dask half is skipped. Writes DIR/local.csv, DIR/dask.csv and
-DIR/sweep_from_python.png.
+DIR/plots/ (the sweep plot and its table).
 """
 
 from __future__ import annotations
@@ -22,9 +22,8 @@ import os
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 import mrms
+from mrms.analysis.sweep_plots import plot_sweep
 from mrms.sweep import DaskExecutor, LocalExecutor, Sweep, parse_grid, read_table, run_sweep
 
 
@@ -60,29 +59,17 @@ def main() -> None:
                                 overwrite=True, progress=False)
         print(f"dask: {summary.counts}")
 
-    # 3. the table as columns (pandas.read_csv(out / "local.csv") gives a DataFrame)
-    _, rows = read_table(out / "local.csv")
-    metric = "sync_error_rms_window"
-    table = {k: np.array([float(r[metric]) for r in rows if float(r["controller.kp"]) == k])
-             for k in kp.values}
-    print(f"{'controller.kp':>14} {'runs':>5} {'mean ' + metric:>30} {'min':>9} {'max':>9}")
-    for k, vals in table.items():
-        print(f"{k:>14g} {vals.size:>5} {vals.mean():>30.4g} {vals.min():>9.4g} {vals.max():>9.4g}")
+    # 3. one row per run: read_table gives the columns and the rows as text (or load the
+    #    CSV with pandas.read_csv for a DataFrame)
+    columns, rows = read_table(out / "local.csv")
+    print(f"{len(rows)} rows; columns: {', '.join(columns[:7])}, ...")
 
-    # 4. the sweep plot: every run as a dot, the mean over seeds as a line
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 3.6))
-    for k, vals in table.items():
-        ax.semilogy(np.full(vals.size, k), vals, "o", color="0.6", ms=4)
-    ax.semilogy(list(table), [v.mean() for v in table.values()], "-", lw=2, label="mean over seeds")
-    ax.set(xlabel="controller.kp", ylabel="RMS ‖𝔼‖, second half")
-    ax.legend()
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "sweep_from_python.png", dpi=110)
-    print(f"wrote {out / 'local.csv'} and {out / 'sweep_from_python.png'}")
-
+    # 4. the sweep plot and its table, as `mrms plot DIR/local.csv` draws them: each run a
+    #    dot, the mean over seeds a line, its 95 % confidence interval a band
+    plot_sweep(out / "local.csv", out / "plots")
+    table = (out / "plots" / "sweep_sync_error_rms_window.md").read_text(encoding="utf-8")
+    print(table[table.index("|"):])
+    print(f"wrote {out / 'local.csv'} and {out / 'plots'}")
 
 if __name__ == "__main__":
     main()

@@ -172,15 +172,19 @@ def test_custom_law(tmp_path: Path) -> None:
     assert custom.metadata["controller"]["delta"] == 0.5
     assert not neuro.diverged and not custom.diverged
     assert np.all(np.isfinite(custom.tau))
-    # the printed table is the runs' own metrics
+    # the printed table is `mrms compare`'s: both runs' metrics and their ratio
     for key in ("sync_error_rms_window", "control_effort_rms"):
-        row = re.search(rf"^{key}\s+(\S+)\s+(\S+)$", proc.stdout, re.M)
+        row = re.search(rf"^\| {key} \| (\S+) \| (\S+) \| (\S+) \|$", proc.stdout, re.M)
         assert row, proc.stdout
-        assert float(row.group(1)) == pytest.approx(neuro.metrics()[key], rel=1e-3)
-        assert float(row.group(2)) == pytest.approx(custom.metrics()[key], rel=1e-3)
+        a, b = neuro.metrics()[key], custom.metrics()[key]
+        assert float(row.group(1)) == pytest.approx(a, rel=1e-3)
+        assert float(row.group(2)) == pytest.approx(b, rel=1e-3)
+        assert float(row.group(3)) == pytest.approx(b / a, rel=2e-3)
+    assert (tmp_path / "compare" / "compare.csv").is_file()
     # no networks: it cannot learn the 20 % model error the neuro law learns
     assert custom.metrics()["sync_error_rms_window"] > 2 * neuro.metrics()["sync_error_rms_window"]
-    assert_figure(tmp_path / "custom_law.png")
+    assert_figure(tmp_path / "compare" / "compare_sync_error.png")
+    assert_figure(tmp_path / "compare" / "compare_joint_errors.png")
 
 
 def test_sweep_from_python(tmp_path: Path) -> None:
@@ -190,10 +194,13 @@ def test_sweep_from_python(tmp_path: Path) -> None:
     _, local = read_table(tmp_path / "local.csv")
     assert len(local) == 4 and {r["status"] for r in local} == {"ok"}
     assert sorted({float(r["controller.kp"]) for r in local}) == [1.0, 4.0]
-    for kp in (1.0, 4.0):
+    assert "4 rows; columns: point, replica, controller.kp" in proc.stdout
+    for kp in (1, 4):  # the printed summary: runs, ok, failed, mean over the seeds
         vals = [float(r["sync_error_rms_window"]) for r in local if float(r["controller.kp"]) == kp]
-        assert f"{kp:>14g} {2:>5} {np.mean(vals):>30.4g}" in proc.stdout
-    assert_figure(tmp_path / "sweep_from_python.png", min_colours=2)
+        row = re.search(rf"^\| {kp} \| 2 \| 2 \| 0 \| (\S+) \|", proc.stdout, re.M)
+        assert row, proc.stdout
+        assert float(row.group(1)) == pytest.approx(np.mean(vals), rel=1e-3)
+    assert_figure(tmp_path / "plots" / "sweep_sync_error_rms_window.png", min_colours=2)
     try:
         import dask.distributed  # noqa: F401
     except ImportError:
@@ -238,3 +245,35 @@ def test_delays_and_failures(tmp_path: Path) -> None:
     err3 = [np.linalg.norm(r.e_p[down, 2], axis=1).mean() for r in (fail, ideal)]
     assert err3[0] > 1.2 * err3[1], err3
     assert_figure(tmp_path / "delays_and_failures.png", min_colours=5)
+
+
+def test_replay_and_video(tmp_path: Path) -> None:
+    import shutil
+
+    from PIL import Image, ImageSequence
+
+    from mrms import Result
+    from mrms.viz import export_html
+
+    if shutil.which("chromium") is None:
+        pytest.skip("Chromium is not installed (apt-get install chromium; .ci/run does): "
+                    "the example renders its video in headless Chromium")
+    proc = run_example("replay_and_video.py", tmp_path)
+    result = Result.load(tmp_path / "run")
+    assert result.metadata["scenario"] == "paper-case1" and result.t[-1] == pytest.approx(1.0)
+    # the page is the run's replay with the leader's ghosts: 4 more copies of the leader
+    # than the same page without them
+    page = tmp_path / "replay.html"
+    plain = export_html(result, tmp_path / "plain.html")
+    assert "<html" in page.read_text(encoding="utf-8")[:2000].lower()
+    assert page.stat().st_size > plain.stat().st_size + 10_000
+    # the video: 1 s at 5 fps, 480 x 300, and the arms move between frames
+    with Image.open(tmp_path / "replay.gif") as gif:
+        frames = [np.asarray(f.convert("RGB"), dtype=float) for f in ImageSequence.Iterator(gif)]
+    assert len(frames) >= 5 and frames[0].shape == (300, 480, 3)
+    assert np.abs(frames[-1] - frames[0]).mean() > 0.5
+    assert f"{len(frames)} frames of 480 x 300 px" in proc.stdout
+    # the still is the middle frame
+    still = np.asarray(Image.open(tmp_path / "replay_and_video.png").convert("RGB"), dtype=float)
+    np.testing.assert_allclose(still, frames[len(frames) // 2], atol=1.0)
+    assert_figure(tmp_path / "replay_and_video.png")

@@ -22,8 +22,9 @@ EXAMPLES = HERE.parent
 FIGURES = {
     "high_dof_team": "high_dof_team.png",
     "paper_case1": "paper_case1.png",
-    "custom_law": "custom_law.png",
-    "sweep_from_python": "sweep_from_python.png",
+    "custom_law": "compare/compare_sync_error.png",
+    "sweep_from_python": "plots/sweep_sync_error_rms_window.png",
+    "replay_and_video": "replay_and_video.png",
     "delays_and_failures": "delays_and_failures.png",
 }
 
