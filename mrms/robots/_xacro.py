@@ -15,25 +15,29 @@ defines itself, or never uses, is refused, so a value given is never
 silently ignored. When xacro stops at an undefined name, the message lists
 every name the file's ``${...}`` expressions use without defining it.
 
-The ``xacro`` module keeps its state in globals, so expansions are serialized
-by a lock, and its ``$(find)`` hook is swapped in only for the duration of one
-expansion.
+xacro evaluates expressions and loops, so a small file may expand without
+bound: :func:`expand_xacro` runs the expansion in a child process whose memory
+and CPU time are capped (:mod:`mrms.robots._xacro_child`, limits in
+:mod:`mrms.limits`). The ``xacro`` module keeps its state in globals, so
+expansions in one process are serialized by a lock, and its ``$(find)`` hook
+is swapped in only for the duration of one expansion.
 """
 
 from __future__ import annotations
 
 import contextlib
 import re
+import sys
 import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from mrms.errors import XacroError
+from mrms.errors import MrmsError, XacroError
 
-__all__ = ["duplicates_hint", "expand_xacro", "parse_xacro_args", "undefined_names",
-           "uses_xacro"]
+__all__ = ["duplicates_hint", "expand_in_process", "expand_xacro", "parse_xacro_args",
+           "undefined_names", "uses_xacro"]
 
 _LOCK = threading.Lock()
 _SUBSTITUTION = re.compile(r"\$\{|\$\(")
@@ -173,7 +177,84 @@ def expand_xacro(
     max_bytes: int,
     properties: Mapping[str, str] | None = None,
 ) -> str:
-    """Expand ``path`` with xacro; returns the URDF text.
+    """Expand ``path`` with xacro in a child process with bounded memory and CPU time.
+
+    The child (:mod:`mrms.robots._xacro_child`) caps its address space and CPU
+    time (the ``xacro_memory`` and ``xacro_cpu_s`` limits of :mod:`mrms.limits`)
+    before importing xacro, and checks every file xacro opens as a URDF is
+    checked; xacro's own messages go to the log, not to the terminal. Same
+    arguments and errors as :func:`expand_in_process`, plus:
+
+    Raises:
+        XacroError: The expansion needed more memory or CPU time than its
+            limits, or did not finish (the message names the limit and the
+            variable that raises it).
+    """
+    import json
+    import logging
+    import signal
+    import subprocess
+
+    from mrms import errors, limits
+    from mrms._child import python_module_command
+
+    try:  # here too, so that the message says what to install without starting the child
+        import xacro  # noqa: F401
+    except ImportError as exc:
+        raise XacroError(f"{path}: is a xacro file (or its content is xacro); expanding it needs "
+                         f"the 'xacro' package: {INSTALL_HINT}") from exc
+    memory, cpu = limits.get("xacro_memory"), limits.get("xacro_cpu_s")
+    request = json.dumps({
+        "path": str(path), "args": dict(args), "package_dirs": [str(p) for p in package_dirs],
+        "package_map": {k: str(v) for k, v in package_map.items()}, "max_bytes": max_bytes,
+        "properties": dict(properties or {}), "memory": memory, "cpu_s": cpu,
+    })
+    wall = 5 * cpu + 60  # a generous guard for a child blocked without using CPU
+    try:
+        proc = subprocess.run(python_module_command("mrms.robots._xacro_child"), input=request,
+                              capture_output=True, text=True, timeout=wall)
+    except subprocess.TimeoutExpired as exc:
+        raise XacroError(f"{path}: the xacro expansion did not finish in {wall} s (a file it "
+                         "includes may block); refused") from exc
+    log = logging.getLogger(__name__)
+    for line in proc.stderr.splitlines():
+        if line.strip():
+            log.info("xacro (%s): %s", path.name, line)
+    try:
+        answer = json.loads(proc.stdout) if proc.returncode == 0 else None
+    except ValueError:
+        answer = None
+    mem_env, cpu_env = limits.LIMITS["xacro_memory"].env, limits.LIMITS["xacro_cpu_s"].env
+    if answer is None or answer.get("error") == "memory":
+        if answer is not None or "MemoryError" in proc.stderr:
+            raise XacroError(f"{path}: the xacro expansion needs more than "
+                             f"{limits.format_bytes(memory)} of memory, the limit ({mem_env}); "
+                             f"if this is intended, raise it: {mem_env}=<bytes>")
+        if proc.returncode in (-signal.SIGXCPU, -signal.SIGKILL):
+            raise XacroError(f"{path}: the xacro expansion used more than {cpu} s of CPU time, "
+                             f"the limit ({cpu_env}); if this is intended, raise it: "
+                             f"{cpu_env}=<seconds>")
+        last = next((ln for ln in reversed(proc.stderr.splitlines()) if ln.strip()), "")
+        raise XacroError(f"{path}: the xacro expansion failed (exit status {proc.returncode}"
+                         + (f": {last.strip()[:300]}" if last else "") + ")")
+    if "error" in answer:
+        cls = getattr(errors, str(answer.get("type", "")), None)
+        if not (isinstance(cls, type) and issubclass(cls, errors.MrmsError)):
+            cls = XacroError
+        raise cls(answer["error"])
+    return str(answer["text"])
+
+
+def expand_in_process(
+    path: Path,
+    *,
+    args: Mapping[str, str],
+    package_dirs: Sequence[Path],
+    package_map: Mapping[str, Path],
+    max_bytes: int,
+    properties: Mapping[str, str] | None = None,
+) -> str:
+    """Expand ``path`` with xacro in this process; returns the URDF text.
 
     Args:
         path: The xacro file.
@@ -222,6 +303,15 @@ def expand_xacro(
         except BaseException as exc:  # xacro raises its own types, NameError, SystemExit, ...
             if isinstance(exc, (KeyboardInterrupt, MemoryError)):
                 raise
+            cause = _root_cause(exc)
+            if isinstance(cause, MemoryError):  # xacro wraps it: say it was the memory limit
+                raise cause from None
+            if isinstance(cause, MrmsError):  # an included file refused by the child's checks
+                raise type(cause)(f"{path}: in a file xacro includes: {cause}") from exc
+            if isinstance(cause, RecursionError):
+                raise XacroError(f"{path}: xacro could not expand the file: its macros or "
+                                 "properties nest deeper than Python's recursion limit "
+                                 f"({sys.getrecursionlimit()} frames)") from None
             reason = " ".join(str(exc).split()) or type(exc).__name__
             hint = ""
             if "is not defined" in reason:
@@ -236,6 +326,18 @@ def expand_xacro(
         raise XacroError(f"{path}: the xacro expansion is larger than the limit of {max_bytes} "
                          "bytes; refused")
     return text
+
+
+def _root_cause(exc: BaseException) -> BaseException:
+    """The innermost exception behind xacro's wrappers (``XacroException.exc``, chains)."""
+    seen: set[int] = set()
+    while id(exc) not in seen:
+        seen.add(id(exc))
+        inner = getattr(exc, "exc", None) or exc.__cause__ or exc.__context__
+        if not isinstance(inner, BaseException):
+            break
+        exc = inner
+    return exc
 
 
 def _texts(files: Sequence[Path]) -> list[str]:

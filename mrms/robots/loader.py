@@ -250,6 +250,7 @@ def _describe(
     from mrms.robots import _conventions, _mjcf, _xacro
 
     root = _val.parse_urdf(data, source=source, root_tags=("robot", "mujoco"))
+    _val.check_description_bounds(root, source=source)  # before xacro, urdfdom, Pinocchio
     findings: list[_val.Finding] = []
     if _mjcf.is_mjcf(root):
         if path is None:
@@ -269,12 +270,14 @@ def _describe(
         properties = _xacro.parse_xacro_args(xacro_properties, what="property")
         text = _xacro.expand_xacro(path, args=_xacro.parse_xacro_args(xacro_args),
                                    package_dirs=plain, package_map=mapped,
-                                   max_bytes=_val.MAX_URDF_BYTES, properties=properties)
+                                   max_bytes=_val.max_urdf_bytes(),
+                                   properties=properties)
         findings.append(finding("info", "xacro-expanded", "file",
                                  f"{source}: expanded with xacro (arguments "
                                  f"{_xacro.parse_xacro_args(xacro_args) or 'none'}"
                                  + (f", properties {properties}" if properties else "") + ")"))
         root = _val.parse_urdf(text.encode("utf-8"), source=source)
+        _val.check_description_bounds(root, source=source, expanded=True)
     elif xacro_args or xacro_properties:
         given = "xacro_args" if xacro_args else "xacro_properties"
         raise ConfigError(f"{source}: {given} given, but the file does not use xacro")

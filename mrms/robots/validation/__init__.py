@@ -4,7 +4,10 @@ URDFs come from strangers, so mrms checks them itself, in three steps. Every
 message has the form ``"<source>: <element>: <what is wrong>, got <value>"``.
 
 1. :func:`read_urdf_bytes` and :func:`parse_urdf` refuse oversized, binary,
-   malformed and hostile XML. A pre-scan of the raw text refuses every
+   malformed and hostile XML, and documents with more elements than the
+   ``xml_elements`` limit (:mod:`mrms.limits`);
+   :func:`check_description_bounds` then bounds the joints and links. A
+   pre-scan of the raw text refuses every
    ``<!DOCTYPE`` and ``<!ENTITY`` (entity-expansion bombs, XXE, parameter
    entities, external DTDs) and XInclude *before* anything can be expanded.
    The document is then parsed by an expat parser whose DTD, entity and
@@ -80,17 +83,21 @@ What Pinocchio 4.1 (with urdfdom) does with bad input, as measured with
   here, not a warning.
 """
 
+from mrms.robots.validation._bounds import check_description_bounds
 from mrms.robots.validation._findings import Finding, raise_for_errors
 from mrms.robots.validation._masses import check_model_masses
 from mrms.robots.validation._meshes import resolve_mesh_path
 from mrms.robots.validation._tree import validate_urdf_tree
 from mrms.robots.validation._xml import _expat_parse as _expat_parse  # private; the tests call it
+from mrms.robots.validation._xml import _max_urdf_bytes as max_urdf_bytes
 from mrms.robots.validation._xml import parse_urdf, read_urdf_bytes
 
 __all__ = [
     "MAX_URDF_BYTES",
     "Finding",
+    "check_description_bounds",
     "check_model_masses",
+    "max_urdf_bytes",
     "parse_urdf",
     "raise_for_errors",
     "read_urdf_bytes",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import xml.etree.ElementTree as ET
 from collections import defaultdict
@@ -15,7 +16,7 @@ from mrms.robots.validation._findings import _names
 
 __all__ = ["parse_urdf", "read_urdf_bytes"]
 
-_MAX_XML_DEPTH = 64  # URDFs nest about 5 elements deep
+_MAX_XML_DEPTH = 64  # URDFs nest about 5 elements deep; MJCF bodies nest once per joint
 _XINCLUDE_NS = "http://www.w3.org/2001/XInclude"
 
 _DOCTYPE_RE = re.compile(r"<!\s{0,64}DOCTYPE\b", re.IGNORECASE)
@@ -30,9 +31,13 @@ _XINCLUDE_RE = re.compile(r"<\s{0,64}xi:include\b|www\.w3\.org/2001/xinclude", r
 
 
 def _max_urdf_bytes() -> int:
-    """The size limit [bytes], read from the package so that changing it there takes effect."""
+    """The size limit [bytes]: ``MRMS_MAX_DESCRIPTION_BYTES`` if set, else the package's
+    :data:`MAX_URDF_BYTES` (read there at each call, so that changing it takes effect)."""
+    from mrms import limits
     from mrms.robots import validation
 
+    if os.environ.get(limits.LIMITS["description_bytes"].env, "").strip():
+        return limits.get("description_bytes")
     return validation.MAX_URDF_BYTES
 
 
@@ -70,8 +75,12 @@ def read_urdf_bytes(path: Path) -> bytes:
 def _check_size(size: int, source: str) -> None:
     limit = _max_urdf_bytes()
     if size > limit:
+        from mrms.limits import LIMITS
+
+        env = LIMITS["description_bytes"].env
         raise URDFSecurityError(
-            f"{source}: file: the URDF is larger than the limit of {limit} bytes; refused"
+            f"{source}: file: the URDF is larger than the limit of {limit} bytes ({env}); "
+            f"refused. If this is intended, raise it: {env}={size}"
         )
 
 
@@ -135,6 +144,10 @@ class _Refused(Exception):
     """Raised from an expat handler to abort parsing a hostile document."""
 
 
+class _TooMany(Exception):
+    """Raised from an expat handler when the document has too many elements."""
+
+
 def parse_urdf(
     data: bytes | str, *, source: str, root_tags: tuple[str, ...] = ("robot",)
 ) -> ET.Element:
@@ -155,8 +168,10 @@ def parse_urdf(
 
     Raises:
         URDFSecurityError: On DOCTYPE, entity, external DTD or XInclude
-            content, on elements nested more than 64 deep, or if the
-            document is larger than :data:`MAX_URDF_BYTES`.
+            content, on elements nested more than 64 deep, if the document
+            is larger than :data:`MAX_URDF_BYTES` or has more elements than
+            the ``xml_elements`` limit (:mod:`mrms.limits`), counted while
+            parsing.
         URDFSyntaxError: On empty, whitespace-only, binary, malformed or
             truncated input (naming the line and column), or if the root
             element is not ``<robot>``.
@@ -195,6 +210,11 @@ def _expat_parse(raw: bytes, *, source: str) -> ET.Element:
     parser = expat.ParserCreate(encoding="utf-8")
     parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
     depth = 0
+    count = 0
+    from mrms import limits
+
+    max_elements = limits.get("xml_elements")
+    max_depth = max(_MAX_XML_DEPTH, limits.get("joints") + 32)
 
     def refuse(what: str) -> Callable[..., NoReturn]:
         def handler(*_args: object) -> NoReturn:
@@ -203,10 +223,14 @@ def _expat_parse(raw: bytes, *, source: str) -> ET.Element:
         return handler
 
     def start(tag: str, attrs: dict[str, str]) -> None:
-        nonlocal depth
+        nonlocal depth, count
         depth += 1
-        if depth > _MAX_XML_DEPTH:
-            raise _Refused(f"elements nested more than {_MAX_XML_DEPTH} deep")
+        count += 1
+        if count > max_elements:  # before the tree grows further: memory stays bounded
+            raise _TooMany()
+        if depth > max_depth:
+            raise _Refused(f"elements nested more than {max_depth} deep (the limit: 64, or "
+                           "MRMS_MAX_JOINTS + 32 for the bodies of an MJCF chain)")
         if tag == "xi:include":
             raise _Refused("an XInclude element (<xi:include>)")
         if any(k.startswith("xmlns") and "xinclude" in v.lower() for k, v in attrs.items()):
@@ -231,10 +255,17 @@ def _expat_parse(raw: bytes, *, source: str) -> ET.Element:
     parser.buffer_text = True
     try:
         parser.Parse(raw, True)
+    except _TooMany:
+        env = limits.LIMITS["xml_elements"].env
+        raise URDFSecurityError(
+            f"{source}: file: refused while parsing (line {parser.CurrentLineNumber}): the XML "
+            f"has more than {max_elements} elements, the limit ({env}); real arm descriptions "
+            f"have a few hundred. If this is intended, raise it: {env}=<larger number>"
+        ) from None
     except _Refused as exc:
         raise URDFSecurityError(
             f"{source}: file: refused at line {parser.CurrentLineNumber}: the XML contains {exc}, "
-            "which is not allowed in a URDF"
+            "which is not allowed in an arm description"
         ) from exc
     except expat.ExpatError as exc:
         raise URDFSyntaxError(
