@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "mrms"
 DOC = ROOT / "docs" / "architecture.md"
 #: allowed from every package
-FOUNDATION = {"errors", "_validate", "_child", "palette"}
+FOUNDATION = {"errors", "_validate", "_child", "palette", "limits"}
 
 
 def _rules() -> dict[str, set[str]]:
@@ -31,7 +31,7 @@ def _imports(package: Path = PACKAGE) -> dict[str, dict[str, set[str]]]:
     for path in package.rglob("*.py"):
         rel = path.relative_to(package)
         if len(rel.parts) == 1:
-            continue  # top-level modules: __init__ re-exports, errors/_validate/_child
+            continue  # top-level modules: __init__ re-exports, the foundation
         src = rel.parts[0]
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             names: list[str] = []
