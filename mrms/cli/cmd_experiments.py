@@ -65,6 +65,7 @@ def _cmd_config_check(args: argparse.Namespace) -> int:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from mrms.cli._exit import EXIT_OK, runs_failed
     from mrms.errors import ConfigError
+    from mrms.results._outputs import file_stem
     from mrms.sweep import DaskExecutor, LocalExecutor, Sweep, parse_grid, run_sweep
 
     exp = _experiment(args.experiment, args.set)
@@ -79,7 +80,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         if args.scheduler:
             raise ConfigError("--scheduler needs --executor dask")
         executor = LocalExecutor(args.workers, max_retries=args.retries)
-    out = Path(args.out) if args.out else Path(f"{exp.name}-sweep.csv")
+    out = Path(args.out) if args.out else Path(f"{file_stem(exp.name)}-sweep.csv")
     from mrms.cli.cmd_core import experiment_inputs
 
     summary = run_sweep(sweep, out, executor=executor, resume=args.resume,
@@ -131,7 +132,8 @@ def register(sub: Any) -> None:
                     "same seeds at every point, common random numbers)")
     sw.add_argument("--set", action="append", metavar="KEY=VALUE",
                     help="override a setting of the base experiment, e.g. sim.duration=2")
-    sw.add_argument("--out", help="CSV file (default NAME-sweep.csv)")
+    sw.add_argument("--out", help="CSV file (default NAME-sweep.csv in the working folder, "
+                    "NAME being the experiment's name made safe as a file name)")
     sw.add_argument("--resume", action="store_true",
                     help="continue an interrupted sweep: run only the points missing from --out")
     sw.add_argument("--overwrite", action="store_true",

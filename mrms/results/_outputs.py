@@ -30,6 +30,7 @@ import ctypes
 import errno
 import logging
 import os
+import re
 import shutil
 import stat
 import tempfile
@@ -39,13 +40,28 @@ from pathlib import Path
 from mrms.errors import OutputError
 from mrms.results._atomic import _fsync_dir, atomic_write_bytes
 
-__all__ = ["RUN_MARKERS", "check_output_dir", "check_output_file", "is_output_dir",
+__all__ = ["RUN_MARKERS", "check_output_dir", "check_output_file", "file_stem", "is_output_dir",
            "remove_output_dir", "run_files", "write_output_bytes", "write_output_dir"]
 
 log = logging.getLogger(__name__)
 
 #: Markers of a run folder written by ``mrms run`` / :meth:`mrms.Result.save`.
 RUN_MARKERS: tuple[str, ...] = ("result.npz", "summary.json")
+
+
+def file_stem(name: str, *, default: str = "experiment", max_length: int = 100) -> str:
+    """``name`` made safe as one file name in the working folder (for default outputs).
+
+    Every character outside ``A-Z a-z 0-9 . _ -`` (path separators, NUL, spaces,
+    control characters, non-ASCII) becomes ``-``; leading dots and dashes go (no
+    hidden files, no ``..``, nothing an option parser reads); the result is cut
+    to ``max_length`` characters and is ``default`` if nothing is left.
+
+    >>> file_stem("../../etc/x"), file_stem("/abs/x"), file_stem("a\x00b"), file_stem("..")
+    ('etc-x', 'abs-x', 'a-b', 'experiment')
+    """
+    safe = re.sub(r"[^A-Za-z0-9._-]+", "-", name).lstrip(".-")[:max_length].rstrip("-")
+    return safe or default
 
 
 def _kind(mode: int) -> str:
