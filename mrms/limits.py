@@ -107,6 +107,12 @@ LIMITS: dict[str, Limit] = {lim.name: lim for lim in (
           "expressions and loops)"),
     Limit("xacro_cpu_s", 60, "s", "CPU seconds", "xacro expansion CPU time",
           "CPU time of that child process"),
+    Limit("replay_frames", 20_000, "", "animation frames", "frames of a replay",
+          "HTML or window: frames = simulated duration x fps / speed (11 minutes at 30 fps)"),
+    Limit("memory", 0, "bytes", "bytes", "memory of a run or a result",
+          "estimated from what the input declares before anything large is allocated; by "
+          "default the memory available at that moment (free memory, cgroup and "
+          "RLIMIT_AS/RLIMIT_DATA headroom, whichever is least)"),
 )}
 
 
@@ -123,7 +129,7 @@ def format_bytes(n: float) -> str:
     return f"{int(n)} B"
 
 
-def check(name: str, value: int, *, where: str, what: str = "",
+def check(name: str, value: int, *, where: str, what: str = "", hint: str = "",
           error: type[MrmsError] = ConfigError) -> None:
     """Refuse ``value`` if it exceeds the limit ``name``.
 
@@ -132,6 +138,7 @@ def check(name: str, value: int, *, where: str, what: str = "",
         value: What the input declares.
         where: The file or key the value comes from (starts the message).
         what: Replaces the limit's own wording ("the description has 1000 movable joints").
+        hint: Another way out, appended ("or pass a larger --speed").
         error: The exception class (an :class:`~mrms.errors.MrmsError`).
 
     Raises:
@@ -145,7 +152,7 @@ def check(name: str, value: int, *, where: str, what: str = "",
     cap = format_bytes(limit) if lim.unit == "bytes" else f"{limit}"
     what = what or f"{shown} {lim.what}"
     raise error(f"{where}: {what}, more than the limit of {cap} ({lim.env}); if this is "
-                f"intended, raise it: {lim.env}={value}")
+                f"intended, raise it: {lim.env}={value}" + (f"; {hint}" if hint else ""))
 
 
 @contextlib.contextmanager

@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "mrms"
 DOC = ROOT / "docs" / "architecture.md"
 #: allowed from every package
-FOUNDATION = {"errors", "_validate", "_child", "palette", "limits"}
+FOUNDATION = {"errors", "_validate", "_child", "palette", "limits", "_memory"}
 
 
 def _rules() -> dict[str, set[str]]:

@@ -20,15 +20,15 @@ key                shape                 meaning
 ``theta_l_norm``   (T,)                  ‖θ̂_l‖_F of the leader estimator
 =================  ====================  ==========================================
 
-A run with a network layer also holds :attr:`Result.network`: the arrays of
-:data:`mrms.results.network.NETWORK_KEYS` (``net_*``: what every edge delivered,
-when, and the errors the law computed from it), saved beside the others; ``e_p``
-and ``e_v`` are then the true errors of the states.
-
 ``‖𝔼(t)‖`` is the Euclidean norm of all followers' ``[e_p, e_v]`` at time t.
 Files: ``result.npz`` (the arrays plus ``metadata_json``, a JSON string, and
 ``save_id``; never pickled, read with ``allow_pickle=False``) and
 ``summary.json``, each written atomically, ``summary.json`` last.
+
+A run with a network layer also holds :attr:`Result.network`: the arrays of
+:data:`mrms.results.network.NETWORK_KEYS` (``net_*``: what every edge delivered,
+when, and the errors the law computed from it), saved beside the others; ``e_p``
+and ``e_v`` are then the true errors of the states.
 
 The two files are one unit: ``summary.json`` records the ``save_id``, size
 and SHA-256 of the ``result.npz`` it was written with (key ``result_npz``),
@@ -54,6 +54,15 @@ from numpy.typing import NDArray
 
 from mrms.errors import ResultFileError
 from mrms.results._atomic import atomic_write_bytes, atomic_write_text
+from mrms.results._checks import (
+    check_declared,
+    check_metadata,
+    check_shapes,
+    check_times,
+    network_members,
+    parse_json,
+)
+from mrms.results._npz import member_headers
 
 __all__ = ["ARRAY_KEYS", "Result"]
 
@@ -92,23 +101,7 @@ class Result:
     network: dict[str, FloatArray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        T = self.t.shape[0]
-        n = self.H.shape[0]
-        if self.q.ndim != 3 or self.q.shape[:2] != (T, n + 1):
-            raise ResultFileError(f"result array 'q' must have shape (T={T}, n+1={n + 1}, nq), "
-                                  f"got {self.q.shape}")
-        nv = self.dq.shape[2] if self.dq.ndim == 3 else -1
-        expected = {
-            "dq": (T, n + 1, nv), "tau": (T, n + 1, nv), "e_p": (T, n, nv), "e_v": (T, n, nv),
-            "t": (T,), "H": (n, n), "b": (n,), "q_desired": (T, self.q.shape[2]),
-            "leader_acc": (T, nv),
-            "leader_acc_est": (T, nv), "theta_f_norm": (T, n), "theta_l_norm": (T,),
-        }
-        for key, shape in expected.items():
-            arr = getattr(self, key)
-            if arr.shape != shape:
-                raise ResultFileError(f"result array {key!r} must have shape {shape}, "
-                                      f"got {arr.shape}")
+        T, n, _nq, nv = check_shapes({k: tuple(getattr(self, k).shape) for k in ARRAY_KEYS})
         if self.network:
             from mrms.results.network import network_shapes
 
@@ -318,10 +311,17 @@ class Result:
         save (see the module docstring); a lone ``result.npz`` is complete
         on its own.
 
+        The ``.npy`` headers are checked before any array is decompressed:
+        kinds, shapes against each other, and the memory the arrays declare
+        against the memory available (``MRMS_MAX_MEMORY``, :mod:`mrms.limits`).
+        Then ``t`` must be finite, within ±1e12 s and strictly increasing, and
+        the metadata keys mrms reads back must have their types.
+
         Raises:
-            ResultFileError: Missing/corrupt file, object arrays or pickles,
-                missing keys, wrong shapes or dtypes; a ``summary.json`` that
-                belongs to another save than the ``result.npz``.
+            ResultFileError: Missing/corrupt file or not an ``.npz`` (saying what
+                it is), object arrays or pickles, missing keys, wrong shapes or
+                dtypes, more memory than there is, bad times or metadata; a
+                ``summary.json`` that belongs to another save than the ``result.npz``.
         """
         path = Path(path)
         if path.is_dir():
@@ -334,54 +334,38 @@ class Result:
             raise ResultFileError(f"{path}: is a table, not a result file (result.npz); a sweep's "
                                   "table is plotted with `mrms plot FILE.csv`")
         try:
-            with np.load(path, allow_pickle=False) as npz:
-                missing = [k for k in ARRAY_KEYS + ("metadata_json",) if k not in npz.files]
-                if missing:
-                    raise ResultFileError(f"{path}: missing arrays {missing}")
-                arrays = {}
-                for k in ARRAY_KEYS:
-                    a = npz[k]
-                    if a.dtype != np.float64:
-                        raise ResultFileError(f"{path}: array {k!r} must be float64, got {a.dtype}")
-                    arrays[k] = a
-                network = {}
-                if any(k.startswith("net_") for k in npz.files):
-                    from mrms.results.network import NETWORK_KEYS
-
-                    for k in NETWORK_KEYS:
-                        if k not in npz.files:
-                            raise ResultFileError(f"{path}: network array {k!r} missing "
-                                                  "(a result with a network holds all of "
-                                                  f"{list(NETWORK_KEYS)})")
-                        a = npz[k]
-                        if a.dtype != np.float64:
-                            raise ResultFileError(f"{path}: array {k!r} must be float64, "
-                                                  f"got {a.dtype}")
-                        network[k] = a
-                meta_arr = npz["metadata_json"]
-                if meta_arr.dtype.kind != "U" or meta_arr.shape != ():
-                    raise ResultFileError(f"{path}: 'metadata_json' must be a JSON string")
-                metadata = json.loads(str(meta_arr))
-                save_id = None
-                if "save_id" in npz.files:
-                    id_arr = npz["save_id"]
-                    if id_arr.dtype.kind != "U" or id_arr.shape != ():
-                        raise ResultFileError(f"{path}: 'save_id' must be a string")
-                    save_id = str(id_arr)
-        except ResultFileError:
-            raise
-        except ValueError as exc:
-            if "pickle" in str(exc).lower() or "object" in str(exc).lower():
-                raise ResultFileError(
-                    f"{path}: holds object arrays or pickled data, which mrms never reads "
-                    "(results are plain numeric arrays)"
-                ) from exc
-            raise ResultFileError(f"{path}: not a valid result file: {exc}") from exc
-        except Exception as exc:  # zipfile.BadZipFile, OSError, EOFError, json errors
-            raise ResultFileError(f"{path}: not a valid result file ({type(exc).__name__}: "
-                                  f"{exc})") from exc
+            fh = open(path, "rb")  # noqa: SIM115 - one open for the checks and the read
+        except OSError as exc:
+            raise ResultFileError(f"{path}: cannot read ({exc.strerror or exc})") from exc
+        with fh:
+            members = member_headers(fh, path)
+            network_keys = network_members(members, path)
+            _T, n, nq, nv = check_declared(members, ARRAY_KEYS, path, extra=network_keys)
+            try:
+                fh.seek(0)
+                with np.load(fh, allow_pickle=False) as npz:
+                    arrays = {k: npz[k] for k in ARRAY_KEYS}
+                    network = {k: npz[k] for k in network_keys}
+                    meta_text = str(npz["metadata_json"])
+                    save_id = str(npz["save_id"]) if "save_id" in npz.files else None
+            except ValueError as exc:
+                if "pickle" in str(exc).lower() or "object" in str(exc).lower():
+                    raise ResultFileError(
+                        f"{path}: holds object arrays or pickled data, which mrms never reads "
+                        "(results are plain numeric arrays)"
+                    ) from exc
+                raise ResultFileError(f"{path}: not a valid result file: {exc}") from exc
+            except Exception as exc:  # zipfile.BadZipFile, OSError, EOFError, zlib errors
+                raise ResultFileError(f"{path}: not a valid result file ({type(exc).__name__}: "
+                                      f"{exc})") from exc
+        metadata = parse_json(meta_text, path, "metadata_json")
         if not isinstance(metadata, dict):
             raise ResultFileError(f"{path}: metadata must be a JSON object")
+        try:
+            check_times(arrays["t"])
+            check_metadata(metadata, n=n, nq=nq, nv=nv)
+        except ResultFileError as exc:
+            raise ResultFileError(f"{path}: {exc}") from None
         if path.name == "result.npz" and (path.parent / "summary.json").exists():
             _check_unit(path, path.parent / "summary.json", save_id)
         try:
@@ -405,6 +389,9 @@ def _check_unit(npz: Path, summary_path: Path, save_id: str | None) -> None:
             raise ResultFileError(f"{summary_path}: larger than {_MAX_SUMMARY_BYTES} bytes; "
                                   "not a summary written by mrms")
         summary = json.loads(summary_path.read_text(encoding="utf-8"))
+    except RecursionError:
+        raise ResultFileError(f"{summary_path}: JSON nested too deep to read; the run is "
+                              "incomplete: run or save it again") from None
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise ResultFileError(f"{summary_path}: unreadable ({type(exc).__name__}: {exc}); "
                               "the run is incomplete: run or save it again") from exc

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mrms import _validate as _v
+from mrms import limits
 from mrms.errors import ConfigError, ResultFileError
 from mrms.viz.colors import COLOR_MODES, LEADER_COLOR, error_colors, team_colors
 from mrms.viz.server import DEFAULT_HOST
@@ -277,12 +278,24 @@ def frame_samples(t: FloatArray, *, speed: float = 1.0, fps: float = 30) -> NDAr
     Returns:
         Integer array of shape ``(F,)`` with
         ``F = floor((t[-1] - t[0]) * fps / speed) + 1``.
+
+    Raises:
+        ResultFileError: ``t`` is empty, or its span is not finite.
+        ConfigError: ``F`` exceeds the limit ``MRMS_MAX_REPLAY_FRAMES``
+            (:mod:`mrms.limits`); nothing has been allocated.
     """
     t = np.asarray(t, dtype=float)
     if t.size == 0:
         raise ResultFileError("the result holds no samples (t is empty); nothing to replay")
     span = float(t[-1] - t[0])
+    if not math.isfinite(span) or span < 0:
+        raise ResultFileError(f"the recorded times must be finite and increasing, got t[0] = "
+                              f"{t[0]!r} and t[-1] = {t[-1]!r}")
     n = int(math.floor(span * fps / speed + 1e-9)) + 1
+    limits.check("replay_frames", n, where="replay",
+                 what=f"the replay would have {n} animation frames (simulated duration "
+                      f"{span:g} s x fps {fps:g} / speed {speed:g})",
+                 hint="or play it faster (--speed) or with fewer frames per second (--fps)")
     times = t[0] + np.arange(n) * (speed / fps)
     right = np.clip(np.searchsorted(t, times), 1, max(t.size - 1, 1))
     left = right - 1
