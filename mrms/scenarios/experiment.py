@@ -136,6 +136,11 @@ def parse_value(text: str) -> Any:
     """Parse an override value: JSON if it parses (numbers, lists, true), else a string."""
     try:
         return json.loads(text)
+    except RecursionError:
+        from mrms.scenarios.toml_io import MAX_DEPTH
+
+        raise ConfigError(f"--set value {text[:40]!r}...: nested too deep to read (an "
+                          f"experiment nests at most {MAX_DEPTH} levels)") from None
     except ValueError:
         return text
 

@@ -142,6 +142,9 @@ def load_experiment_text(text: str, *, source: str = "<string>",
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}{_toml_location(exc)}: invalid TOML: "
                           f"{_toml_message(exc)}") from None
+    except RecursionError:  # tomllib recurses per nested array or inline table
+        raise ConfigError(f"{source}: arrays or tables nested too deep to read (an "
+                          f"experiment nests at most {MAX_DEPTH} levels)") from None
     try:
         _check_tree(data, "", 0)
         if base_dir is not None:
