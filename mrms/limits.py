@@ -107,6 +107,9 @@ LIMITS: dict[str, Limit] = {lim.name: lim for lim in (
           "expressions and loops)"),
     Limit("xacro_cpu_s", 60, "s", "CPU seconds", "xacro expansion CPU time",
           "CPU time of that child process"),
+    Limit("followers", 4096, "", "followers", "followers of a team",
+          "checked before anything of size n is built: the topology's matrices hold n² "
+          "numbers (4096 followers: 128 MiB each)"),
     Limit("replay_frames", 20_000, "", "animation frames", "frames of a replay",
           "HTML or window: frames = simulated duration x fps / speed (11 minutes at 30 fps)"),
     Limit("memory", 0, "bytes", "bytes", "memory of a run or a result",

@@ -53,12 +53,16 @@ def _run_header(target: str) -> str:
 
 
 def _cmd_config_check(args: argparse.Namespace) -> int:
+    from mrms._memory import budget_bytes
+    from mrms.limits import format_bytes
     from mrms.scenarios.validate import validate_experiment
 
     exp = _experiment(args.target, args.set)
-    validate_experiment(exp)
+    need = validate_experiment(exp).check_memory(where=f"{args.target}: sim")
+    budget, source = budget_bytes()
     print(f"{args.target}: ok ({exp.name}: {len(exp.arms)} arm kind(s), controller "
-          f"{exp.controller['name']})")
+          f"{exp.controller['name']}); memory: about {format_bytes(need['total'])} "
+          f"({need['samples']} recorded samples), {format_bytes(budget)} there ({source})")
     return 0
 
 

@@ -41,7 +41,6 @@ saves (e.g. a save killed between its two renames, or one file copied over).
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 import math
 import uuid
@@ -53,7 +52,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mrms.errors import ResultFileError
-from mrms.results._atomic import atomic_write_bytes, atomic_write_text
+from mrms.results._atomic import atomic_write, atomic_write_text
 from mrms.results._checks import (
     check_declared,
     check_metadata,
@@ -284,17 +283,22 @@ class Result:
         arrays["metadata_json"] = np.array(json.dumps(_jsonable(self.metadata)))
         save_id = uuid.uuid4().hex
         arrays["save_id"] = np.array(save_id)
-        buf = io.BytesIO()
-        np.savez(buf, **arrays)
-        data = buf.getvalue()
         summary = self.summary()
-        summary["result_npz"] = {"save_id": save_id, "bytes": len(data),
-                                 "sha256": hashlib.sha256(data).hexdigest()}
-        text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
         npz = directory / "result.npz"
         try:
             directory.mkdir(parents=True, exist_ok=True)
-            atomic_write_bytes(npz, data)  # first: summary.json names this very file
+            # first: summary.json names this very file. Streamed to the file (numpy
+            # writes each array in chunks), never a second copy of the arrays in memory.
+            with atomic_write(npz, "w+b") as fh:
+                np.savez(fh, **arrays)
+                size = fh.tell()
+                fh.seek(0)
+                digest = hashlib.sha256()
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    digest.update(block)
+            summary["result_npz"] = {"save_id": save_id, "bytes": size,
+                                     "sha256": digest.hexdigest()}
+            text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
             atomic_write_text(directory / "summary.json", text)
         except OSError as exc:
             raise ResultFileError(

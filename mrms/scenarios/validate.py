@@ -12,6 +12,7 @@ Reading files is :mod:`mrms.scenarios.toml_io`, writing them
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 from mrms import _validate as _v
 from mrms.errors import ConfigError, MrmsError
@@ -56,19 +57,25 @@ def check_experiment(exp: Experiment) -> None:
         build_network(exp)
 
 
-def validate_experiment(exp: Experiment, *, build: bool = True) -> None:
+def validate_experiment(exp: Experiment, *, build: bool = True) -> Any:
     """:func:`check_experiment`, then (``build=True``) build the simulator without running.
 
     Building loads the arms and binds the controller to the team, which
     catches what only the arms can tell: different joint counts, a
     trajectory or per-joint gains of the wrong size, unknown locked joints.
+    Whether the run fits in memory is machine-dependent and not checked here
+    (:meth:`~mrms.sim.Simulator.check_memory`; ``mrms config check`` and every
+    run do).
+
+    Returns:
+        The :class:`~mrms.sim.Simulator` built (``None`` with ``build=False``).
 
     Raises:
         ConfigError: The first problem, naming the key path.
     """
     check_experiment(exp)
     if not build:
-        return
+        return None
     from mrms.scenarios.build import build_simulator, load_arm_spec
 
     specs = {"leader_arm": exp.leader_arm} if exp.leader_arm else {}
@@ -77,8 +84,9 @@ def validate_experiment(exp: Experiment, *, build: bool = True) -> None:
         with _v.at(key, config_error=True):
             load_arm_spec(spec)
     try:
-        build_simulator(exp, progress=False)
+        simulator = build_simulator(exp, progress=False)
     except (MrmsError, TypeError, ValueError) as exc:
         msg = str(exc)
         named = any(_v.names_key(msg, f.name) for f in dataclasses.fields(Experiment))
         raise ConfigError(msg if named else f"team: {msg}") from exc
+    return simulator

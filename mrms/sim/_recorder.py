@@ -12,7 +12,21 @@ from mrms.results.result import Result
 if TYPE_CHECKING:  # pragma: no cover
     from mrms.team.team import Team
 
-__all__ = ["Recorder"]
+__all__ = ["Recorder", "recorded_samples", "sample_bytes"]
+
+
+def recorded_samples(n_steps: int, every: int) -> int:
+    """Samples of a run of ``n_steps`` steps recorded every ``every`` steps: the initial
+    state, one every ``every`` steps, and the final state when ``every`` does not divide
+    ``n_steps`` (so the record always ends at ``t = n_steps * dt``)."""
+    return n_steps // every + 1 + (1 if n_steps % every else 0)
+
+
+def sample_bytes(n: int, m: int, nq: int) -> int:
+    """Bytes of one recorded sample of a team of ``n`` followers (``m`` = nv joints, ``nq``
+    coordinates): ``t``, ``q``, ``dq``, ``tau`` of the ``n + 1`` arms, ``e_p``, ``e_v``,
+    ``q_desired``, ``leader_acc``, ``leader_acc_est``, ``theta_f_norm``, ``theta_l_norm``."""
+    return 8 * (1 + (n + 1) * (nq + 2 * m) + 2 * n * m + nq + 2 * m + n + 1)
 
 
 class Recorder:
@@ -80,12 +94,13 @@ class Recorder:
                    self.theta_f_norm, self.theta_l_norm)
         while k > 0 and not all(np.all(np.isfinite(a[k - 1])) for a in checked):
             k -= 1
+        # views of the buffers, not copies: the recording is held once (the memory
+        # estimate of a run, Simulator.memory_needed, counts it once)
         return Result(
-            t=self.t[:k].copy(), q=self.q[:k].copy(), dq=self.dq[:k].copy(),
-            tau=self.tau[:k].copy(), e_p=self.e_p[:k].copy(), e_v=self.e_v[:k].copy(),
-            H=np.array(team.topology.H, dtype=float), b=team.topology.leader_gains.astype(float),
-            q_desired=self.q_desired[:k].copy(), leader_acc=self.leader_acc[:k].copy(),
-            leader_acc_est=self.leader_acc_est[:k].copy(),
-            theta_f_norm=self.theta_f_norm[:k].copy(), theta_l_norm=self.theta_l_norm[:k].copy(),
+            t=self.t[:k], q=self.q[:k], dq=self.dq[:k], tau=self.tau[:k], e_p=self.e_p[:k],
+            e_v=self.e_v[:k], H=np.array(team.topology.H, dtype=float),
+            b=team.topology.leader_gains.astype(float), q_desired=self.q_desired[:k],
+            leader_acc=self.leader_acc[:k], leader_acc_est=self.leader_acc_est[:k],
+            theta_f_norm=self.theta_f_norm[:k], theta_l_norm=self.theta_l_norm[:k],
             metadata=metadata,
         )

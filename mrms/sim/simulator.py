@@ -37,12 +37,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mrms import _validate as _v
+from mrms._memory import check_fits
 from mrms.control.base import Controller
 from mrms.errors import ConfigError, DimensionError, SimulationDiverged
 from mrms.results.provenance import arm_sources, run_provenance
 from mrms.results.result import Result
 from mrms.sim._divergence import diverged_error
-from mrms.sim._recorder import Recorder
+from mrms.sim._recorder import Recorder, recorded_samples, sample_bytes
 from mrms.sim._simple import SimpleLoop
 from mrms.sim.config import InitialConditions, LeaderConfig, SimConfig
 from mrms.sim.loop import Loop, LoopSetup
@@ -214,6 +215,45 @@ class Simulator:
         V = (0.0 if self.initial.at_rest else vl[None, :]) + self.initial.velocity * signs * mags
         return ql, vl, Q, V
 
+    # ------------------------------------------------------------ memory
+    def memory_needed(self) -> dict[str, int]:
+        """What a run will hold in memory [bytes], estimated before anything is allocated.
+
+        ``recording``: the recorded samples (:func:`~mrms.sim._recorder.recorded_samples`
+        of ``sim.n_steps`` and ``sim.record_every``, each of
+        :func:`~mrms.sim._recorder.sample_bytes`), held once from the run to the saved
+        ``result.npz`` (:meth:`~mrms.results.Result.save` streams it to the file);
+        ``topology``: the n x n matrices the team and the laws keep (adjacency,
+        Laplacian, H and its factors; six of them); ``total``: their sum. The
+        controller's own state (network weights) and the arms' models are not counted.
+        """
+        team = self.team
+        n, m, nq = team.n_followers, team.nv, team.nq
+        samples = recorded_samples(self.sim.n_steps, self.sim.record_every)
+        recording = samples * sample_bytes(n, m, nq)
+        topology = 6 * 8 * n * n
+        return {"samples": samples, "recording": recording, "topology": topology,
+                "total": recording + topology}
+
+    def check_memory(self, where: str = "run") -> dict[str, int]:
+        """Refuse a run whose :meth:`memory_needed` exceeds the memory available.
+
+        Returns:
+            The estimate (:meth:`memory_needed`).
+
+        Raises:
+            ConfigError: More than the memory available now (or than the budget
+                ``MRMS_MAX_MEMORY``), with both numbers and how to need less.
+        """
+        need = self.memory_needed()
+        team = self.team
+        check_fits(need["total"], where=where,
+                   what=f"the run's recording ({need['samples']} samples of "
+                        f"{team.n_followers + 1} arms x {team.nv} joints)",
+                   hint="record fewer samples (a larger sim.record_every or a shorter "
+                        "sim.duration) or fewer followers")
+        return need
+
     # --------------------------------------------------------------- run
     def run(self) -> Result:
         """Integrate and return the :class:`Result`.
@@ -224,6 +264,7 @@ class Simulator:
         """
         cfg = self.sim
         n_steps, every = cfg.n_steps, cfg.record_every
+        self.check_memory()  # before any buffer is allocated
         # re-bind: a run starts from fresh controller workspaces (the distributed mode's
         # warm-started Jacobi values would otherwise leak from a previous run)
         self.controller.bind(self.team)
@@ -231,7 +272,7 @@ class Simulator:
         ad = self.controller.initial_state()
         # one sample every `every` steps, plus the final state when `every` does not
         # divide the number of steps (so the record always ends at t = n_steps * dt)
-        n_rec = n_steps // every + 1 + (1 if n_steps % every else 0)
+        n_rec = recorded_samples(n_steps, every)
         team = self.team
         rec = Recorder(n_rec, team.n_followers, team.nv, team.nq)
         net = self._network_runtime()

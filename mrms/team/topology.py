@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mrms import _validate as _v
+from mrms import limits
 from mrms.errors import DimensionError, TopologyError
 from mrms.team._draw import LAYOUTS, draw_topology
 
@@ -116,6 +117,22 @@ def _check_count(name: str, value: object, minimum: int) -> int:
     return _v.integer(value, _v.key("topology", name), minimum, error=TopologyError)
 
 
+def _check_followers(name: str, value: object) -> int:
+    """A follower count: an int >= 1 within the limit ``MRMS_MAX_FOLLOWERS`` (checked before
+    anything of size n is built; the topology's matrices hold n² numbers)."""
+    n = _check_count(name, value, 1)
+    limits.check("followers", n, where=_v.key("topology", name), what=f"{n} followers",
+                 error=TopologyError)
+    return n
+
+
+def _listed(nodes: Sequence[int], most: int = 10) -> str:
+    """``[1, 2, 3]``, or the first ``most`` and how many there are in all."""
+    if len(nodes) <= most:
+        return str(list(nodes))
+    return f"[{', '.join(map(str, nodes[:most]))}, ...] ({len(nodes)} in all)"
+
+
 def _split_edge(edge: object, default_weight: float) -> tuple[object, object, object]:
     try:
         items: tuple[object, ...] = tuple(edge)  # type: ignore[arg-type]
@@ -167,9 +184,9 @@ def _normalize_edges(
         if not raw:
             raise TopologyError("cannot infer n_followers from an empty edge list; pass it")
         n = max(max(int(j), int(i)) for j, i, _ in raw)  # type: ignore[call-overload]
-        n = _check_count("n_followers (inferred from the largest node index)", n, 1)
+        n = _check_followers("n_followers (inferred from the largest node index)", n)
     else:
-        n = _check_count("n_followers", n_followers, 1)
+        n = _check_followers("n_followers", n_followers)
 
     seen: set[tuple[int, int]] = set()
     out: list[Edge] = []
@@ -273,9 +290,9 @@ class Topology:
         if missing:
             reachable = [int(k) for k in np.flatnonzero(dist[1:] >= 0) + 1]
             raise TopologyError(
-                f"followers {missing} cannot be reached from the leader (node 0); every "
-                "follower needs a directed path from the leader: add an edge from the "
-                f"leader or from a reachable follower (reachable: {reachable})"
+                f"followers {_listed(missing)} cannot be reached from the leader (node 0); "
+                "every follower needs a directed path from the leader: add an edge from the "
+                f"leader or from a reachable follower (reachable: {_listed(reachable)})"
             )
         adjacency = np.zeros((n, n))
         b = np.zeros(n)
@@ -419,13 +436,13 @@ class Topology:
     @classmethod
     def chain(cls, n: int) -> Topology:
         """Chain ``0 -> 1 -> 2 -> ... -> n`` (depth ``n``)."""
-        n = _check_count("n (number of followers)", n, 1)
+        n = _check_followers("n (number of followers)", n)
         return cls.from_edges([(k - 1, k) for k in range(1, n + 1)], n)
 
     @classmethod
     def star(cls, n: int) -> Topology:
         """Every follower receives from the leader only (depth 1)."""
-        n = _check_count("n (number of followers)", n, 1)
+        n = _check_followers("n (number of followers)", n)
         return cls.from_edges([(0, k) for k in range(1, n + 1)], n)
 
     @classmethod
@@ -434,7 +451,7 @@ class Topology:
 
         For ``n = 1`` this is just ``0 -> 1``.
         """
-        n = _check_count("n (number of followers)", n, 1)
+        n = _check_followers("n (number of followers)", n)
         edges = [(0, 1)] + [(k, k + 1) for k in range(1, n)]
         if n >= 2:
             edges.append((n, 1))
@@ -447,7 +464,7 @@ class Topology:
         Nodes ``1..branching`` hear the leader, the next ``branching**2`` hear them,
         and so on; ``branching=1`` is :meth:`chain`.
         """
-        n = _check_count("n (number of followers)", n, 1)
+        n = _check_followers("n (number of followers)", n)
         branching = _check_count("branching", branching, 1)
         return cls.from_edges([((k - 1) // branching, k) for k in range(1, n + 1)], n)
 
@@ -471,7 +488,7 @@ class Topology:
         Raises:
             TopologyError: For invalid ``n``, ``extra_edges`` or a ``None`` seed.
         """
-        n = _check_count("n (number of followers)", n, 1)
+        n = _check_followers("n (number of followers)", n)
         extra_edges = _check_count("extra_edges", extra_edges, 0)
         if extra_edges > n * (n - 1):
             raise TopologyError(
@@ -500,7 +517,7 @@ class Topology:
         Raises:
             TopologyError: Unless ``n >= 1`` and ``1 <= k <= n``.
         """
-        n = _check_count("n (number of followers)", n, 1)
+        n = _check_followers("n (number of followers)", n)
         k = _check_count("k (neighbours per follower)", k, 1)
         if k > n:
             raise TopologyError(
