@@ -226,14 +226,20 @@ class Simulator:
         ``topology``: the n x n matrices the team and the laws keep (adjacency,
         Laplacian, H and its factors; six of them); ``total``: their sum. The
         controller's own state (network weights) and the arms' models are not counted.
+        With a communication network, ``network``: its recorded arrays (``net_*``, E
+        edges), which are held twice (buffers, then the result's copies).
         """
         team = self.team
         n, m, nq = team.n_followers, team.nv, team.nq
         samples = recorded_samples(self.sim.n_steps, self.sim.record_every)
         recording = samples * sample_bytes(n, m, nq)
         topology = 6 * 8 * n * n
+        network = 0
+        if self.network is not None:
+            E = len(team.topology.edges)
+            network = samples * 8 * (2 * (6 * E + n + 1 + 2 * n * m) + E)
         return {"samples": samples, "recording": recording, "topology": topology,
-                "total": recording + topology}
+                "network": network, "total": recording + topology + network}
 
     def check_memory(self, where: str = "run") -> dict[str, int]:
         """Refuse a run whose :meth:`memory_needed` exceeds the memory available.
