@@ -126,7 +126,7 @@ def _check_followers(name: str, value: object) -> int:
     return n
 
 
-def _listed(nodes: Sequence[int], most: int = 10) -> str:
+def _listed(nodes: Sequence[int], most: int = 20) -> str:
     """``[1, 2, 3]``, or the first ``most`` and how many there are in all."""
     if len(nodes) <= most:
         return str(list(nodes))

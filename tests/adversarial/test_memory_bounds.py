@@ -84,8 +84,9 @@ def test_unreachable_followers_are_listed_in_a_bounded_message() -> None:
     with pytest.raises(TopologyError) as info:
         Topology.from_edges(edges, n_followers=4000)
     msg = str(info.value)
-    assert msg.startswith("followers [2, 3, 4, 5, 6, 7, 8, 9, 10, 11, ...] (3999 in all) "
-                          "cannot be reached from the leader")
+    listed = ", ".join(str(k) for k in range(2, 22))
+    assert msg.startswith(f"followers [{listed}, ...] (3999 in all) cannot be reached from "
+                          "the leader")
     assert len(msg) < 400
 
 
