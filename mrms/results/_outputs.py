@@ -50,7 +50,7 @@ RUN_MARKERS: tuple[str, ...] = ("result.npz", "summary.json")
 
 
 def file_stem(name: str, *, default: str = "experiment", max_length: int = 100) -> str:
-    """``name`` made safe as one file name in the working folder (for default outputs).
+    r"""``name`` made safe as one file name in the working folder (for default outputs).
 
     Every character outside ``A-Z a-z 0-9 . _ -`` (path separators, NUL, spaces,
     control characters, non-ASCII) becomes ``-``; leading dots and dashes go (no
