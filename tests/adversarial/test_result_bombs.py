@@ -198,6 +198,15 @@ def test_a_small_file_spanning_ten_million_seconds_is_not_replayed_blindly(
     assert line.endswith("or play it faster (--speed) or with fewer frames per second (--fps)")
 
 
+def _save_raw(run: Path, metadata: dict) -> None:
+    """A result.npz holding ``metadata`` as written by a stranger (no summary.json: mrms's
+    own save would compute a summary from it)."""
+    res = _result(metadata=metadata)
+    arrays = {k: getattr(res, k) for k in ARRAY_KEYS}
+    arrays["metadata_json"] = np.array(json.dumps(res.metadata))
+    _write_npz(run / "result.npz", arrays)
+
+
 BAD_METADATA = [
     ("arms", [1, {"x": 2}, 3], r"metadata 'arms' must be a list of 3 arm names"),
     ("arms", "chain-2-planar", r"metadata 'arms' must be a list of 3 arm names"),
@@ -224,7 +233,7 @@ BAD_METADATA = [
                          ids=[f"{k}={v!r}"[:40] for k, v, _ in BAD_METADATA])
 def test_metadata_of_the_wrong_type_is_refused(tmp_path: Path, key, value, pattern) -> None:
     run = tmp_path / "run"
-    _result(metadata={key: value}).save(run)
+    _save_raw(run, {key: value})
     with pytest.raises(ResultFileError, match=r"result\.npz: " + pattern):
         Result.load(run)
 
@@ -233,7 +242,7 @@ def test_metadata_of_the_wrong_type_is_refused(tmp_path: Path, key, value, patte
                                             ("arm_sources", [1, 2, 3])])
 def test_cli_on_bad_metadata_is_one_line(tmp_path: Path, key, value) -> None:
     run = tmp_path / "run"
-    _result(metadata={key: value}).save(run)
+    _save_raw(run, {key: value})
     for argv in (["plot", str(run), "--out", str(tmp_path / "plots")],
                  ["replay", str(run), "--html", str(tmp_path / "r.html")],
                  ["config", "show", str(run)], ["run", str(run), "--quiet"]):
