@@ -16,15 +16,29 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO
 
-__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text"]
+__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "naming"]
+
+
+def naming(exc: OSError, path: str | os.PathLike[str]) -> OSError:
+    """``exc`` as the same kind of OSError naming ``path`` (the destination the user gave)
+    instead of a hidden temporary file, or nothing (a full disk fails a write() that has
+    no file name)."""
+    if exc.errno is None:
+        return exc
+    named = type(exc)(exc.errno, exc.strerror or os.strerror(exc.errno), os.fspath(path))
+    named.__cause__ = exc
+    return named
 
 
 @contextlib.contextmanager
 def atomic_write(path: str | Path, mode: str = "wb") -> Iterator[IO]:  # type: ignore[type-arg]
     """Context manager yielding a file object whose content replaces ``path`` on success."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise naming(exc, path) from exc
     try:
         # mkstemp creates 0600 files; give the result the usual permissions.
         umask = os.umask(0)
@@ -36,9 +50,11 @@ def atomic_write(path: str | Path, mode: str = "wb") -> Iterator[IO]:  # type: i
             os.fsync(fh.fileno())
         os.replace(tmp, path)
         _fsync_dir(path.parent)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and (exc.filename in (None, tmp)):
+            raise naming(exc, path) from exc
         raise
 
 

@@ -37,8 +37,8 @@ import tempfile
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
-from mrms.errors import OutputError
-from mrms.results._atomic import _fsync_dir, atomic_write_bytes
+from mrms.errors import OutputError, ResultFileError
+from mrms.results._atomic import _fsync_dir, atomic_write_bytes, naming
 
 __all__ = ["RUN_MARKERS", "check_output_dir", "check_output_file", "file_stem", "is_output_dir",
            "remove_output_dir", "run_files", "write_output_bytes", "write_output_dir"]
@@ -211,15 +211,25 @@ def write_output_dir(path: str | os.PathLike[str], *, overwrite: bool, markers: 
     inputs = list(inputs)
     target = check_output_dir(path, overwrite=overwrite, markers=markers, inputs=inputs,
                               option=option, what=what)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    except OSError as exc:
+        raise naming(exc, target) from exc
     try:
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700 folders
         yield tmp
         _fsync_dir(tmp)
         _install(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
+        # a write into the temporary folder (a full disk names no file): name the output
+        if isinstance(exc, OSError) and (exc.filename is None
+                                         or str(exc.filename).startswith(str(tmp))):
+            raise naming(exc, target) from exc
+        if type(exc) in (ResultFileError, OutputError) and str(tmp) in str(exc):
+            # e.g. Result.save into the temporary folder: name the output the user gave
+            raise type(exc)(str(exc).replace(str(tmp), str(target))) from exc
         raise
 
 

@@ -40,6 +40,7 @@ saves (e.g. a save killed between its two renames, or one file copied over).
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import math
@@ -301,9 +302,10 @@ class Result:
             text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
             atomic_write_text(directory / "summary.json", text)
         except OSError as exc:
+            hint = ("free some space or choose another disk"
+                    if exc.errno in (errno.ENOSPC, errno.EDQUOT) else "choose a writable folder")
             raise ResultFileError(
-                f"cannot write the result into {directory}: {exc.strerror or exc} "
-                "(choose a writable folder)"
+                f"cannot write the result into {directory}: {exc.strerror or exc} ({hint})"
             ) from exc
         return npz
 
