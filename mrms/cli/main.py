@@ -11,6 +11,7 @@ explained in :mod:`mrms.cli._exit`. Subcommands live in
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import logging
 import os
@@ -76,11 +77,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MrmsError as exc:
         if debug:
             raise
-        print(f"mrms: error: {exc}", file=sys.stderr)
+        print(f"mrms: error: {_bounded(str(exc))}", file=sys.stderr)
         return EXIT_ERROR
     except BrokenPipeError:  # e.g. `mrms robots | head`
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
         return EXIT_OK
+    except OSError as exc:  # the system refused: a full or read-only disk, a path gone
+        if debug:
+            raise
+        print(f"mrms: error: {_bounded(_os_message(exc))}", file=sys.stderr)
+        return EXIT_ERROR
     except Terminated:
         print("mrms: terminated (SIGTERM)", file=sys.stderr)
         return EXIT_TERMINATED
@@ -90,9 +96,37 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:  # a bug: still one line unless debugging
         if debug:
             raise
-        print(f"mrms: internal error ({type(exc).__name__}: {exc}); rerun with MRMS_DEBUG=1 "
-              "for a traceback and please report it", file=sys.stderr)
+        print(f"mrms: internal error ({type(exc).__name__}: {_bounded(str(exc))}); rerun with "
+              "MRMS_DEBUG=1 for a traceback and please report it", file=sys.stderr)
         return EXIT_INTERNAL
+
+
+#: errnos of a write the file system refused, and what to do about them
+_WRITE_ERRNOS = {errno.ENOSPC: "free some space or choose another disk",
+                 errno.EDQUOT: "free some space or choose another disk",
+                 errno.EFBIG: "choose another disk",
+                 errno.EROFS: "choose a writable folder",
+                 errno.EACCES: "choose a folder you may write to",
+                 errno.EPERM: "choose a folder you may write to"}
+#: longest error line printed; longer messages keep their start and end
+MAX_MESSAGE_CHARS = 2000
+
+
+def _os_message(exc: OSError) -> str:
+    """``PATH: reason (what to do)`` for an OSError that reached the command line."""
+    what = exc.strerror or str(exc)
+    where = f"{exc.filename}: " if exc.filename else ""
+    hint = _WRITE_ERRNOS.get(exc.errno or 0)
+    return f"{where}{what}" + (f" ({hint})" if hint else "")
+
+
+def _bounded(message: str) -> str:
+    """``message``, or its start and end around a note of what was cut if it is too long."""
+    if len(message) <= MAX_MESSAGE_CHARS:
+        return message
+    head, tail = message[:1200], message[-600:]
+    cut = len(message) - len(head) - len(tail)
+    return f"{head} [... {cut} characters cut; MRMS_DEBUG=1 shows all ...] {tail}"
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -40,8 +40,11 @@ def is_mjcf(root: ET.Element) -> bool:
 def build_mjcf_model(path: Path, *, source: str) -> Any:
     import pinocchio as pin
 
+    from mrms.robots import _native_stderr
+
     try:
-        return pin.buildModelFromMJCF(str(path))
+        with _native_stderr.captured():
+            return pin.buildModelFromMJCF(str(path))
     except Exception as exc:  # Pinocchio raises ValueError/RuntimeError/IndexError
         reason = " ".join(str(exc).split())
         if "message:" in reason:

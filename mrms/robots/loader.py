@@ -37,6 +37,7 @@ from mrms.errors import (
     URDFStructureError,
     XacroError,
 )
+from mrms.robots import _native_stderr
 from mrms.robots import validation as _val
 from mrms.robots._erd import erd_robots_dir, erd_share_dir
 from mrms.robots.arm import Arm, JointInfo
@@ -311,9 +312,12 @@ def _describe(
     findings = checked + findings + rewrites
     text = ET.tostring(root, encoding="unicode")
     try:
-        full = pin.buildModelFromXML(text)
+        with _native_stderr.captured() as noise:  # urdfdom's own "Error:" lines
+            full = pin.buildModelFromXML(text)
     except Exception as exc:  # Pinocchio's parser errors are RuntimeError/ValueError
-        raise URDFStructureError(f"{source}: Pinocchio could not build a model: {exc}") from exc
+        why = _native_stderr.first_error(noise)
+        raise URDFStructureError(f"{source}: Pinocchio could not build a model: {exc}"
+                                 + (f" (urdfdom: {why})" if why else "")) from exc
     mass_findings = _val.check_model_masses(full, root, source=source)
     _val.raise_for_errors(mass_findings)
     from mrms.robots._frames import mimic_groups
@@ -479,11 +483,12 @@ def _load(
                 package_dirs=plain + list(mapped.values()), check_meshes=True,
             ))
         try:
-            if is_mjcf:
-                geom = pin.buildGeomFromMJCF(full, str(path), gtype)
-            else:
-                dirs = [str(p) for p in plain] + ([str(base_dir)] if base_dir else [])
-                geom = pin.buildGeomFromUrdfString(full, text, gtype, package_dirs=dirs)
+            with _native_stderr.captured():  # assimp/coal print on fd 2 as well
+                if is_mjcf:
+                    geom = pin.buildGeomFromMJCF(full, str(path), gtype)
+                else:
+                    dirs = [str(p) for p in plain] + ([str(base_dir)] if base_dir else [])
+                    geom = pin.buildGeomFromUrdfString(full, text, gtype, package_dirs=dirs)
         except (ValueError, RuntimeError) as exc:  # coal/assimp: a mesh file it cannot read
             reason = " ".join(str(exc).split())
             if "message:" in reason:
