@@ -9,9 +9,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from mrms.results._atomic import atomic_write_bytes
+from mrms.results._atomic import atomic_write_bytes, atomic_write_text
 from mrms.studies.network import NETWORK_COLUMNS, largest_synchronized_delay
-from mrms.studies.report import _atomic_write
+from mrms.studies.report import write_rows
 
 __all__ = ["network_markdown", "plot_network", "read_network_csv", "write_network_csv",
            "write_network_outputs"]
@@ -33,14 +33,7 @@ _MD: tuple[tuple[str, str], ...] = (
 
 def write_network_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
     """Write ``rows`` with the columns :data:`NETWORK_COLUMNS`."""
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(NETWORK_COLUMNS), lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: row.get(k, "") for k in NETWORK_COLUMNS})
-    path = Path(path)
-    _atomic_write(path, buf.getvalue())
-    return path
+    return write_rows(rows, list(NETWORK_COLUMNS), path)
 
 
 def read_network_csv(path: str | Path) -> list[dict[str, Any]]:
@@ -195,7 +188,7 @@ def write_network_outputs(rows: Sequence[dict[str, Any]], out: str | Path, study
     name = f"network-{study}"
     paths = {"csv": write_network_csv(rows, out / f"{name}.csv")}
     md = out / f"{name}.md"
-    _atomic_write(md, network_markdown(rows, study, command=command))
+    atomic_write_text(md, network_markdown(rows, study, command=command))
     paths["md"] = md
     paths["png"] = plot_network(rows, study, out / f"{name}.png")
     return paths

@@ -5,16 +5,15 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from mrms.results._atomic import atomic_write_bytes
+from mrms.results._atomic import atomic_write_bytes, atomic_write_text
 from mrms.studies.scaling import COLUMNS
 
-__all__ = ["markdown_table", "output_paths", "plot_rows", "read_csv", "write_csv", "write_outputs"]
+__all__ = ["markdown_table", "output_paths", "plot_rows", "read_csv", "write_csv", "write_outputs",
+           "write_rows"]
 
 _MD_COLUMNS: tuple[tuple[str, str], ...] = (
     ("arm", "arm"), ("dof", "DOF"), ("n_followers", "n"), ("topology", "topology"),
@@ -25,27 +24,20 @@ _MD_COLUMNS: tuple[tuple[str, str], ...] = (
 )
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
     """Write ``rows`` with the columns :data:`~mrms.studies.scaling.COLUMNS`."""
+    return write_rows(rows, COLUMNS, path)
+
+
+def write_rows(rows: Sequence[dict[str, Any]], columns: Sequence[str], path: str | Path) -> Path:
+    """Write ``rows`` as CSV with ``columns`` (missing entries empty), atomically."""
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(COLUMNS), lineterminator="\n")
+    writer = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
     writer.writeheader()
     for row in rows:
-        writer.writerow({k: row.get(k, "") for k in COLUMNS})
+        writer.writerow({k: row.get(k, "") for k in columns})
     path = Path(path)
-    _atomic_write(path, buf.getvalue())
+    atomic_write_text(path, buf.getvalue())
     return path
 
 
@@ -153,7 +145,7 @@ def write_outputs(rows: Sequence[dict[str, Any]], out: str | Path, name: str, *,
     out = Path(out)
     paths = {"csv": write_csv(rows, out / f"{name}.csv")}
     md = out / f"{name}.md"
-    _atomic_write(md, markdown_table(rows, title=title, command=command))
+    atomic_write_text(md, markdown_table(rows, title=title, command=command))
     paths["md"] = md
     paths["png"] = plot_rows(rows, out / f"{name}.png", x=x)
     return paths
