@@ -21,10 +21,10 @@ from numpy.typing import NDArray
 
 from mrms import _validate as _v
 
-__all__ = ["DEEP_ELEVATION", "FOV_DEG", "FRAME_BORDER", "LAYOUTS", "ROWS_ELEVATION",
-           "ROW_ELEVATION", "auto_yaw", "base_placements", "box_corners", "camera_distance",
-           "camera_fit", "camera_pose", "choose_rows", "default_spacing", "frame_points", "reach",
-           "row_spacing", "swept_boxes"]
+__all__ = ["DEEP_ELEVATION", "FOV_DEG", "FRAME_BORDER", "LAYOUTS", "MAX_BOX_EXTENT",
+           "ROWS_ELEVATION", "ROW_ELEVATION", "auto_yaw", "base_placements", "box_corners",
+           "camera_distance", "camera_fit", "camera_pose", "choose_rows", "default_spacing",
+           "frame_points", "reach", "row_spacing", "swept_boxes"]
 
 FloatArray = NDArray[np.float64]
 
@@ -37,6 +37,9 @@ _SPACING_FACTOR = 2.1
 _MIN_REACH = 0.05  # [m]
 _GAP_FRACTION = 0.05  # free space between swept boxes, as a fraction of the tallest arm
 _MIN_GAP = 0.02  # [m]
+#: A drawn primitive whose box reaches farther than this [m] is unbounded (a floor plane),
+#: not a part of the arm: the swept box leaves it out.
+MAX_BOX_EXTENT = 1e3
 _TURN_GAIN = 0.8  # turn the team to face the camera when that narrows the row to 80 % or less
 #: Free border around the framed scene, as a fraction of the half-width of the view.
 FRAME_BORDER = 0.02
@@ -118,19 +121,24 @@ def swept_boxes(arms: Sequence[Any], q_samples: FloatArray, geometry: str = "lig
 
     kind = source_kind(geometry)
     out = np.empty((len(arms), 2, 3))
-    cache: dict[int, list[FloatArray]] = {}
+    cache: dict[int, list[tuple[int, FloatArray]]] = {}
     for k, arm in enumerate(arms):
         gm = arm.geometry(kind)
         if id(arm) not in cache:
-            local = []
-            for obj, mesh in zip(gm.geometryObjects, arm_meshes(arm, geometry), strict=True):
+            local: list[tuple[int, FloatArray]] = []
+            for g, (obj, mesh) in enumerate(zip(gm.geometryObjects, arm_meshes(arm, geometry),
+                                                strict=True)):
                 if mesh is not None and mesh.n_triangles:
-                    local.append(_extreme_points(np.asarray(mesh.vertices, dtype=float)))
+                    local.append((g, _extreme_points(np.asarray(mesh.vertices, dtype=float))))
                 else:
                     geo = obj.geometry
                     geo.computeLocalAABB()
                     c, r = np.asarray(geo.aabb_center), float(geo.aabb_radius)
-                    local.append(box_corners(c - r, c + r))
+                    if not (np.all(np.isfinite(c)) and math.isfinite(r)) or r > MAX_BOX_EXTENT:
+                        # an unbounded primitive (an MJCF floor plane, a half-space) has no
+                        # box; it is not part of the arm's size
+                        continue
+                    local.append((g, box_corners(c - r, c + r)))
             cache[id(arm)] = local
         local = cache[id(arm)]
         data, gdata = arm.model.createData(), gm.createData()
@@ -138,7 +146,7 @@ def swept_boxes(arms: Sequence[Any], q_samples: FloatArray, geometry: str = "lig
         for q in q_samples[:, k]:
             pin.forwardKinematics(arm.model, data, np.asarray(q, dtype=float))
             pin.updateGeometryPlacements(arm.model, data, gm, gdata)
-            for g, corners in enumerate(local):
+            for g, corners in local:
                 M = gdata.oMg[g]
                 pts.append(corners @ M.rotation.T + M.translation)
         allpts = np.vstack(pts) if pts else np.zeros((1, 3))
