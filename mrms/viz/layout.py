@@ -82,6 +82,9 @@ def reach(arm: Any, geometry: str | None = None) -> float:
                 geo = obj.geometry
                 geo.computeLocalAABB()
                 center, radius = geo.aabb_center, float(geo.aabb_radius)
+                if not (np.all(np.isfinite(center)) and math.isfinite(radius)) \
+                        or radius > MAX_BOX_EXTENT:
+                    continue  # unbounded (a floor plane): not part of the arm's reach
             extent = (float(np.linalg.norm(obj.placement.translation))
                       + float(np.linalg.norm(center)) + radius)
             total = max(total, to_joint[obj.parentJoint] + extent)

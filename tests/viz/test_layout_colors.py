@@ -192,3 +192,4 @@ def test_an_unbounded_floor_plane_leaves_the_swept_box_finite(tmp_path):
     np.testing.assert_allclose(boxes[1], boxes[0], atol=1e-12)  # the plane adds nothing
     assert 0.0 < boxes[0, 1, 2] - boxes[0, 0, 2] < 1.0
     assert math.isfinite(row_spacing(boxes, 0.0))
+    assert reach(arms[1], "collision") == pytest.approx(reach(arms[0], "collision"), abs=1e-12)
