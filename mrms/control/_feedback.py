@@ -48,9 +48,11 @@ def gain_array(name: str, value: Any, n: int, m: int) -> FloatArray:
 
 def check_consensus(cfg: Any) -> None:
     """The fields every consensus law's config shares: ``kp``, ``kv``, ``mode``, ``sweeps``
-    (converted to ``int`` in the frozen ``cfg``)."""
+    (converted to ``int`` in the frozen ``cfg``). A gain left at None is derived from the
+    arm when the law is bound (:mod:`mrms.control.tuning`)."""
     for name in ("kp", "kv"):
-        check_gain(name, getattr(cfg, name))
+        if getattr(cfg, name) is not None:
+            check_gain(name, getattr(cfg, name))
     _v.choice(cfg.mode, _v.key("controller", "mode"), MODES)
     object.__setattr__(cfg, "sweeps", _v.integer(cfg.sweeps, _v.key("controller", "sweeps"), 1))
 

@@ -26,6 +26,7 @@ The results equal the law's ``compute`` up to rounding (``tests/perf``).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -71,17 +72,84 @@ def _errors_view(state: TeamState, n: int, m: int) -> FloatArray | None:
     return e
 
 
+def _diagonal_blocks(theta: FloatArray, net: RBFNetwork) -> FloatArray:
+    """The ``(B, m, N)`` diagonal blocks of per-joint weights ``(B, m, m N)``."""
+    b, m, _ = theta.shape
+    n_joint = net.centers.shape[1]
+    blocks = theta.reshape(b, m, m, n_joint)[:, np.arange(m), np.arange(m), :]
+    return np.ascontiguousarray(blocks)
+
+
 def compact_weights(ctl: NeuroSyncController, adaptive: dict[str, FloatArray]
                     ) -> dict[str, FloatArray] | None:
-    """Per-joint follower networks: their weights as the ``(n, m, N)`` diagonal blocks."""
-    net = ctl.net_f
-    if net.mask is None:
+    """Per-joint networks (follower or leader): their weights as the ``(·, m, N)``
+    diagonal blocks (the other weights of (42), (44) stay zero); None if both are dense."""
+    if ctl.net_f.mask is None and ctl.net_l.mask is None:
         return None
-    theta = adaptive["theta_f"]
-    n, m, _ = theta.shape
-    n_joint = net.centers.shape[1]
-    blocks = theta.reshape(n, m, m, n_joint)[:, np.arange(m), np.arange(m), :]
-    return {"theta_f": np.ascontiguousarray(blocks), "theta_l": adaptive["theta_l"]}
+    out = dict(adaptive)
+    if ctl.net_f.mask is not None:
+        out["theta_f"] = _diagonal_blocks(adaptive["theta_f"], ctl.net_f)
+    if ctl.net_l.mask is not None:
+        out["theta_l"] = _diagonal_blocks(adaptive["theta_l"], ctl.net_l)
+    return out
+
+
+class _Projection:
+    """:func:`mrms.control.adaptive.projected_update` of fixed ``(B, p, q)`` arrays, in place,
+    on preallocated buffers: the same test (``‖θ_b‖² >= M² (1 − rtol)²`` and
+    ``⟨θ_b, G_b⟩ > 0``) and correction (``G_b −= ⟨θ_b, G_b⟩ / ‖θ_b‖² θ_b``); the sums are
+    a product and a matrix-vector product (allocation-free), not einsum.
+    """
+
+    def __init__(self, theta: FloatArray, grad: FloatArray, radius: float) -> None:
+        b = theta.shape[0]
+        self.theta, self.grad, self.radius = theta, grad, radius
+        self.t = theta.reshape(b, -1)               # views when the arrays are contiguous
+        self.g = grad.reshape(b, -1)
+        #: False: reshape copied, so the library function works on the arrays themselves
+        self.views = bool(np.shares_memory(self.t, theta) and np.shares_memory(self.g, grad))
+        self.prod = np.zeros_like(self.t)
+        self.ones = np.ones(self.t.shape[1])
+        self.row = np.zeros(self.t.shape[1])
+        self.sq, self.ip = np.zeros(b), np.zeros(b)
+        self.on, self.out = np.zeros(b, dtype=bool), np.zeros(b, dtype=bool)
+        self.threshold = radius * radius * (1.0 - _ad.BOUNDARY_RTOL) ** 2
+
+    def clip(self) -> None:
+        """:func:`mrms.control.adaptive.clip_to_ball` of the weights, in place, allocation-free."""
+        if not self.views:  # pragma: no cover - the simulator's arrays are contiguous
+            _ad.clip_to_ball(self.theta, self.radius)
+            return
+        t, prod = self.t, self.prod
+        np.multiply(t, t, out=prod)
+        np.dot(prod, self.ones, out=self.sq)
+        r2 = self.radius * self.radius
+        np.greater(self.sq, r2, out=self.on)
+        if not self.on.any():
+            return
+        for b in np.flatnonzero(self.on):
+            np.multiply(t[b], math.sqrt(r2 / self.sq[b]), out=t[b])
+
+    def __call__(self) -> None:
+        if not self.views:  # pragma: no cover - the simulator's arrays are contiguous
+            _ad.projected_update(self.theta, self.grad, self.radius, out=self.grad)
+            return
+        t, g, prod, ones = self.t, self.g, self.prod, self.ones
+        np.multiply(t, t, out=prod)
+        np.dot(prod, ones, out=self.sq)
+        np.greater_equal(self.sq, self.threshold, out=self.on)
+        if not self.on.any():
+            return
+        np.multiply(t, g, out=prod)
+        np.dot(prod, ones, out=self.ip)
+        np.greater(self.ip, 0.0, out=self.out)
+        np.logical_and(self.on, self.out, out=self.on)
+        if not self.on.any():
+            return
+        row = self.row
+        for b in np.flatnonzero(self.on):
+            np.multiply(t[b], self.ip[b] / self.sq[b], out=row)
+            np.subtract(g[b], row, out=g[b])
 
 
 def _uniform(*arrays: FloatArray) -> bool:
@@ -116,15 +184,19 @@ class NeuroKernel:
         self.ctl, self.state, self.n, self.m = ctl, state, n, m
         net_f, net_l = ctl.net_f, ctl.net_l
         self.per_joint = net_f.mask is not None
+        #: per-joint leader estimator: its weights are the compact (1, m, N_l) blocks
+        self.leader_per_joint = net_l.mask is not None
         self.direct = self.per_joint and m > FUSED_PER_JOINT_MAX_DOF
         theta_f, theta_l = adaptive["theta_f"], adaptive["theta_l"]
         n_joint = net_f.centers.shape[1] if self.per_joint else net_f.n_features
+        n_joint_l = net_l.centers.shape[1] if self.leader_per_joint else net_l.n_features
         # the leader estimator as row n of the followers' arrays: same node count and
-        # weight sets adjacent in memory (as in the simulator's state vector)
+        # weight sets adjacent in memory (as in the simulator's state vector); a
+        # per-joint leader estimator stacks only under per-joint follower networks
         th_all = joined(theta_f, theta_l)
         d_all = joined(d_adaptive["theta_f"], d_adaptive["theta_l"])
-        self.stacked = (n_joint == net_l.n_features and th_all is not None
-                        and d_all is not None)
+        self.stacked = (n_joint == n_joint_l and th_all is not None and d_all is not None
+                        and (self.per_joint or not self.leader_per_joint))
         if self.direct:
             # followers by direct differences into rows 0..n-1 of the stacked features,
             # the leader's nodes (its own small matmul) repeated for every joint in row n
@@ -137,6 +209,8 @@ class NeuroKernel:
             self._cl = self.feats.centers[0]
             phi_f = self.pj.phi
             self._phi_l = self.feats.f_blocks[0][0]
+            if self.leader_per_joint:
+                self._phi_l = self._phi_l.reshape(m, n_joint_l)
             self._phi_rows: Any = phi_rows
         else:
             self.pj = None
@@ -149,8 +223,10 @@ class NeuroKernel:
             phi_l = self.feats.f_blocks[1][0]
             if self.per_joint:
                 phi_f = phi_f.reshape(n, m, -1)
-                if self.stacked:  # the leader's nodes repeated for every joint
-                    phi_l = phi_l[:n_joint]
+                if self.stacked and not self.leader_per_joint:
+                    phi_l = phi_l[:n_joint]   # the leader's nodes repeated for every joint
+            if self.leader_per_joint:
+                phi_l = phi_l.reshape(m, n_joint_l)
             self._phi_l = phi_l
         if self.stacked:
             assert th_all is not None and d_all is not None
@@ -212,6 +288,8 @@ class NeuroKernel:
         self.theta_f, self.theta_l = theta_f, theta_l
         self.d_theta_f, self.d_theta_l = d_adaptive["theta_f"], d_adaptive["theta_l"]
         self._radius = (float(c.m_theta_f), float(c.m_theta_l))
+        self._project_f = _Projection(self.theta_f, self.d_theta_f, self._radius[0])
+        self._project_l = _Projection(self.theta_l, self.d_theta_l, self._radius[1])
         self._gate = tuple(r * r * (1.0 - _ad.BOUNDARY_RTOL) ** 2 * (1.0 - _GATE_RTOL)
                            for r in self._radius)
         # one norm for both weight sets when they are adjacent and share the radius
@@ -274,20 +352,24 @@ class NeuroKernel:
         grad3 = grad[:, :, None]
         rnea = self._rnea if self._rnea is not _nothing else None
         per_joint = self.per_joint
+        if per_joint:
+            prod, ones = self._prod, self._ones
+            prod2 = prod.reshape(-1, prod.shape[-1])
+            h_flat = h_all.reshape(-1)
         rf, rl = self._radius
         gf, gl = self._gate
         clip_gate = rf * rf * _ad.CLIP_GATE
-        clip = self.ctl.project
-        weights = {"theta_f": theta_f, "theta_l": theta_l}
         # np.dot: the same BLAS products as np.matmul with less per-call overhead
         dot, multiply, subtract, vdot, copyto, exp = (np.dot, np.multiply, np.subtract,
                                                       np.vdot, np.copyto, np.exp)
-        project = _ad.projected_update
+        project_f, project_l = self._project_f, self._project_l
+        clip_f, clip_l = project_f.clip, project_l.clip
 
         def call(t: float) -> None:
             norm2 = vdot(both, both) if both is not None else 0.0
             if clip_on_entry and norm2 > clip_gate:                 # after the last step
-                clip(weights)
+                clip_f()                                            # = ctl.project(weights)
+                clip_l()
                 norm2 = vdot(both, both)
             subtract(xl, cl, out=xl_block)                          # (23)
             if direct:
@@ -300,7 +382,10 @@ class NeuroKernel:
                 dot(Z, W, out=F)
                 exp(F, out=F)
             if per_joint:                                           # (25), (32)
-                _einsum("bkj,bkj->bk", theta, phi, out=h_all)
+                # row-wise dot products as a product and one matrix-vector product
+                # (einsum's reduction buffers ~1 kB per call at this size)
+                multiply(theta, phi, out=prod)
+                dot(prod2, ones, out=h_flat)
             else:
                 _einsum("bij,bj->bi", theta, phi, out=h_all)
             dot(stack, e, out=he)                                # (37)-(39), (42), (44)
@@ -321,9 +406,9 @@ class NeuroKernel:
             if both is not None and norm2 < gf:                     # (43), (45)
                 return
             if vdot(theta_f, theta_f) >= gf:
-                project(theta_f, dtf, rf, out=dtf)
+                project_f()
             if vdot(theta_l, theta_l) >= gl:
-                project(theta_l, dtl, rl, out=dtl)
+                project_l()
 
         return call
 
@@ -382,10 +467,13 @@ class NeuroKernel:
         if self.per_joint:                                          # (25): ĥ_ik = θ̂_ik · φ_ik
             prod = self._prod[:self.n]
             np.multiply(theta_f, phi, out=prod)
-            np.matmul(prod, self._ones, out=h)
+            np.dot(prod.reshape(-1, prod.shape[-1]), self._ones, out=h.reshape(-1))
         else:                                                       # (25): ĥ_i = θ̂_i φ_i
             _einsum("bij,bj->bi", theta_f, phi, out=h)
-        np.matmul(theta_l[0], phi_l, out=al)                        # (32): â_l = θ̂_l φ_l
+        if self.leader_per_joint:                                   # (32), per joint
+            _einsum("kj,kj->k", theta_l[0], phi_l, out=al)
+        else:                                                       # (32): â_l = θ̂_l φ_l
+            np.matmul(theta_l[0], phi_l, out=al)
         acc, grad = self._acc, self._grad
         if self.short:                                              # (37)-(39), (42), (44)
             he = self._he
@@ -408,20 +496,25 @@ class NeuroKernel:
         acc -= h                                                    # (29) as one RNEA
         self._rnea()
         dtf, dtl = self.d_theta_f, self.d_theta_l
-        if self.per_joint:
-            np.multiply(grad[:n, :, None], phi, out=dtf)            # (42), diagonal blocks
+        if self.per_joint:                                          # (42), diagonal blocks
+            np.copyto(dtf, grad[:n, :, None])                       # (no broadcast operand)
+            np.multiply(dtf, phi, out=dtf)
         else:
             _einsum("bi,bj->bij", grad[:n], phi, out=dtf)           # (42)
-        np.multiply(grad[n][:, None], phi_l, out=dtl[0])            # (44)
+        if self.leader_per_joint:                                   # (44), diagonal blocks
+            np.copyto(dtl[0], grad[n][:, None])
+            np.multiply(dtl[0], phi_l, out=dtl[0])
+        else:
+            np.multiply(grad[n][:, None], phi_l, out=dtl[0])        # (44)
         rf, rl = self._radius
         gf, gl = self._gate
         both = self._both
         if both is not None and np.vdot(both, both) < gf:
             return                                                  # far inside both balls
         if np.vdot(theta_f, theta_f) >= gf:                         # (43) near the ball only
-            _ad.projected_update(theta_f, dtf, rf, out=dtf)
+            self._project_f()
         if np.vdot(theta_l, theta_l) >= gl:                         # (45)
-            _ad.projected_update(theta_l, dtl, rl, out=dtl)
+            self._project_l()
 
 
 class PDKernel:
@@ -476,5 +569,5 @@ class PDKernel:
 
 
 def kernel_supported(ctl: Any) -> bool:
-    """True unless the leader estimator has per-joint networks (no kernel for those)."""
-    return ctl.net_l.mask is None
+    """True: every layout of both networks has a kernel (kept for callers)."""
+    return True

@@ -39,8 +39,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from mrms.control.kernel import Kernel
     from mrms.team.team import Team
 
-__all__ = ["Controller", "ReceivedLeader", "TeamState", "controller_class", "controller_from_dict",
-           "controller_names"]
+__all__ = ["Controller", "ReceivedLeader", "RunContext", "TeamState", "controller_class",
+           "controller_from_dict", "controller_names"]
 
 FloatArray = NDArray[np.float64]
 
@@ -101,6 +101,29 @@ class ReceivedLeader:
     gain: FloatArray
 
 
+@dataclass(frozen=True)
+class RunContext:
+    """What a law may know of the run it is bound for, besides the team.
+
+    The simulator sets :attr:`Controller.run_context` before :meth:`Controller.bind`;
+    laws with arm-aware defaults derive their unset settings from it
+    (:mod:`mrms.control.tuning`). Every field may be None (not known).
+
+    Attributes:
+        trajectory: The leader's desired trajectory.
+        dt: Integration step [s].
+        duration: Simulated time [s].
+        initial_offset: Followers' initial position offset [rad].
+        initial_velocity: Followers' initial velocity offset [rad/s].
+    """
+
+    trajectory: Any = None
+    dt: float | None = None
+    duration: float | None = None
+    initial_offset: float | None = None
+    initial_velocity: float | None = None
+
+
 # name -> law; filled by Controller.__init_subclass__. mrms/control/__init__.py imports
 # every built-in law, and importing any module of this package runs it first, so the
 # registry is complete whenever this module is usable.
@@ -134,6 +157,8 @@ class Controller(ABC):
 
     def __init__(self) -> None:
         self.team: Team | None = None
+        #: The run this law is bound for (set by the simulator before :meth:`bind`).
+        self.run_context: RunContext | None = None
 
     @classmethod
     def parameters(cls) -> dict[str, Any]:

@@ -52,14 +52,15 @@ class ConsensusConfig:
     """Parameters of the ``pd`` and ``oracle`` laws.
 
     Attributes:
-        kp: Position gain Kp (number, per joint, or (n, m)) [1/s²].
-        kv: Velocity gain Kv [1/s].
+        kp: Position gain Kp (number, per joint, or (n, m)) [1/s²]; None: the neuro law's
+            derived gain for the run (``docs/tuning.md``), so that laws compare alike.
+        kv: Velocity gain Kv [1/s]; None: likewise.
         mode: ``"centralized"`` (H factorized once) or ``"distributed"`` (Jacobi).
         sweeps: Jacobi sweeps per evaluation in distributed mode.
     """
 
-    kp: Any = 2.0
-    kv: Any = 10.0
+    kp: Any = None
+    kv: Any = None
     mode: str = "centralized"
     sweeps: int = 50
 
@@ -72,16 +73,16 @@ class ConventionalConfig:
     """Parameters of the ``conventional`` law (the paper's Case 3).
 
     Attributes:
-        kp: Position gain Kp [1/s²].
-        kv: Velocity gain Kv [1/s].
+        kp: Position gain Kp [1/s²] (None: derived, as for ``pd``); paper 2.
+        kv: Velocity gain Kv [1/s] (None: derived); paper 10.
         h_factor: κ_h, the fraction of the true uncertainty h the law "knows" (paper 0.6).
         leader_acc_factor: κ_a, the fraction of the leader acceleration (paper 0.8).
         mode: ``"centralized"`` or ``"distributed"``.
         sweeps: Jacobi sweeps per evaluation in distributed mode.
     """
 
-    kp: Any = 2.0
-    kv: Any = 10.0
+    kp: Any = None
+    kv: Any = None
     h_factor: float = 0.6
     leader_acc_factor: float = 0.8
     mode: str = "centralized"
@@ -122,8 +123,18 @@ class _Consensus(Controller):
     def bind(self, team: Team) -> None:
         super().bind(team)
         n, m = team.n_followers, team.nv
-        self.kp = gain_array("kp", self.kp_value, n, m)
-        self.kv = gain_array("kv", self.kv_value, n, m)
+        kp, kv = self.kp_value, self.kv_value
+        if kp is None or kv is None:
+            # the neuro law's derived gains for this run (docs/tuning.md), so that
+            # `--set controller=pd` compares like with like
+            from mrms.control.neuro import NeuroSyncConfig
+            from mrms.control.tuning import resolve_config
+
+            derived, _ = resolve_config(NeuroSyncConfig(kp=kp, kv=kv), team, self.run_context)
+            kp, kv = derived.kp, derived.kv
+        self._kp_used, self._kv_used = kp, kv
+        self.kp = gain_array("kp", kp, n, m)
+        self.kv = gain_array("kv", kv, n, m)
         self.b = team.topology.leader_gains.astype(float)
         self.solver = ConsensusSolver(team, self.mode, self.sweeps)
         self.nominal = NominalDynamics(team)
@@ -141,9 +152,19 @@ class _Consensus(Controller):
         return self.solver.solve(rhs, self._tau3)
 
     def describe(self) -> dict[str, Any]:
-        return {"name": self.name, "kp": np.asarray(self.kp_value).tolist(),
-                "kv": np.asarray(self.kv_value).tolist(), "mode": self.mode,
-                "sweeps": self.sweeps}
+        kp = getattr(self, "_kp_used", self.kp_value)
+        kv = getattr(self, "_kv_used", self.kv_value)
+        return {"name": self.name, "kp": None if kp is None else np.asarray(kp).tolist(),
+                "kv": None if kv is None else np.asarray(kv).tolist(), "mode": self.mode,
+                "sweeps": self.sweeps,
+                "derived": [k for k, v in (("kp", self.kp_value), ("kv", self.kv_value))
+                            if v is None]}
+
+    def to_config(self) -> dict[str, Any]:
+        """The ``controller`` table that builds this law again (the gains in use)."""
+        d = self.describe()
+        d.pop("derived")
+        return d
 
 
 class PDController(_Consensus):

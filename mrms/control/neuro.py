@@ -23,7 +23,7 @@ Weights are held as one batched tensor ``theta_f`` of shape
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -36,6 +36,7 @@ from mrms.control._feedback import (
     ConsensusSolver,
     NominalDynamics,
     check_consensus,
+    check_gain,
     check_positive,
     gain_array,
 )
@@ -48,7 +49,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from mrms.control.kernel import Kernel
     from mrms.team.team import Team
 
-__all__ = ["NN_INPUTS", "NeuroSyncConfig", "NeuroSyncController"]
+__all__ = ["DERIVED_FIELDS", "NN_INPUTS", "NeuroSyncConfig", "NeuroSyncController"]
 
 FloatArray = NDArray[np.float64]
 
@@ -57,54 +58,78 @@ NN_INPUTS: tuple[str, ...] = ("error", "state", "both")
 RATES: tuple[str, ...] = ("direct", "inverse")
 
 
+#: Fields of :class:`NeuroSyncConfig` that may be left unset (None) and derived from the arm.
+DERIVED_FIELDS: tuple[str, ...] = ("kp", "kv", "gamma_f", "gamma_l", "q_p", "q_v", "m_theta_f",
+                                   "m_theta_l", "rbf_f", "rbf_l", "error_scale")
+
+
 @dataclass(frozen=True)
 class NeuroSyncConfig:
     """Parameters of :class:`NeuroSyncController` (the paper leaves most open).
 
+    Every field left at None is derived from the arm, the leader's trajectory and
+    the run when the controller is bound to a team (:mod:`mrms.control.tuning`,
+    ``docs/tuning.md``); the paper scenarios write the paper's numbers explicitly.
+
     Attributes:
-        kp: Position gain Kp (number, per joint, or (n, m)); paper: 2.
-        kv: Velocity gain Kv; paper: 10.
-        gamma_f: Γf of the follower compensators; paper: 20.
-        gamma_l: Γl of the leader estimator; paper: 20.
+        kp: Position gain Kp (number, per joint, or (n, m)); paper: 2. None: 2 ω²
+            for the derived bandwidth ω per joint.
+        kv: Velocity gain Kv; paper: 10. None: 3 ω (with ``kp`` given: ω = sqrt(kp / 2)).
+        gamma_f: Γf of the follower compensators; paper: 20. None: scaled to the
+            feature energy of the compensator's network.
+        gamma_l: Γl of the leader estimator; paper: 20. None: likewise.
         rate: ``"inverse"`` (rate 1/Γ, the paper read literally) or
             ``"direct"`` (rate Γ).
-        q_p: Q's position block (Q = diag(q_p I, q_v I)); default 5 as in the
-            paper's Example 1 (Q = 5 I).
-        q_v: Q's velocity block (default 5).
+        q_p: Q's position block (Q = diag(q_p I, q_v I)); a number or one value per
+            joint; the paper's Example 1 has Q = 5 I. None: derived per joint.
+        q_v: Q's velocity block. None: ``q_p / ω²``.
         m_theta_f: Projection radius M_θ of each follower's weights.
         m_theta_l: Projection radius of the leader estimator's weights.
         nn_input: ``"error"`` (paper: [e_p, e_v]), ``"state"`` ([s, q̇]) or ``"both"``.
-        rbf_f: Follower network layout (None: a line of 7 nodes over
-            ±error_scale / ±velocity scale; see :meth:`NeuroSyncController.bind`).
-        rbf_l: Leader estimator layout (None: a line of 7 nodes over the
-            leader's home ± 0.5 rad and ± 1 rad/s).
-        error_scale: Half-width of the follower error box [rad] (default layout).
+        rbf_f: Follower network layout: an :class:`RBFSpec` or a table of its fields
+            (converted and checked here). None: 7 nodes per joint on the diagonal of
+            the initial error box. A spec without ``input_scale``/``input_center``
+            gets the box derived for its input.
+        rbf_l: Leader estimator layout, likewise. None: a 5 × 5 grid per joint over
+            the leader trajectory's range of (s_j, q̇_j).
+        error_scale: Half-width of the follower error box [rad] of a derived ``rbf_f``
+            (None: the largest initial error (11)).
         mode: ``"centralized"`` (H factorized once) or ``"distributed"``.
         sweeps: Jacobi sweeps per evaluation in distributed mode.
+        tuning: What the derivation aims at: a :class:`~mrms.control.tuning.TuningTargets`
+            or a table of its fields (bandwidth, effort margin, ...). None: defaults.
     """
 
-    kp: Any = 2.0
-    kv: Any = 10.0
-    gamma_f: float = 20.0
-    gamma_l: float = 20.0
+    kp: Any = None
+    kv: Any = None
+    gamma_f: float | None = None
+    gamma_l: float | None = None
     rate: str = "direct"
-    q_p: float = 5.0
-    q_v: float = 5.0
-    m_theta_f: float = 100.0
-    m_theta_l: float = 100.0
+    q_p: Any = None
+    q_v: Any = None
+    m_theta_f: float | None = None
+    m_theta_l: float | None = None
     nn_input: str = "error"
     rbf_f: RBFSpec | None = None
     rbf_l: RBFSpec | None = None
-    error_scale: float = 0.5
+    error_scale: float | None = None
     mode: str = "centralized"
     sweeps: int = 50
+    tuning: Any = None
 
     def __post_init__(self) -> None:
-        for name in ("gamma_f", "gamma_l", "q_p", "q_v", "m_theta_f", "m_theta_l", "error_scale"):
-            check_positive(name, getattr(self, name))
+        for name in ("gamma_f", "gamma_l", "m_theta_f", "m_theta_l", "error_scale"):
+            if getattr(self, name) is not None:
+                check_positive(name, getattr(self, name))
         for name, choices in (("rate", RATES), ("nn_input", NN_INPUTS)):
             _v.choice(getattr(self, name), _v.key("controller", name), choices)
-        check_consensus(self)
+        check_consensus(self)                       # kp, kv (None: derived), mode, sweeps
+        for name in ("q_p", "q_v"):
+            if getattr(self, name) is not None:
+                check_gain(name, getattr(self, name))
+        for name in ("kp", "kv", "q_p", "q_v"):
+            if isinstance(getattr(self, name), list):  # frozen: hold sequences as tuples
+                object.__setattr__(self, name, _as_tuple(getattr(self, name)))
         for name in ("rbf_f", "rbf_l"):  # a table (from TOML or a dict) becomes an RBFSpec
             value = getattr(self, name)
             if isinstance(value, Mapping):
@@ -113,10 +138,46 @@ class NeuroSyncConfig:
             elif value is not None and not isinstance(value, RBFSpec):
                 raise ConfigError(f"{_v.key('controller', name)} must be an RBFSpec, a table "
                                   f"of its fields or None, got {value!r}")
+        if self.tuning is not None:
+            from mrms.control.tuning import TuningTargets
+
+            object.__setattr__(self, "tuning", TuningTargets.from_dict(self.tuning))
+
+    @property
+    def unset(self) -> tuple[str, ...]:
+        """The fields left to the derivation (None), in :data:`DERIVED_FIELDS` order."""
+        out = [k for k in DERIVED_FIELDS if getattr(self, k) is None]
+        for k in ("rbf_f", "rbf_l"):
+            spec = getattr(self, k)
+            if spec is not None and (spec.input_scale is None or spec.input_center is None):
+                out.append(f"{k}.box")
+        return tuple(out)
 
     def with_(self, **changes: Any) -> NeuroSyncConfig:
         """A copy with some fields changed."""
         return replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (TOML-friendly; unset fields left out)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if v is None:
+                continue
+            if isinstance(v, RBFSpec):
+                v = v.to_dict()
+            elif f.name == "tuning":
+                v = v.to_dict()
+            elif isinstance(v, (tuple, np.ndarray)):
+                v = np.asarray(v).tolist()
+            out[f.name] = v
+        return out
+
+
+def _as_tuple(value: Any) -> Any:
+    if isinstance(value, (list, tuple)):
+        return tuple(_as_tuple(v) for v in value)
+    return value
 
 
 class NeuroSyncController(Controller):
@@ -125,38 +186,45 @@ class NeuroSyncController(Controller):
     name: ClassVar[str] = "neuro"
     config_class: ClassVar[type[Any] | None] = NeuroSyncConfig
 
-    def __init__(self, config: NeuroSyncConfig | None = None, **kwargs: Any) -> None:
+    def __init__(self, config: NeuroSyncConfig | Mapping[str, Any] | None = None,
+                 **kwargs: Any) -> None:
         super().__init__()
-        self.config = config if config is not None else NeuroSyncConfig(**kwargs)
+        if isinstance(config, Mapping):
+            config = NeuroSyncConfig(**dict(config))
+        elif config is not None and not isinstance(config, NeuroSyncConfig):
+            raise ConfigError(f"NeuroSyncController needs a NeuroSyncConfig (or a table of its "
+                              f"fields), got {type(config).__name__}")
+        cfg = config if config is not None else NeuroSyncConfig(**kwargs)
         if config is not None and kwargs:
-            self.config = replace(config, **kwargs)
+            cfg = replace(config, **kwargs)
+        #: The settings as given (None fields are derived at :meth:`bind`).
+        self.settings = cfg
+        #: The settings in use: after :meth:`bind`, every field set.
+        self.config = cfg
+        #: How the unset fields were derived (:class:`mrms.control.tuning.Derivation`), or None.
+        self.derivation: Any = None
 
     # ----------------------------------------------------------------- setup
     def bind(self, team: Team) -> None:
-        """Allocate networks, P blocks and workspaces for ``team``."""
+        """Derive unset settings, allocate networks, P blocks and workspaces for ``team``."""
         super().bind(team)
+        from mrms.control.tuning import resolve_config
+
+        self.config, self.derivation = resolve_config(self.settings, team, self.run_context)
         c = self.config
         n, m = team.n_followers, team.nv
         self.kp = gain_array("kp", c.kp, n, m)
         self.kv = gain_array("kv", c.kv, n, m)
-        self.blocks = _ly.solve_lyapunov_blocks(self.kp, self.kv, c.q_p, c.q_v)
+        q_p = gain_array("q_p", c.q_p, n, m)
+        q_v = gain_array("q_v", c.q_v, n, m)
+        self.blocks = _ly.solve_lyapunov_blocks(self.kp, self.kv, q_p, q_v)
+        self._q_min = float(min(q_p.min(), q_v.min()))
         self.rate_f = _ad.learning_rate(c.gamma_f, c.rate)  # type: ignore[arg-type]
         self.rate_l = _ad.learning_rate(c.gamma_l, c.rate)  # type: ignore[arg-type]
         s_home = team.leader.s_home
-        err_scale = (c.error_scale,) * m + (2.0 * c.error_scale,) * m
-        state_center = tuple(s_home) + (0.0,) * m
-        state_scale = (0.5,) * m + (1.0,) * m
-        if c.nn_input == "error":
-            in_dim, center, scale = 2 * m, (0.0,) * (2 * m), err_scale
-        elif c.nn_input == "state":
-            in_dim, center, scale = 2 * m, state_center, state_scale
-        else:
-            in_dim = 4 * m
-            center, scale = (0.0,) * (2 * m) + state_center, err_scale + state_scale
-        spec_f = c.rbf_f or RBFSpec(layout="line", n_nodes=7, width=1.0,
-                                    input_scale=scale, input_center=center)
-        spec_l = c.rbf_l or RBFSpec(layout="line", n_nodes=7, width=1.0,
-                                    input_scale=state_scale, input_center=state_center)
+        in_dim = 4 * m if c.nn_input == "both" else 2 * m
+        spec_f, spec_l = c.rbf_f, c.rbf_l
+        assert spec_f is not None and spec_l is not None  # resolve_config sets both
         self.net_f = RBFNetwork.from_spec(spec_f, in_dim, m)
         self.net_l = RBFNetwork.from_spec(spec_l, 2 * m, m)
         self.solver = ConsensusSolver(team, c.mode, c.sweeps)
@@ -297,10 +365,8 @@ class NeuroSyncController(Controller):
     ) -> Kernel | None:
         """:meth:`compute` bound to these arrays (:mod:`mrms.control._kernels`).
 
-        With per-joint follower networks the weights are the compact blocks of
-        :meth:`kernel_state`. A leader estimator with per-joint networks has no
-        fast kernel: then :meth:`compute` runs (:class:`~mrms.control.kernel.ComputeKernel`;
-        None for an ``acceleration`` request).
+        With per-joint networks (follower or leader) the weights are the compact blocks
+        of :meth:`kernel_state`. Every layout of both networks has a fast kernel.
         """
         from mrms.control._kernels import NeuroKernel, kernel_supported
 
@@ -310,7 +376,7 @@ class NeuroSyncController(Controller):
         return NeuroKernel(self, state, adaptive, tau, d_adaptive, threads, acceleration)
 
     def kernel_state(self, adaptive: dict[str, FloatArray]) -> dict[str, FloatArray]:
-        """Per-joint follower networks: only the ``(n, m, N)`` diagonal weight blocks."""
+        """Per-joint networks: only the ``(·, m, N)`` diagonal weight blocks."""
         from mrms.control._kernels import compact_weights, kernel_supported
 
         if not kernel_supported(self):
@@ -359,23 +425,27 @@ class NeuroSyncController(Controller):
                 return [plain(x) for x in v]
             return v.item() if isinstance(v, np.generic) else v
 
-        return {"name": self.name, **plain(asdict(self.config))}
+        return {"name": self.name, **plain(self.config.to_dict())}
 
     def describe(self) -> dict[str, Any]:
         """Parameters for the result metadata (learning-rate reading included)."""
         c = self.config
-        d = {k: v for k, v in asdict(c).items() if k not in ("rbf_f", "rbf_l")}
-        for k in ("kp", "kv"):
-            d[k] = np.asarray(d[k]).tolist()
+        d = c.to_dict()
         d["name"] = self.name
+        d["derived"] = list(self.settings.unset)
+        if self.derivation is not None:
+            der = self.derivation
+            d["derivation"] = {"bandwidth": list(der.bandwidth), "binding": list(der.binding),
+                               "torque_estimate": list(der.torque_estimate),
+                               "infeasible": list(der.infeasible), "notes": list(der.notes)}
         d["rate_f"] = self.rate_f
         d["rate_l"] = self.rate_l
         d["rate_reading"] = (
             "inverse: rate = 1/Γ (the paper's V read literally)" if c.rate == "inverse"
             else "direct: rate = Γ"
         )
-        d["rbf_f"] = {"layout": self.net_f.layout, "n_features": self.net_f.n_features}
-        d["rbf_l"] = {"layout": self.net_l.layout, "n_features": self.net_l.n_features}
+        d["rbf_f"] = {**d.get("rbf_f", {}), "n_features": self.net_f.n_features}
+        d["rbf_l"] = {**d.get("rbf_l", {}), "n_features": self.net_l.n_features}
         d["lambda_max_P"] = float(self.blocks.lambda_max())
-        d["lambda_min_Q"] = float(min(c.q_p, c.q_v))
+        d["lambda_min_Q"] = self._q_min
         return d

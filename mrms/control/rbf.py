@@ -67,7 +67,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -131,8 +131,13 @@ class RBFSpec:
             a number or one value per input dimension.
         input_scale: Half-width of the input box in input units; a number or one value
             per input dimension. Centres lie in ``[input_center - input_scale,
-            input_center + input_scale]``.
+            input_center + input_scale]``. None (the default): chosen by the network's
+            user from the range of its input (:class:`~mrms.control.neuro.NeuroSyncController`
+            takes the leader trajectory's range or the initial error box,
+            ``docs/tuning.md``); :meth:`RBFNetwork.from_spec` alone reads None as 1.
         input_center: Centre of the input box; a number or one value per dimension.
+            None (the default): as ``input_scale``; :meth:`RBFNetwork.from_spec` alone
+            reads None as 0.
         joint_layout: Layout of each 2-D joint network of the ``"per-joint"`` layout:
             ``"line"`` (diagonal of the ``(a_k, b_k)`` box) or ``"grid"`` (``n_nodes``
             must be a perfect square). Ignored by the other layouts.
@@ -146,8 +151,8 @@ class RBFSpec:
     layout: Layout = "line"
     n_nodes: int = 7
     width: float | tuple[float, ...] = 1.0
-    input_scale: float | tuple[float, ...] = 1.0
-    input_center: float | tuple[float, ...] = 0.0
+    input_scale: float | tuple[float, ...] | None = None
+    input_center: float | tuple[float, ...] | None = None
     joint_layout: JointLayout = "line"
     max_nodes: int = 4096
 
@@ -159,10 +164,12 @@ class RBFSpec:
         object.__setattr__(self, "n_nodes", n_nodes)
         object.__setattr__(self, "max_nodes", max_nodes)
         object.__setattr__(self, "width", _values("width", self.width, positive=True))
-        object.__setattr__(self, "input_scale",
-                           _values("input_scale", self.input_scale, positive=True))
-        object.__setattr__(self, "input_center",
-                           _values("input_center", self.input_center, positive=False))
+        if self.input_scale is not None:
+            object.__setattr__(self, "input_scale",
+                               _values("input_scale", self.input_scale, positive=True))
+        if self.input_center is not None:
+            object.__setattr__(self, "input_center",
+                               _values("input_center", self.input_center, positive=False))
         if n_nodes > max_nodes:
             raise ConfigError(
                 f"{_v.key('rbf', 'n_nodes')}={n_nodes} exceeds "
@@ -186,6 +193,26 @@ class RBFSpec:
                 named ``key.field``.
         """
         return _v.from_table(cls, d, key)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as plain data (tuples as lists; unset boxes left out)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if v is None:
+                continue
+            out[f.name] = list(v) if isinstance(v, tuple) else v
+        return out
+
+    def with_box(self, scale: Sequence[float], center: Sequence[float]) -> RBFSpec:
+        """This spec with the box fields that are None set to ``scale`` / ``center``."""
+        return replace(
+            self,
+            input_scale=self.input_scale if self.input_scale is not None
+            else tuple(float(x) for x in scale),
+            input_center=self.input_center if self.input_center is not None
+            else tuple(float(x) for x in center),
+        )
 
     @classmethod
     def from_box(
@@ -344,8 +371,10 @@ class RBFNetwork:
         for name, value in (("input_dim", input_dim), ("output_dim", output_dim)):
             _v.integer(value, name, 1, error=DimensionError)
         d, m, n = int(input_dim), int(output_dim), spec.n_nodes
-        scale = _per_dim("rbf.input_scale", spec.input_scale, d)
-        center = _per_dim("rbf.input_center", spec.input_center, d)
+        scale = _per_dim("rbf.input_scale", 1.0 if spec.input_scale is None
+                         else spec.input_scale, d)
+        center = _per_dim("rbf.input_center", 0.0 if spec.input_center is None
+                          else spec.input_center, d)
         widths = _per_dim("rbf.width", spec.width, d) * scale
         if spec.layout == "line":
             unit = np.outer(_unit_points(n), np.ones(d))  # (N, d)

@@ -7,6 +7,7 @@ documented in ``docs/paper-reproduction.md``.
 
 from __future__ import annotations
 
+import copy
 import math
 
 from mrms import _validate as _v
@@ -16,6 +17,19 @@ from mrms.scenarios.experiment import Experiment
 __all__ = ["SCENARIOS", "get_scenario", "scenario_names"]
 
 _PAPER_GAINS = {"kp": 2.0, "kv": 10.0, "gamma_f": 20.0, "gamma_l": 20.0}
+#: Everything else the neuro law needs, written out: the paper's Q = 5 I (Example 1) and
+#: the first round's choices for what the paper leaves open (projection radius 100, rate
+#: Γ, error inputs, "line" layouts of 7 nodes: the follower network over errors of
+#: ±0.5 rad and ±1 rad/s, the leader estimator over the paper arm's home (1, 1) ± 0.5 rad
+#: and ± 1 rad/s). Arm-aware defaults (docs/tuning.md) do not apply to the paper cases.
+_PAPER_NEURO = {
+    **_PAPER_GAINS, "rate": "direct", "q_p": 5.0, "q_v": 5.0, "m_theta_f": 100.0,
+    "m_theta_l": 100.0, "nn_input": "error",
+    "rbf_f": {"layout": "line", "n_nodes": 7, "width": 1.0,
+              "input_scale": [0.5, 0.5, 1.0, 1.0], "input_center": [0.0, 0.0, 0.0, 0.0]},
+    "rbf_l": {"layout": "line", "n_nodes": 7, "width": 1.0,
+              "input_scale": [0.5, 0.5, 1.0, 1.0], "input_center": [1.0, 1.0, 0.0, 0.0]},
+}
 _PAPER_F = ({"kind": "inertial-scaling", "factor": 0.8},)   # f = 0.2 (M0 q̈ + C0 q̇ + G0)
 _PAPER_SIM = {"duration": 20.0, "dt": 1e-3, "integrator": "rk4", "record_every": 10}
 
@@ -25,7 +39,7 @@ def _paper(name: str, description: str, *, topology: str = "paper5", omega: floa
     return Experiment(
         name=name, description=description, arms=("paper-2link",),
         topology={"preset": topology},
-        controller=controller or {"name": "neuro", **_PAPER_GAINS},
+        controller=controller or {"name": "neuro", **copy.deepcopy(_PAPER_NEURO)},
         trajectory={"kind": "paper", "omega": omega}, uncertainty=uncertainty,
         sim=dict(_PAPER_SIM),
     )

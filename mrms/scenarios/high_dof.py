@@ -35,17 +35,15 @@ drawn from the team seed):
   about 2000 rad/s² on the xArm7's; acceleration-level friction means the
   same on every arm, as the M0-normalized law sees it.
 
-Controller (:data:`HIGH_DOF_CONTROLLER`): the neuro-agent law with
-acceleration-level gains ``kp = 400 1/s², kv = 40 1/s`` (critically damped,
-20 rad/s, the leader's own tracking gains), ``Q = diag(5, 0.1)`` and
-``Γ = 5e5`` (rate Γ) so that the adaptation acts as an integral action of
-about ``Γ P21 ‖φ‖² ≈ 8e3 1/s³`` next to the PD; follower networks per joint
-(``layout="per-joint"``: joint k's 7 nodes on the diagonal of the
-``(e_p_k, e_v_k)`` box ±0.5 rad, ±0.5 rad/s, width 1), the default leader
-estimator (7 nodes on a line over home ± 0.5 rad, ± 1 rad/s), projection
-radius 1000. A single network over all 2m errors (the paper's default line
-layout) loses its features once ``Σ_k (e_k/0.5)²`` exceeds a few, i.e. its
-per-joint reach shrinks like ``1/sqrt(2m)``.
+Controller (:data:`HIGH_DOF_CONTROLLER`): the neuro-agent law with nothing set, so that
+every setting is derived from the arm, the trajectory and the run (issue 14,
+``docs/tuning.md``): per-joint bandwidths as high as the 1 ms step, the effort limits
+and the velocity limits allow for the 0.1 rad start offsets, the gains, Q and
+learning rates that place the poles of each joint's adaptive loop there, a
+compensator of 7 nodes per joint over the initial error box, and a leader estimator
+of a 5 × 5 grid per joint over the trajectory's range. The first round's hand-tuned
+set (issue 5: kp = 400, kv = 40, Γ = 5e5, Q = diag(5, 0.1), line leader estimator) is
+kept as :data:`FIRST_ROUND_CONTROLLER` for comparison; ``docs/high-dof.md`` has both.
 
 Leader path: ``around-home`` (every joint ``0.2 sin(π/2 t + phase)`` rad
 around home, clipped to 80 % of the position and velocity limits). Initial
@@ -61,6 +59,7 @@ from typing import Any
 from mrms.scenarios.experiment import Experiment
 
 __all__ = [
+    "FIRST_ROUND_CONTROLLER",
     "HIGH_DOF_CONTROLLER",
     "HIGH_DOF_INITIAL",
     "HIGH_DOF_SIM",
@@ -69,13 +68,18 @@ __all__ = [
     "high_dof_uncertainty",
 ]
 
-#: One controller for every high-DOF team (see the module docstring).
-HIGH_DOF_CONTROLLER: dict[str, Any] = {
+#: One controller for every high-DOF team: everything derived (see the module docstring).
+HIGH_DOF_CONTROLLER: dict[str, Any] = {"name": "neuro"}
+#: The first round's hand-tuned controller (issue 5), for comparison.
+FIRST_ROUND_CONTROLLER: dict[str, Any] = {
     "name": "neuro", "kp": 400.0, "kv": 40.0, "q_p": 5.0, "q_v": 0.1,
     "gamma_f": 5e5, "gamma_l": 5e5, "rate": "direct",
     "m_theta_f": 1000.0, "m_theta_l": 1000.0, "nn_input": "error", "error_scale": 0.5,
     # one 2-D network per joint over (e_p_k, e_v_k): its reach does not shrink with the DOF
-    "rbf_f": {"layout": "per-joint", "n_nodes": 7, "width": 1.0, "input_scale": 0.5},
+    "rbf_f": {"layout": "per-joint", "n_nodes": 7, "width": 1.0, "input_scale": 0.5,
+              "input_center": 0.0},
+    # (leader estimator: the first round's default, 7 nodes on a line over the leader's
+    # home ± 0.5 rad and ± 1 rad/s; give it as rbf_l with that arm's home to reproduce)
 }
 #: 20 s at 1 ms with RK4, one sample every 10 ms, like the paper cases.
 HIGH_DOF_SIM: dict[str, Any] = {"duration": 20.0, "dt": 1e-3, "integrator": "rk4",

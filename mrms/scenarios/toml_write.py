@@ -86,8 +86,14 @@ def dump_experiment(exp: Experiment, *, header: bool = True) -> str:
     return "".join(parts)
 
 
-def expand_defaults(exp: Experiment) -> Experiment:
+def expand_defaults(exp: Experiment, *, derive: bool = True) -> Experiment:
     """A copy with every default of ``sim``, ``leader``, ``initial`` and the controller written out.
+
+    Args:
+        exp: The experiment.
+        derive: Also write the controller settings derived from the arm and the
+            trajectory (``docs/tuning.md``; builds the simulator, loading the arms);
+            False writes only the library's fixed defaults.
 
     The copy runs to the same result; it shows every setting there is.
     """
@@ -103,6 +109,12 @@ def expand_defaults(exp: Experiment) -> Experiment:
     data["initial"] = {**defaults(InitialConditions), **data["initial"]}
     ctrl = dict(data["controller"])
     name = ctrl.get("name")
+    if derive:
+        from mrms.scenarios.build import build_simulator
+
+        controller = build_simulator(exp, progress=False).controller
+        data["controller"] = {**controller.to_config(), "name": name}
+        return Experiment.from_dict(_drop_none(data, ""))
     base = {k: v for k, v in controller_class(name).parameters().items() if v is not None}
     data["controller"] = {"name": name, **base, **{k: v for k, v in ctrl.items() if k != "name"}}
     return Experiment.from_dict(data)

@@ -128,12 +128,14 @@ class Case:
 
 
 def controller_spec(name: str) -> dict[str, Any]:
-    """The high-DOF controller table for law ``name`` (same kp, kv for every law)."""
+    """The high-DOF controller table for law ``name`` (same kp, kv for every law: given
+    ones are copied, derived ones are derived alike for every law)."""
     if name == "neuro":
         return dict(HIGH_DOF_CONTROLLER)
     if name not in CONTROLLERS:
         raise ConfigError(f"controller must be one of {list(CONTROLLERS)}, got {name!r}")
-    return {"name": name, "kp": HIGH_DOF_CONTROLLER["kp"], "kv": HIGH_DOF_CONTROLLER["kv"]}
+    return {"name": name, **{k: HIGH_DOF_CONTROLLER[k] for k in ("kp", "kv")
+                             if k in HIGH_DOF_CONTROLLER}}
 
 
 def _experiment(name: str, arm: str, topology: dict[str, Any], controller: str,

@@ -77,7 +77,7 @@ def test_conventional_compensates_the_stated_fraction_of_h(team, kh, ka):
     satisfy τ1 = τ3 − κ_h h with τ3 built from κ_a q̈_l. Checked on the true plant."""
     rng = np.random.default_rng(SEED + 1)
     st = _state(team, rng)
-    c = _bind(team, ConventionalController(h_factor=kh, leader_acc_factor=ka))
+    c = _bind(team, ConventionalController(kp=2.0, kv=10.0, h_factor=kh, leader_acc_factor=ka))
     tau = _compute(c, st, team.n_followers, team.nv)
     tau3 = _tau3(team, st, 2.0, 10.0, ka * st.a_leader)
     for i, plant in enumerate(team.plants):
@@ -131,9 +131,12 @@ def test_distributed_mode_for_baselines(team):
 
 
 def test_describe():
-    d = ConventionalController(kp=3.0, h_factor=0.5).describe()
+    d = ConventionalController(kp=3.0, kv=10.0, h_factor=0.5).describe()
     assert d == {"name": "conventional", "kp": 3.0, "kv": 10.0, "mode": "centralized",
-                 "sweeps": 50, "h_factor": 0.5, "leader_acc_factor": 0.8}
+                 "sweeps": 50, "h_factor": 0.5, "leader_acc_factor": 0.8, "derived": []}
+    # unset gains are derived at bind (docs/tuning.md), the same as the neuro law's
+    d = ConventionalController(kp=3.0).describe()
+    assert d["kv"] is None and d["derived"] == ["kv"]
     assert PDController().describe()["name"] == "pd"
     assert OracleController().describe()["name"] == "oracle"
 

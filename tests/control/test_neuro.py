@@ -10,6 +10,7 @@ import scipy.linalg
 
 from mrms.control.base import TeamState
 from mrms.control.neuro import NeuroSyncConfig, NeuroSyncController
+from mrms.control.rbf import RBFSpec
 from mrms.errors import ConfigError, DimensionError
 from mrms.plant import InertialScaling
 from mrms.results import ARRAY_KEYS
@@ -62,7 +63,9 @@ def test_torque_and_adaptive_laws_match_dense_formulas(arm, preset):
     n, m = team.n_followers, team.nv
     rng = np.random.default_rng(SEED)
     kp, kv = rng.uniform(1, 5, (n, m)), rng.uniform(5, 12, (n, m))
-    c = _bound(team, kp=kp, kv=kv, q_p=3.0, q_v=2.0, rate="inverse", gamma_f=4.0, gamma_l=8.0)
+    # dense ("line") layouts: the paper's (2nm)-dimensional formulas are for dense weights
+    c = _bound(team, kp=kp, kv=kv, q_p=3.0, q_v=2.0, rate="inverse", gamma_f=4.0, gamma_l=8.0,
+               rbf_f=RBFSpec(layout="line"), rbf_l=RBFSpec(layout="line"))
     st = _random_state(team, rng)
     ad = {k: 0.1 * rng.normal(size=v.shape) for k, v in c.initial_state().items()}
     tau = np.zeros((n, m))
@@ -279,6 +282,12 @@ def test_config_from_kwargs_and_replace():
     ({"gamma_l": "20"}, r"controller\.gamma_l must be a finite number > 0, got '20'"),
     ({"m_theta_f": -1.0}, r"controller\.m_theta_f must be a finite number > 0"),
     ({"q_p": float("inf")}, r"controller\.q_p must be a finite number"),
+    ({"q_v": [1.0, -2.0]}, r"controller\.q_v must be finite numbers > 0"),
+    ({"rbf_f": {"layout": "ring"}}, r"controller\.rbf_f\.layout must be one of"),
+    ({"rbf_l": {"n_node": 5}}, r"controller\.rbf_l: unknown key 'n_node'"),
+    ({"rbf_f": 3}, r"controller\.rbf_f must be an RBFSpec, a table of its fields or None"),
+    ({"tuning": {"bandwith": 3}}, r"controller\.tuning: unknown key 'bandwith'"),
+    ({"tuning": {"bandwidth": -1.0}}, r"tuning\.bandwidth must be a finite number > 0"),
     ({"rate": "half"}, r"controller\.rate must be one of \['direct', 'inverse'\], got 'half'"),
     ({"nn_input": "x"}, r"controller\.nn_input must be one of \['error', 'state', 'both'\]"),
     ({"mode": "p2p"}, r"controller\.mode must be one of \['centralized', 'distributed'\]"),

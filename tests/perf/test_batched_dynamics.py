@@ -168,16 +168,25 @@ def _random_weights(ctl, rng, scale: float):  # type: ignore[no-untyped-def]
         arr[...] = rng.normal(0, scale, arr.shape)
         if key == "theta_f" and ctl.net_f.mask is not None:
             arr *= ctl.net_f.mask
+        if key == "theta_l" and ctl.net_l.mask is not None:
+            arr *= ctl.net_l.mask
     return ad
+
+
+LINE = {"rbf_f": RBFSpec(layout="line"), "rbf_l": RBFSpec(layout="line")}
 
 
 @pytest.mark.parametrize("near_ball", [False, True])
 @pytest.mark.parametrize("config", [
-    {},
-    {"rbf_f": RBFSpec(layout="per-joint", n_nodes=7, input_scale=0.5)},
-    {"nn_input": "state", "mode": "distributed", "sweeps": 4},
-    {"nn_input": "both", "kp": 3.0},
-], ids=["line", "per-joint", "state-distributed", "both"])
+    LINE,
+    {**LINE, "rbf_f": RBFSpec(layout="per-joint", n_nodes=7, input_scale=0.5)},
+    {**LINE, "nn_input": "state", "mode": "distributed", "sweeps": 4},
+    {**LINE, "nn_input": "both", "kp": 3.0},
+    {},  # derived: per-joint compensator, per-joint grid leader estimator (not stacked)
+    {"rbf_f": RBFSpec(layout="per-joint", n_nodes=25, joint_layout="grid")},  # stacked grids
+    {"rbf_f": RBFSpec(layout="line")},  # dense compensator, per-joint leader estimator
+], ids=["line", "per-joint", "state-distributed", "both", "derived", "grids-stacked",
+        "line-grid"])
 @pytest.mark.parametrize("arm_name", ["ur5", "kinova", "chain-16"])
 def test_neuro_kernel_equals_compute(arm_name: str, config: dict, near_ball: bool) -> None:
     arm = load_arm(arm_name)
@@ -219,23 +228,21 @@ def test_compact_weights_keep_the_norms() -> None:
     assert small["theta_f"].shape == (4, 7, 5)
     np.testing.assert_allclose(np.sqrt(np.sum(small["theta_f"] ** 2, axis=(1, 2))),
                                np.sqrt(np.sum(ad["theta_f"] ** 2, axis=(1, 2))), rtol=1e-14)
-    dense = NeuroSyncController()
+    dense = NeuroSyncController(**LINE)
     dense.bind(team)
     ad_dense = dense.initial_state()
     assert dense.kernel_state(ad_dense) is ad_dense
 
 
-def test_per_joint_leader_estimator_has_no_kernel() -> None:
+def test_per_joint_leader_estimator_has_compact_weights() -> None:
     team = Team.build(load_arm("ur5"), Topology.preset("paper5"))
-    ctl = NeuroSyncController(rbf_l=RBFSpec(layout="per-joint", n_nodes=3))
+    ctl = NeuroSyncController(rbf_l=RBFSpec(layout="per-joint", n_nodes=9, joint_layout="grid"))
     ctl.bind(team)
-    state = _team_state(team, np.random.default_rng(SEED))
-    ad = ctl.initial_state()
-    assert ctl.kernel_state(ad) is ad
-    d_ad = {k: np.zeros_like(v) for k, v in ad.items()}
-    # no fast kernel: compute() on the bound arrays, and no commanded-acceleration variant
-    assert ctl.kernel(state, ad, np.zeros((4, 6)), d_ad).path == "compute"
-    assert ctl.kernel(state, ad, np.zeros((4, 6)), d_ad, acceleration=np.zeros((4, 6))) is None
+    ad = _random_weights(ctl, np.random.default_rng(SEED), 1.0)
+    small = ctl.kernel_state(ad)
+    assert small["theta_l"].shape == (1, 6, 9)
+    np.testing.assert_allclose(np.sqrt(np.sum(small["theta_l"] ** 2)),
+                               np.sqrt(np.sum(ad["theta_l"] ** 2)), rtol=1e-14)
 
 
 @pytest.mark.parametrize("mode", ["centralized", "distributed"])

@@ -10,6 +10,7 @@ import pytest
 
 from mrms.control.baselines import ConventionalController
 from mrms.control.neuro import NeuroSyncController
+from mrms.control.rbf import RBFSpec
 from mrms.errors import ConfigError, TopologyError
 from mrms.plant import InertialScaling
 from mrms.robots import load_arm
@@ -77,8 +78,15 @@ def test_scenario_run_equals_a_hand_built_run():
     r1 = run_experiment(_short("paper-case1", 0.05), progress=False)
     team = Team.build(load_arm("paper-2link"), Topology.preset("paper5"),
                       uncertainty=[InertialScaling(0.8)], seed=0)
-    r2 = simulate(team, NeuroSyncController(kp=2.0, kv=10.0, gamma_f=20.0, gamma_l=20.0),
-                  Sinusoid.paper(), sim=SimConfig(duration=0.05, dt=1e-3, record_every=10,
+    # the paper's numbers and the first round's choices, as the scenario writes them out
+    ctl = NeuroSyncController(
+        kp=2.0, kv=10.0, gamma_f=20.0, gamma_l=20.0, rate="direct", q_p=5.0, q_v=5.0,
+        m_theta_f=100.0, m_theta_l=100.0, nn_input="error",
+        rbf_f=RBFSpec(layout="line", n_nodes=7, width=1.0, input_scale=(0.5, 0.5, 1.0, 1.0),
+                      input_center=(0.0, 0.0, 0.0, 0.0)),
+        rbf_l=RBFSpec(layout="line", n_nodes=7, width=1.0, input_scale=(0.5, 0.5, 1.0, 1.0),
+                      input_center=(1.0, 1.0, 0.0, 0.0)))
+    r2 = simulate(team, ctl, Sinusoid.paper(), sim=SimConfig(duration=0.05, dt=1e-3, record_every=10,
                                                   progress=False))
     for key in ("t", "q", "dq", "tau", "e_p", "e_v", "theta_f_norm"):
         assert np.array_equal(getattr(r1, key), getattr(r2, key)), key
