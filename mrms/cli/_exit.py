@@ -13,6 +13,10 @@ name                        code  meaning
 ``EXIT_DIVERGED``           4     ``mrms run``: the simulation diverged; with
                                   ``--out`` the partial result (flagged
                                   ``diverged``) is saved
+``EXIT_NOT_SYNCHRONIZED``   5     ``mrms run``: the run finished but the team did
+                                  not synchronize (the verdict of
+                                  :func:`mrms.results.verdict.verdict`; the
+                                  reasons are on stderr, the result is saved)
 ``EXIT_INTERNAL``           70    a bug in mrms (``EX_SOFTWARE``); rerun with
                                   ``MRMS_DEBUG=1`` for the traceback
 ``EXIT_INTERRUPTED``        130   interrupted (Ctrl-C: 128 + SIGINT)
@@ -21,8 +25,9 @@ name                        code  meaning
                                   half-written output left, ``--resume`` works
 ==========================  ====  ==================================================
 
-A diverged run inside a sweep or the paper reproduction is a result (status
-``diverged``, with its reason), not a failure of the command.
+A diverged or unsynchronized run inside a sweep or the paper reproduction is a
+result (status ``diverged``, column ``synchronized``, with its reason), not a
+failure of the command.
 """
 
 from __future__ import annotations
@@ -34,14 +39,15 @@ import threading
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["EXIT_DIVERGED", "EXIT_ERROR", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OK",
-           "EXIT_RUNS_FAILED", "EXIT_TERMINATED", "Terminated", "runs_failed",
-           "sigterm_unwinds"]
+__all__ = ["EXIT_DIVERGED", "EXIT_ERROR", "EXIT_INTERNAL", "EXIT_INTERRUPTED",
+           "EXIT_NOT_SYNCHRONIZED", "EXIT_OK", "EXIT_RUNS_FAILED", "EXIT_TERMINATED",
+           "Terminated", "runs_failed", "sigterm_unwinds"]
 
 EXIT_OK = 0
 EXIT_ERROR = 2
 EXIT_RUNS_FAILED = 3
 EXIT_DIVERGED = 4
+EXIT_NOT_SYNCHRONIZED = 5
 EXIT_INTERNAL = 70
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143

@@ -200,6 +200,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from mrms.cli.cmd_replay import finish_live_view
 
         finish_live_view(view, result)
+    if not summary.get("synchronized", True):
+        from mrms.cli._exit import EXIT_NOT_SYNCHRONIZED
+
+        print(f"mrms: the team did not synchronize: "
+              f"{'; '.join(summary['verdict']['reasons'])}", file=sys.stderr)
+        return EXIT_NOT_SYNCHRONIZED
     return 0
 
 
@@ -229,6 +235,20 @@ def _print_summary(s: dict[str, Any], out: Path | None) -> None:
             print(f"  network warning: {w}")
     print(f"  wall time {s['wall_time_s']:.2f} s, diverged: {s['diverged']}")
     _print_performance(s.get("performance"))
+    _print_limits(s.get("limits"))
+    rel = s.get("leader_acc_rel_error_window")
+    if rel and any(x is not None for x in rel):
+        print("  leader-acceleration estimate, relative error per joint (second half): "
+              + ", ".join("—" if x is None else f"{x:.3g}" for x in rel))
+    verdict = s.get("verdict")
+    if verdict is not None:
+        if s["synchronized"]:
+            print(f"  synchronized: yes (windowed RMS ‖𝔼‖ {verdict['rms']:.3g} <= tolerance "
+                  f"{verdict['tolerance']:.3g} rad, within the limits)")
+        else:
+            print("  synchronized: NO — " + "; ".join(verdict["reasons"]))
+        for w in verdict.get("warnings", []):
+            print(f"  warning: {w}")
     if out is not None:
         print(f"  wrote {out / 'result.npz'} and {out / 'summary.json'}")
     else:
@@ -273,6 +293,24 @@ def _pct(x: Any) -> str:
 
 def _ms(x: Any) -> str:
     return "n/a" if x is None else f"{1000 * x:.4g} ms"
+
+
+def _print_limits(rep: dict[str, Any] | None) -> None:
+    """One line per limit kind: the worst peak ratio and where."""
+    if not rep:
+        return
+
+    def worst(part: dict[str, Any], unit: str = "×") -> str:
+        w = part.get("worst")
+        if not w:
+            return "no limits given"
+        return f"{w['value']:.3g}{unit} (follower {w['follower']}, {w['joint']})"
+
+    mode = rep["torque_limits"]
+    sat = "saturated at the limits" if rep["saturated"] else f"torque_limits = {mode!r}"
+    print(f"  peak |τ|/effort limit {worst(rep['effort'])} [{sat}]; peak |q̇|/velocity limit "
+          f"{worst(rep['velocity'])}; beyond position limits "
+          f"{worst(rep['position'], ' rad') if rep['position']['exceeded'] else 'never'}")
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:

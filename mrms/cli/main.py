@@ -25,6 +25,7 @@ from mrms.cli._exit import (
     EXIT_ERROR,
     EXIT_INTERNAL,
     EXIT_INTERRUPTED,
+    EXIT_NOT_SYNCHRONIZED,
     EXIT_OK,
     EXIT_RUNS_FAILED,
     EXIT_TERMINATED,
@@ -33,8 +34,8 @@ from mrms.cli._exit import (
 )
 from mrms.errors import MrmsError, SimulationDiverged
 
-__all__ = ["EXIT_DIVERGED", "EXIT_ERROR", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OK",
-           "EXIT_RUNS_FAILED", "EXIT_TERMINATED", "main"]
+__all__ = ["EXIT_DIVERGED", "EXIT_ERROR", "EXIT_INTERNAL", "EXIT_INTERRUPTED",
+           "EXIT_NOT_SYNCHRONIZED", "EXIT_OK", "EXIT_RUNS_FAILED", "EXIT_TERMINATED", "main"]
 
 
 def _parser() -> argparse.ArgumentParser:

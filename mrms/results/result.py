@@ -216,8 +216,45 @@ class Result:
             "control_effort_rms": np.sqrt(np.mean(tau, axis=0)),
         }
 
+    def leader_estimate_error(self, window: tuple[float, float] | None = None
+                              ) -> list[float | None]:
+        """Relative error of the leader-acceleration estimate per joint over ``window``.
+
+        ``RMS(â_l,j − q̈_l,j) / RMS(q̈_l,j)`` (default window: the second half). None for a
+        law without an estimate (``leader_acc_est`` NaN) or a joint whose true
+        acceleration is ~0 there (RMS below 1e-9 rad/s²), where a ratio means nothing.
+        """
+        mask = self.window_mask(window)
+        est, true = self.leader_acc_est[mask], self.leader_acc[mask]
+        out: list[float | None] = []
+        for j in range(self.dof):
+            e, a = est[:, j], true[:, j]
+            if not e.size or not np.all(np.isfinite(e)):
+                out.append(None)
+                continue
+            scale = float(np.sqrt(np.mean(a**2)))
+            out.append(float(np.sqrt(np.mean((e - a) ** 2))) / scale if scale > 1e-9 else None)
+        return out
+
+    def limit_report(self) -> dict[str, Any] | None:
+        """Peak ratios and time at the followers' limits (:func:`mrms.results.limits.limit_report`)."""
+        from mrms.results.limits import limit_report
+
+        return limit_report(self)
+
+    def verdict(self) -> Any:
+        """Synchronized or not, and why (:func:`mrms.results.verdict.verdict`)."""
+        from mrms.results.verdict import verdict
+
+        return verdict(self)
+
+    @property
+    def synchronized(self) -> bool:
+        """The verdict (:func:`mrms.results.verdict.verdict`)."""
+        return bool(self.verdict().synchronized)
+
     def summary(self) -> dict[str, Any]:
-        """The ``summary.json`` content: metadata essentials plus metrics.
+        """The ``summary.json`` content: metadata essentials, metrics, limits and the verdict.
 
         Strict JSON values: a metric that is not finite is ``None`` (``null``)
         and ``null_reasons`` maps its key path (e.g. ``sync_error_rms_window``
@@ -242,6 +279,11 @@ class Result:
         out["performance"] = self.performance()
         out["wall_time_s"] = md.get("wall_time_s")
         out["diverged"] = self.diverged
+        v = self.verdict()
+        out["synchronized"] = v.synchronized
+        out["verdict"] = v.to_dict()
+        out["leader_acc_rel_error_window"] = self.leader_estimate_error()
+        out["limits"] = self.limit_report()
         if self.diverged:
             out["divergence"] = md.get("divergence")
         out["controller_params"] = md.get("controller")

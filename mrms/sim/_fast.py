@@ -170,6 +170,18 @@ class FastLoop:
             self.rnea_all = RowDynamics([team.leader.model, *(a.model for a in team.followers)],
                                         "rnea", threads)
             self.plants_all = PlantBatch([team.leader_plant, *team.plants], threads)
+        # sim.torque_limits: the followers' applied torques saturated in place
+        # (min then max against contiguous (n, m) limits: no temporaries)
+        self.saturate: Callable[[], None] | None = None
+        if setup.torque_max is not None:
+            upper, lower, tau = setup.torque_max, -setup.torque_max, self.tau
+            minimum, maximum = np.minimum, np.maximum
+
+            def saturate() -> None:
+                minimum(tau, upper, out=tau)
+                maximum(tau, lower, out=tau)
+
+            self.saturate = saturate
         cfg = setup.leader_cfg
         # a_cmd = q̈_d + kp (q_d − q) + kv (q̇_d − q̇) = c(t) − [q, q̇] @ [kp I; kv I]
         self._leader_gain = np.vstack([cfg.kp * np.eye(m), cfg.kv * np.eye(m)])
@@ -260,6 +272,7 @@ class FastLoop:
         dot, subtract, copyto = np.dot, np.subtract, np.copyto
         vc = self.v
         shift = None if self.rk4 else self._shift_q
+        sat = self.saturate
 
         def rates() -> None:
             copyto(Kv, vc)
@@ -279,7 +292,18 @@ class FastLoop:
                 plants(t)                                          # q̈ = true ABA, every arm
                 rates()
 
-            return evaluate
+            def evaluate_saturated(t: float, row: int, which: int) -> None:
+                copyto(vc, V)
+                dot(y0, gain, out=a_cmd)
+                subtract(tables[which][3][row], a_cmd, out=a_cmd)
+                dot(Hb, Y, out=e)
+                control(t)
+                rnea()
+                sat()                                              # sim.torque_limits
+                plants(t)
+                rates()
+
+            return evaluate if sat is None else evaluate_saturated
         leader_rnea, leader_plant, followers = (stage.leader_rnea, stage.leader_plant,
                                                 stage.plants)
 
@@ -291,6 +315,8 @@ class FastLoop:
             leader_plant(t)                                        # the law may read q̈_l
             dot(Hb, Y, out=e)
             control(t)
+            if sat is not None:
+                sat()                                              # sim.torque_limits
             followers(t)
             rates()
 
@@ -328,8 +354,12 @@ class FastLoop:
         stage.control(t)
         if self.merged:
             stage.rnea_all()
+            if self.saturate is not None:
+                self.saturate()
             stage.plants_all(t)
         else:
+            if self.saturate is not None:
+                self.saturate()
             stage.plants(t)
         np.copyto(stage.Kv, stage.V)
         if not self.rk4 and self._shift_q is not None:  # see _make_stages

@@ -232,6 +232,11 @@ def specification(sim: Simulator | LoopSetup, threads: int, received: bool = Fal
     """
     team, cfg = sim.team, sim.sim
     n, m, nq = team.n_followers, team.nv, team.nq
+    if getattr(sim, "torque_max", None) is not None:
+        # issue 14: the followers' torques clipped to ±torque_max after the law (and its
+        # RNEA), before the torque models, at every evaluation (docs/tuning.md)
+        raise Unsupported(f"sim.torque_limits = {cfg.torque_limits!r} saturates the "
+                          "followers' torques, which the compiled path does not do yet")
     law, ctl = _law(sim)
     # distinct models, each once (same Pinocchio object -> one entry)
     model_ids: dict[int, int] = {}

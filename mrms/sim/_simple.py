@@ -6,7 +6,8 @@ law's :meth:`~mrms.control.base.Controller.compute`; one evaluation at (t, state
 1. the leader's torque (computed torque on its nominal model) and its true
    acceleration (ABA on its plant);
 2. the synchronization errors E_p, E_v (11);
-3. the controller's follower torques and weight derivatives;
+3. the controller's follower torques and weight derivatives, saturated at
+   ``setup.torque_max`` when ``sim.torque_limits`` saturates;
 4. every follower's true acceleration (ABA on its perturbed plant).
 
 It is slow and kept as the reference the fast loops are tested against
@@ -63,6 +64,8 @@ class SimpleLoop:
         self._tau_l = np.zeros(m)
         self._tau = np.zeros((n, m))
         self._ep, self._evv = np.zeros((n, m)), np.zeros((n, m))
+        self._torque_max = setup.torque_max
+        self._torque_min = None if setup.torque_max is None else -setup.torque_max
         #: time [s] of the step being evaluated
         self.t = 0.0
         #: :attr:`mrms.sim.loop.Loop.path`
@@ -121,6 +124,9 @@ class SimpleLoop:
                 solver = getattr(self.setup.controller, "solver", None)
                 net.after_first(solver.last if solver is not None else None)
             self._g += 1
+        if self._torque_max is not None:                  # sim.torque_limits
+            np.minimum(self._tau, self._torque_max, out=self._tau)
+            np.maximum(self._tau, self._torque_min, out=self._tau)
         A = np.empty((self._n, self._m))
         for i, plant in enumerate(self.setup.team.plants):
             A[i] = plant.forward_dynamics(t, Q[i], V[i], self._tau[i])

@@ -9,12 +9,15 @@ from typing import Any
 from mrms import _validate as _v
 from mrms.errors import ConfigError
 
-__all__ = ["INTEGRATORS", "LEADER_MODES", "InitialConditions", "LeaderConfig", "SimConfig"]
+__all__ = ["INTEGRATORS", "LEADER_MODES", "TORQUE_LIMIT_MODES", "InitialConditions",
+           "LeaderConfig", "SimConfig"]
 
 #: Fixed-step integrators.
 INTEGRATORS: tuple[str, ...] = ("rk4", "euler")
 #: How the leader moves.
 LEADER_MODES: tuple[str, ...] = ("computed-torque", "kinematic")
+#: Named values of ``sim.torque_limits`` (a list of N·m values is the third form).
+TORQUE_LIMIT_MODES: tuple[str, ...] = ("report", "urdf", "none")
 
 
 @dataclass(frozen=True)
@@ -33,6 +36,16 @@ class SimConfig:
             safety stop (default 1e3, 100× the paper arm's 10 rad/s), not a physical
             check: the arms' velocity, position and effort limits are checked by the
             verdict and the summary's limit report, never by this bound.
+        torque_limits: What the followers' actuators can give. ``"report"`` (default):
+            the torque is applied as commanded and the summary reports it against the
+            description's effort limits (a run exceeding them is not synchronized, with
+            the reason); ``"urdf"``: the applied torque is saturated at the
+            description's effort limits (none where it gives none); a list of one value
+            per joint [N·m]: saturated at those; ``"none"``: applied as commanded and
+            effort is not part of the verdict (reported all the same). The leader, the
+            reference, is never saturated.
+        sync_tolerance: The verdict's tolerance on the windowed RMS of ‖𝔼‖ [rad];
+            None: 1 % of the smallest joint range (:mod:`mrms.results.verdict`).
         progress: Show a progress bar (None: only on an interactive terminal).
     """
 
@@ -41,6 +54,8 @@ class SimConfig:
     integrator: str = "rk4"
     record_every: int = 10
     divergence_bound: float = 1e3
+    torque_limits: str | tuple[float, ...] = "report"
+    sync_tolerance: float | None = None
     progress: bool | None = None
 
     def __post_init__(self) -> None:
@@ -52,6 +67,20 @@ class SimConfig:
         object.__setattr__(self, "record_every",
                            _v.integer(self.record_every, "sim.record_every", 1))
         _v.real(self.divergence_bound, "sim.divergence_bound", 0, low_open=True)
+        limits = self.torque_limits
+        if isinstance(limits, str):
+            _v.choice(limits, "sim.torque_limits", TORQUE_LIMIT_MODES)
+        elif isinstance(limits, (list, tuple)) and limits:
+            values = tuple(_v.real(v, _v.key("sim", "torque_limits", k), 0, low_open=True,
+                                   unit="N·m", finite=False) if v == float("inf") else
+                           _v.real(v, _v.key("sim", "torque_limits", k), 0, low_open=True,
+                                   unit="N·m") for k, v in enumerate(limits))
+            object.__setattr__(self, "torque_limits", values)
+        else:
+            raise ConfigError(f"sim.torque_limits must be one of {list(TORQUE_LIMIT_MODES)} "
+                              f"or a non-empty list of limits [N·m] per joint, got {limits!r}")
+        if self.sync_tolerance is not None:
+            _v.real(self.sync_tolerance, "sim.sync_tolerance", 0, low_open=True, unit="rad")
         if self.n_steps > 50_000_000:
             raise ConfigError(f"sim.duration / sim.dt = {self.n_steps} steps is more than 5e7")
 
@@ -60,10 +89,19 @@ class SimConfig:
         """Number of integration steps."""
         return int(round(self.duration / self.dt))
 
+    @property
+    def saturates(self) -> bool:
+        """True when the applied torque is saturated (``"urdf"`` or a list of limits)."""
+        return self.torque_limits not in ("report", "none")
+
     def to_dict(self) -> dict[str, Any]:
-        """Plain dictionary (TOML-friendly; ``progress`` omitted)."""
+        """Plain dictionary (TOML-friendly; ``progress`` and an unset tolerance omitted)."""
         d = asdict(self)
         d.pop("progress")
+        if d["sync_tolerance"] is None:
+            d.pop("sync_tolerance")
+        if isinstance(d["torque_limits"], tuple):
+            d["torque_limits"] = list(d["torque_limits"])
         return d
 
 

@@ -63,6 +63,12 @@ class LoopSetup:
         threads: OpenMP threads of batched calls (never change results).
         network: The run's network layer (:class:`mrms.network.runtime.NetworkRuntime`,
             fresh for each run), or None: the law sees the live states.
+        torque_max: ``(n, m)`` effort limits [N·m] the followers' torques are
+            saturated at (``sim.torque_limits`` "urdf" or a list; inf where none),
+            or None (no saturation). Every loop applies it the same way: the
+            followers' torques only, after the law (and the batched nominal RNEA)
+            and before the plants' torque models, at every evaluation (every RK4
+            stage); the recorded torque is the saturated one.
     """
 
     team: Team
@@ -74,6 +80,7 @@ class LoopSetup:
     observer: Callable[[float, FloatArray], None] | None = None
     threads: int = 1
     network: Any = None
+    torque_max: FloatArray | None = None
 
     @classmethod
     def of(cls, source: Any, threads: int | None = None) -> LoopSetup:
@@ -85,7 +92,8 @@ class LoopSetup:
                    initial=getattr(source, "initial", None),
                    observer=getattr(source, "observer", None),
                    threads=int(threads if threads is not None
-                               else getattr(source, "threads", 1)))
+                               else getattr(source, "threads", 1)),
+                   torque_max=getattr(source, "torque_max", None))
 
 
 def _replace(setup: LoopSetup, threads: int) -> LoopSetup:

@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 
 from mrms import _validate as _v
 from mrms._memory import check_fits
-from mrms.control.base import Controller
+from mrms.control.base import Controller, RunContext
 from mrms.errors import ConfigError, DimensionError, SimulationDiverged
 from mrms.results.provenance import arm_sources, run_provenance
 from mrms.results.result import Result
@@ -145,11 +145,18 @@ class Simulator:
         #: when it changes nothing (the layer then does not run)
         self.network_config: Any = None
         self.network, self._net_report = self._network_setup(network)
+        controller.run_context = RunContext(
+            trajectory=trajectory, dt=self.sim.dt, duration=self.sim.duration,
+            initial_offset=self.initial.offset, initial_velocity=self.initial.velocity)
         controller.bind(team)
         #: what the last :meth:`run`'s loop did (:attr:`mrms.sim.loop.Loop.path`)
         self.path: dict[str, str] = {}
         #: on a divergence, measure whether a smaller dt helps (:func:`dt_hint`) and say so
         self.advise_dt = True
+        #: (n, m) effort limits [N·m] the followers' applied torques are saturated at,
+        #: or None (``sim.torque_limits`` "report" or "none"); every loop applies it
+        #: (:attr:`mrms.sim.loop.LoopSetup.torque_max`)
+        self.torque_max = self._torque_max()
 
     def setup(self, network: Any = None) -> LoopSetup:
         """The :class:`~mrms.sim.loop.LoopSetup` of this simulator's run (``network``: the
@@ -197,6 +204,23 @@ class Simulator:
         if solver is not None:
             solver.receive_from(net.tau3 if distributed else None)
         return net
+
+    def _torque_max(self) -> FloatArray | None:
+        limits = self.sim.torque_limits
+        n, m = self.team.n_followers, self.team.nv
+        if limits in ("report", "none"):
+            return None
+        if limits == "urdf":
+            rows = [np.asarray(a.effort_limits, dtype=float) for a in self.team.followers]
+            out = np.ascontiguousarray(np.stack(rows))
+        else:
+            values = np.asarray(limits, dtype=float)
+            if values.shape != (m,):
+                raise DimensionError(
+                    f"sim.torque_limits has {values.size} values but the arms have {m} joints "
+                    f"({list(self.team.leader.joint_names)}); give one limit [N·m] per joint")
+            out = np.ascontiguousarray(np.broadcast_to(values, (n, m)))
+        return np.where(np.isfinite(out) & (out > 0), out, np.inf)
 
     def initial_state(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """(q_leader, v_leader, Q, V) at t = 0 (see :class:`InitialConditions`)."""
@@ -358,6 +382,26 @@ class Simulator:
         log.info("fast mode: Python closed loop (%s)", reason)
         return FastLoop(setup)
 
+    def _limits_metadata(self) -> dict[str, Any]:
+        """The followers' limits the summary reports against (None: no limit)."""
+        team = self.team
+        mode = self.sim.torque_limits
+        if self.torque_max is not None:
+            effort = [_finite_or_none(row) for row in self.torque_max]
+        else:
+            effort = [_finite_or_none(a.effort_limits) for a in team.followers]
+        return {
+            "torque_limits": list(mode) if isinstance(mode, tuple) else mode,
+            "saturated": self.torque_max is not None,
+            "effort": effort,
+            "velocity": [_finite_or_none(a.velocity_limits) for a in team.followers],
+            "lower": [_finite_or_none(a.lower_limits) for a in team.followers],
+            "upper": [_finite_or_none(a.upper_limits) for a in team.followers],
+            # q index of each joint's coordinate (None: continuous, no position limit)
+            "position_index": [None if j.kind == "continuous" else int(j.idx_q)
+                               for j in team.leader.joints],
+        }
+
     def _metadata(self, wall: float, diverged: SimulationDiverged | None) -> dict[str, Any]:
         team = self.team
         md: dict[str, Any] = {
@@ -388,6 +432,8 @@ class Simulator:
             "sim": {k: v for k, v in self.sim.to_dict().items() if k != "progress"},
             "leader_uncertainty": team.leader_plant.describe(),
             **run_provenance(),
+            "limits": self._limits_metadata(),
+            "sync_tolerance": self.sim.sync_tolerance,
         }
         if team.seed is not None:
             md["team_seed"] = team.seed
@@ -396,6 +442,10 @@ class Simulator:
                                 "joint": diverged.joint, "message": str(diverged)}
         md.update(self.extra_metadata)
         return md
+
+
+def _finite_or_none(values: Any) -> list[float | None]:
+    return [float(v) if np.isfinite(v) else None for v in np.asarray(values, dtype=float)]
 
 
 def simulate(

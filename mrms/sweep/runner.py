@@ -61,10 +61,11 @@ def run_point(payload: dict[str, Any]) -> dict[str, Any]:
             (or partial result, if it diverged) is saved there.
 
     Returns:
-        ``{"point", "status", "metrics", "error", "wall_time_s"}``: status
-        ``ok`` (metrics of :meth:`mrms.Result.metrics`), ``diverged`` or
-        ``error`` (``error`` says why; metrics empty). Never raises for a
-        failed run.
+        ``{"point", "status", "synchronized", "metrics", "error", "wall_time_s"}``:
+        status ``ok`` (metrics of :meth:`mrms.Result.metrics`), ``diverged`` or
+        ``error`` (``error`` says why; metrics empty); ``synchronized`` the run's
+        verdict (:func:`mrms.results.verdict.verdict`; False when diverged, None
+        on error). Never raises for a failed run.
     """
     from mrms.errors import SimulationDiverged
     from mrms.scenarios.build import run_experiment
@@ -75,19 +76,21 @@ def run_point(payload: dict[str, Any]) -> dict[str, Any]:
     _maybe_fault(point)
     save_dir = payload.get("save_dir")
     status, metrics, error = "ok", {}, ""
+    synchronized: bool | None = None
     try:
         result = run_experiment(Experiment.from_dict(payload["experiment"]), progress=False)
         metrics = result.metrics()
+        synchronized = result.synchronized
         if save_dir:
             _save(result, save_dir)
     except SimulationDiverged as exc:
-        status, error = "diverged", one_line(exc)
+        status, error, synchronized = "diverged", one_line(exc), False
         if save_dir and exc.result is not None:
             _save(exc.result, save_dir)
     except Exception as exc:  # recorded in the table; the sweep goes on
         status, error = "error", one_line(exc)
-    return {"point": point, "status": status, "metrics": metrics, "error": error,
-            "wall_time_s": time.perf_counter() - t0}
+    return {"point": point, "status": status, "synchronized": synchronized, "metrics": metrics,
+            "error": error, "wall_time_s": time.perf_counter() - t0}
 
 
 def _save(result: Any, folder: str) -> None:

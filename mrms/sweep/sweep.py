@@ -48,7 +48,7 @@ class SweepSummary:
 
 def sweep_columns(sweep: Sweep) -> list[str]:
     """The table's columns (see :mod:`mrms.sweep.table`)."""
-    return ["point", "replica", *sweep.keys, "seed", "initial_seed", "status",
+    return ["point", "replica", *sweep.keys, "seed", "initial_seed", "status", "synchronized",
             *metric_names(), "error", "wall_time_s"]
 
 
@@ -143,7 +143,9 @@ def run_sweep(
             run = todo[outcome["point"]]
             row: dict[str, Any] = {"point": run.point, "replica": run.replica, **run.params,
                                    "seed": run.seed, "initial_seed": run.initial_seed,
-                                   "status": outcome["status"], **outcome["metrics"],
+                                   "status": outcome["status"],
+                                   "synchronized": outcome.get("synchronized"),
+                                   **outcome["metrics"],
                                    "error": outcome["error"],
                                    "wall_time_s": outcome["wall_time_s"]}
             table.append(row)

@@ -167,9 +167,10 @@ def test_sigkill_before_a_run_folder_is_installed_leaves_the_old_run(tmp_path: P
 
 def test_same_seed_gives_bit_identical_results_across_processes(tmp_path: Path) -> None:
     for k in (1, 2):
-        subprocess.run([sys.executable, "-m", "mrms.cli.main", "run", "paper-case1", "--quiet",
-                        "--duration", "0.3", "--dt", "0.002", "--out", str(tmp_path / f"r{k}")],
-                       check=True, capture_output=True, timeout=300)
+        proc = subprocess.run([sys.executable, "-m", "mrms.cli.main", "run", "paper-case1",
+                               "--quiet", "--duration", "0.3", "--dt", "0.002", "--out",
+                               str(tmp_path / f"r{k}")], capture_output=True, timeout=300)
+        assert proc.returncode == 5, proc.stderr  # 0.3 s: saved, not synchronized
     a, b = Result.load(tmp_path / "r1"), Result.load(tmp_path / "r2")
     for key in ARRAY_KEYS:
         assert np.array_equal(getattr(a, key), getattr(b, key)), key

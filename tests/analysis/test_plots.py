@@ -166,7 +166,7 @@ def test_headless_no_pyplot_and_lazy_matplotlib(tmp_path: Path) -> None:
 def test_mrms_plot_on_a_real_run(tmp_path: Path, capsys) -> None:
     run = tmp_path / "run"
     assert main(["run", "paper-case1", "--duration", "0.1", "--dt", "0.005", "--quiet",
-                 "--out", str(run)]) == 0
+                 "--out", str(run)]) == 5  # saved; 0.1 s is too short to synchronize
     capsys.readouterr()
     assert main(["plot", str(run)]) == 0
     printed = capsys.readouterr().out.split()

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mrms.cli.main import EXIT_DIVERGED, EXIT_ERROR, main
+from mrms.cli.main import EXIT_DIVERGED, EXIT_ERROR, EXIT_NOT_SYNCHRONIZED, main
 from mrms.team import Topology
 
 SUMMARY_KEYS = ("scenario", "controller", "n_followers", "dof", "duration_s", "dt_s",
@@ -27,7 +27,7 @@ def _run(capsys, *args: str) -> tuple[int, str, str]:
 def case1(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("case1")
     code = main(["run", "paper-case1", "--duration", "0.5", "--out", str(out), "--quiet"])
-    assert code == 0
+    assert code == EXIT_NOT_SYNCHRONIZED  # 0.5 s is too short to synchronize: saved all the same
     return out
 
 
@@ -63,16 +63,20 @@ def test_paper_case1_files(case1: Path):
 
 def test_paper_case1_prints_a_summary(capsys, tmp_path: Path):
     code, out, err = _run(capsys, "paper-case1", "--duration", "0.05", "--quiet")
-    assert code == 0 and err == ""
+    assert code == EXIT_NOT_SYNCHRONIZED
+    assert re.fullmatch(r"mrms: the team did not synchronize: windowed RMS ‖𝔼‖ \S+ rad is "
+                        r"above the tolerance 0\.0628 rad\n", err), err
     assert "scenario paper-case1: controller neuro, 4 followers, 2 joints" in out
     assert "learning rate: " in out and "over the second half: RMS" in out
+    assert "synchronized: NO — windowed RMS" in out
+    assert "peak |τ|/effort limit" in out and "peak |q̇|/velocity limit" in out
 
 
 @pytest.mark.parametrize("name", ["oracle", "pd", "conventional", "neuro"])
 def test_set_controller_switches_the_law(capsys, tmp_path: Path, name: str):
     code, out, _ = _run(capsys, "paper-case1", "--duration", "0.03", "--out", str(tmp_path),
                         "--quiet", "--set", f"controller={name}")
-    assert code == 0
+    assert code == EXIT_NOT_SYNCHRONIZED
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["controller"] == name and f"controller {name}," in out
     # the gains survive the switch
@@ -84,7 +88,7 @@ def test_dt_and_set_overrides_reach_the_run(capsys, tmp_path: Path):
     code, _, _ = _run(capsys, "paper-case1", "--duration", "0.04", "--dt", "0.002", "--quiet",
                       "--out", str(tmp_path), "--set", "sim.integrator=euler",
                       "--set", "sim.record_every=1", "--set", "controller.rate=inverse")
-    assert code == 0
+    assert code == EXIT_NOT_SYNCHRONIZED
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["dt_s"] == 0.002 and s["integrator"] == "euler"
     assert s["learning_rate_reading"].startswith("inverse")

@@ -30,6 +30,7 @@ from mrms.scenarios import Experiment
 from mrms.scenarios.build import build_simulator
 from mrms.scenarios.builtin import get_scenario
 from mrms.scenarios.high_dof import (
+    FIRST_ROUND_CONTROLLER,
     HIGH_DOF_CONTROLLER,
     HIGH_DOF_INITIAL,
     HIGH_DOF_SIM,
@@ -184,9 +185,8 @@ def test_projection_variant_really_projects() -> None:
     # (A radius of 0.05 with this rate, 5e5, makes the discrete loop chaotic: the weights
     # whirl around the tiny sphere and rounding differences grow 1e4-fold in 16 steps,
     # in either mode; that is a property of the loop, not of either transcription.)
-    exp = get_scenario("panda9")
     for compiled in (False, True) if COMPILED else (False,):
-        r = _run(_experiment("panda9", controller={**exp.controller, "m_theta_f": 35.0,
+        r = _run(_experiment("panda9", controller={**FIRST_ROUND_CONTROLLER, "m_theta_f": 35.0,
                                                    "m_theta_l": 35.0}), "fast",
                  compiled=compiled)
         peak = r.theta_f_norm.max(axis=0)
@@ -226,12 +226,14 @@ def test_two_threads(integrator: str) -> None:
 
 
 def test_divergence_at_the_same_step() -> None:
-    # dt = 50 ms is far too large for kp = 400: the loop blows up within 0.5 s. The growth
-    # amplifies rounding differences (by 1e5 here), so the partial results are compared
-    # relatively, to DIVERGED_RTOL.
+    # dt = 50 ms is far too large for kp = 400 (the first round's fixed gains; derived
+    # gains follow dt): the loop blows up within 0.5 s. The growth amplifies rounding
+    # differences (by 1e5 here), so the partial results are compared relatively, to
+    # DIVERGED_RTOL.
     exp = get_scenario("panda9")
-    diverging = dataclasses.replace(exp, sim={**exp.sim, "duration": 1.0, "dt": 0.05,
-                                              "integrator": "euler", "record_every": 1})
+    diverging = dataclasses.replace(exp, controller=dict(FIRST_ROUND_CONTROLLER),
+                                    sim={**exp.sim, "duration": 1.0, "dt": 0.05,
+                                         "integrator": "euler", "record_every": 1})
     caught = {}
     for label, mode, compiled in (("python", "fast", False), ("compiled", "fast", True),
                                   ("simple", "simple", None)):
@@ -285,3 +287,44 @@ def test_two_threads_are_bitwise_one_thread(name: str, compiled: bool) -> None:
     two = _run(exp, "fast", 2, compiled=compiled, engine=engine)
     for key in ("q", "dq", "tau", "e_p", "e_v", "theta_f_norm"):
         np.testing.assert_array_equal(getattr(one, key), getattr(two, key))
+
+
+# ------------------------------------------------------------- torque saturation
+#: The first round's gains with 0.3 rad offsets: the Panda's wrist torques run into the
+#: URDF effort limits (12 N·m) in the first steps (a positive control below).
+_SATURATING = {"controller": dict(FIRST_ROUND_CONTROLLER), "initial": {"offset": 0.3, "seed": 1}}
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+@pytest.mark.parametrize("limits", ["urdf", [30.0, 30.0, 30.0, 30.0, 5.0, 5.0, 5.0]],
+                         ids=["urdf", "list"])
+def test_saturation_fast_equals_simple(integrator: str, limits) -> None:  # type: ignore[no-untyped-def]
+    exp = _experiment("panda9", integrator=integrator, **_SATURATING)
+    exp = dataclasses.replace(exp, sim={**exp.sim, "torque_limits": limits})
+    fast, simple = _run(exp, "fast"), _run(exp, "simple")
+    _assert_same(fast, simple)
+    sim = build_simulator(exp, progress=False)
+    tmax = sim.torque_max
+    assert tmax is not None and tmax.shape == (8, 7)
+    tau = np.abs(fast.tau[:, 1:])
+    assert np.all(tau <= tmax[None] * (1 + 1e-15))          # the applied torque is saturated
+    assert np.any(tau == tmax[None])                         # ... and saturation did happen
+    rep = fast.limit_report()
+    assert rep["saturated"] and not rep["effort"]["exceeded"]
+    assert max(x for row in rep["effort"]["fraction"] for x in row if x is not None) > 0
+
+
+def test_saturation_changes_the_run_and_report_only_does_not() -> None:
+    base = _experiment("panda9", **_SATURATING)
+    report = _run(base, "fast")                                         # default: "report"
+    none = _run(dataclasses.replace(base, sim={**base.sim, "torque_limits": "none"}), "fast")
+    sat = _run(dataclasses.replace(base, sim={**base.sim, "torque_limits": "urdf"}), "fast")
+    np.testing.assert_array_equal(report.q, none.q)                     # no saturation either way
+    assert not np.array_equal(report.q, sat.q)
+    rep = report.limit_report()
+    assert rep["effort"]["exceeded"] and not rep["saturated"]
+    v_report, v_none = report.verdict(), none.verdict()
+    assert not v_report.synchronized
+    assert any("effort limit" in r for r in v_report.reasons)
+    assert not any("effort limit" in r for r in v_none.reasons)        # "none": a warning only
+    assert any("effort limit" in w for w in v_none.warnings)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from mrms.cli.main import main
+from mrms.cli.main import EXIT_NOT_SYNCHRONIZED, main
 from mrms.sweep import read_table
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -41,7 +41,7 @@ SMALL_GRID = "--grid controller.kp=1:2:1 --grid controller.kv=5,10 --seeds 2"
 COMMANDS: dict[str, str | tuple[str, str]] = {
     "pip install -e '.[dev]'": (SKIP, "the test environment is this install"),
     "mrms scenarios": RUN,
-    "mrms run paper-case1 --duration 2 --out runs/case1":
+    "mrms run paper-case1 --out runs/case1":
         "mrms run paper-case1 --duration 0.2 --dt 0.005 --out runs/case1",
     "mrms plot runs/case1": RUN,
     "mrms robots": RUN,
@@ -103,6 +103,11 @@ COMMANDS: dict[str, str | tuple[str, str]] = {
 }
 
 
+#: Shortened runs do not synchronize: they exit with this status (results saved all the same).
+NOT_SYNCHRONIZED = {"mrms run paper-case1 --duration 0.2 --dt 0.005 --out runs/case1",
+                    f"mrms run exp.toml {FAST} --out runs/exp"}
+
+
 def guide_blocks() -> list[tuple[str, str, str | None, str]]:
     """(language, body, file name or None, section heading) of every fenced block, in order."""
     text = GUIDE.read_text(encoding="utf-8")
@@ -139,7 +144,8 @@ def _mrms(command: str, scheduler: str = "") -> str:
     buf = io.StringIO()
     with redirect_stdout(buf):
         code = main(argv[1:])
-    assert code == 0, f"{command!r} exited with {code}"
+    expected = EXIT_NOT_SYNCHRONIZED if command in NOT_SYNCHRONIZED else 0
+    assert code == expected, f"{command!r} exited with {code}"
     if target:
         Path(target).write_text(buf.getvalue())
     return buf.getvalue()

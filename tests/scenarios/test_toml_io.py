@@ -77,8 +77,9 @@ def test_config_show_runs_back_to_the_same_result(tmp_path: Path, capsys) -> Non
     assert main(["config", "show", "paper-case1", *sets]) == 0
     path = tmp_path / "case1.toml"
     path.write_text(capsys.readouterr().out)
-    assert main(["run", str(path), "--quiet", "--out", str(tmp_path / "from_file")]) == 0
-    assert main(["run", "paper-case1", *sets, "--quiet", "--out", str(tmp_path / "builtin")]) == 0
+    # 0.1 s does not synchronize: both runs say so (exit 5) and save their results
+    assert main(["run", str(path), "--quiet", "--out", str(tmp_path / "from_file")]) == 5
+    assert main(["run", "paper-case1", *sets, "--quiet", "--out", str(tmp_path / "builtin")]) == 5
     capsys.readouterr()
     a, b = Result.load(tmp_path / "from_file"), Result.load(tmp_path / "builtin")
     _same_arrays(a, b)
@@ -134,7 +135,8 @@ MUTATIONS = [
     ("range-trajectory", "omega = 1.5707963267948966", "omega = -1",
      r"trajectory\.omega must be a finite number > 0"),
     ("range-seed", "seed = 0", "seed = -1", r"seed must be an integer >= 0, got -1"),
-    ("range-rbf", "kv = 10.0", "kv = 10.0\nrbf_f = { n_nodes = 0 }",
+    ("range-rbf", '[controller.rbf_f]\nlayout = "line"\nn_nodes = 7',
+     '[controller.rbf_f]\nlayout = "line"\nn_nodes = 0',
      r"controller\.rbf_f\.n_nodes must be an integer >= 1"),
     ("range-topology", 'preset = "paper5"', 'generator = "chain"\nn = 0',
      r"topology\.n \(number of followers\) must be an integer >= 1"),
@@ -153,7 +155,8 @@ MUTATIONS = [
     ("type-date", "dt = 0.001", "dt = 1979-05-27",
      r"sim\.dt must be a number, string, boolean, array or table, got the date/time"),
     ("type-arm", '"paper-2link"', "3", r"arms\[0\] must be an arm name, a URDF path or a table"),
-    ("type-rbf", "kv = 10.0", "kv = 10.0\nrbf_f = 3", r"controller\.rbf_f must be an RBFSpec, a "
+    ("type-rbf", 'nn_input = "error"\n\n[controller.rbf_f]',
+     'nn_input = "error"\nrbf_f = 3\n\n[controller.rbf_unused]', r"controller\.rbf_f must be an RBFSpec, a "
                                                       r"table of its fields or None"),
     ("type-table", "kp = 2.0", "kp = { a = 1 }",
      r"controller\.kp must be a number.*got \{'a': 1\}"),
@@ -166,7 +169,8 @@ MUTATIONS = [
     ("unknown-sim", "dt = 0.001", "dtt = 0.001", r"sim: unknown key 'dtt'"),
     ("unknown-uncertainty", "factor = 0.8", "factr = 0.8",
      r"uncertainty\[0\].*unknown key 'factr'"),
-    ("unknown-rbf", "kv = 10.0", "kv = 10.0\nrbf_f = { nodes = 3 }",
+    ("unknown-rbf", '[controller.rbf_f]\nlayout = "line"',
+     '[controller.rbf_f]\nnodes = 3\nlayout = "line"',
      r"controller\.rbf_f: unknown key 'nodes'"),
     ("unknown-trajectory", "omega = 1.5707963267948966", "omega = 1.0\nphase = 1",
      r"trajectory: unknown key 'phase' for kind 'paper'"),
@@ -184,7 +188,7 @@ MUTATIONS = [
     ("choice-preset", 'preset = "paper5"', 'preset = "paper7"',
      r"topology\.preset must be one of \['paper5', 'paper9'\], got 'paper7' "
      r"\(did you mean 'paper9'\?\)"),
-    ("choice-rate", "gamma_f = 20.0", 'gamma_f = 20.0\nrate = "fast"',
+    ("choice-rate", 'rate = "direct"', 'rate = "fast"',
      r"controller\.rate must be one of \['direct', 'inverse'\]"),
     ("choice-integrator", 'integrator = "rk4"', 'integrator = "rk5"',
      r"sim\.integrator must be one of \['rk4', 'euler'\]"),

@@ -15,8 +15,9 @@ def paper_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from mrms.cli.main import main
 
     out = tmp_path_factory.mktemp("paper-run")
+    # a short run: saved, and reported as not synchronized (exit 5)
     assert main(["run", "paper-case1", "--duration", str(PAPER_DURATION_S), "--quiet",
-                 "--out", str(out)]) == 0
+                 "--out", str(out)]) == 5
     return out
 
 

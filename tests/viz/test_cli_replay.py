@@ -71,7 +71,7 @@ def test_run_view_prints_the_url_draws_and_cleans_up(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=child_env(), stdin=subprocess.DEVNULL)
     out, err = proc.communicate(timeout=SUBPROCESS_TIMEOUT_S)
-    assert proc.returncode == 0, err
+    assert proc.returncode == 5, err  # 0.5 s: not synchronized (the view works all the same)
     assert re.search(r"live view: http://127\.0\.0\.1:\d+/static/", err)
     m = re.search(r"live view: drew (\d+) of (\d+) samples", err)
     assert m and 1 <= int(m.group(1)) <= int(m.group(2)) == 51  # 0.5 s recorded every 10 ms
