@@ -654,5 +654,5 @@ def resolve_config(settings: NeuroSyncConfig, team: Any, context: Any = None
         if spec is not None:
             values[key] = spec.with_box(box["scale"], box["center"])
         else:
-            values[key] = RBFSpec.from_dict(values[key], f"controller.{key}")
+            values[key] = RBFSpec.from_dict(values[key], key=f"controller.{key}")
     return replace(settings, **values), der

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from mrms.cli.main import EXIT_ERROR, main
+from mrms.cli.main import EXIT_ERROR, EXIT_NOT_SYNCHRONIZED, main
 from mrms.errors import OutputError
 from mrms.results import Result
 from mrms.results._outputs import (
@@ -24,6 +24,8 @@ from mrms.results._outputs import (
 )
 
 FAST = ["--duration", "0.1", "--dt", "0.005", "--quiet"]
+#: A 0.1 s run is saved and does not synchronize (issue 14's verdict): exit status 5.
+SAVED = EXIT_NOT_SYNCHRONIZED
 
 
 def _err(capsys) -> str:
@@ -33,7 +35,7 @@ def _err(capsys) -> str:
 @pytest.fixture()
 def run_dir(tmp_path: Path) -> Path:
     out = tmp_path / "case1"
-    assert main(["run", "paper-case1", *FAST, "--out", str(out)]) == 0
+    assert main(["run", "paper-case1", *FAST, "--out", str(out)]) == SAVED
     return out
 
 
@@ -50,7 +52,7 @@ def test_run_onto_a_run_is_refused_and_overwrite_replaces_all_of_it(run_dir: Pat
                             "choose another path\n")
     assert (run_dir / "result.npz").read_bytes() == before
     assert main(["run", "paper-case1", *FAST, "--set", "controller.kp=3", "--out", str(run_dir),
-                 "--overwrite"]) == 0
+                 "--overwrite"]) == SAVED
     assert sorted(p.name for p in run_dir.iterdir()) == ["result.npz", "summary.json"]
     assert Result.load(run_dir).metadata["controller"]["kp"] == 3
     assert not [p for p in run_dir.parent.iterdir() if p.name.startswith(".")]  # no leftovers
@@ -69,7 +71,7 @@ def test_overwrite_never_replaces_a_folder_that_holds_no_run(tmp_path: Path, cap
 def test_an_empty_folder_is_a_fine_target(tmp_path: Path):
     empty = tmp_path / "empty"
     empty.mkdir()
-    assert main(["run", "paper-case1", *FAST, "--out", str(empty)]) == 0
+    assert main(["run", "paper-case1", *FAST, "--out", str(empty)]) == SAVED
     assert (empty / "result.npz").is_file()
 
 
@@ -213,4 +215,4 @@ def test_a_parent_that_is_a_file_is_named(tmp_path: Path):
 def test_rerunning_a_saved_run_into_its_own_folder_is_refused(run_dir: Path, capsys):
     assert main(["run", str(run_dir), *FAST, "--out", str(run_dir), "--overwrite"]) == EXIT_ERROR
     assert f"holds {run_dir / 'result.npz'}, an input of this command" in _err(capsys)
-    assert main(["run", str(run_dir), *FAST, "--out", str(run_dir.parent / "again")]) == 0
+    assert main(["run", str(run_dir), *FAST, "--out", str(run_dir.parent / "again")]) == SAVED

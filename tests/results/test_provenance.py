@@ -128,19 +128,20 @@ def test_config_show_of_a_python_run_reruns_to_the_same_arrays(arm_file, tmp_pat
     assert f"# leader and followers 1-4: {arm_file.resolve()} (sha256 {_sha(arm_file)[:12]}" in toml
     assert "# made with mrms" in toml
     (tmp_path / "exp.toml").write_text(toml)
+    # short runs: saved, not synchronized (exit 5)
     assert main(["run", str(tmp_path / "exp.toml"), "--quiet", "--out",
-                 str(tmp_path / "again")]) == 0
+                 str(tmp_path / "again")]) == 5
     again = Result.load(tmp_path / "again")
     for key in ARRAY_KEYS:  # the same computation: equal to the last bit
         np.testing.assert_array_equal(getattr(again, key), getattr(original, key), err_msg=key)
     # and `mrms run DIR` re-runs a saved run directly
-    assert main(["run", str(tmp_path / "run"), "--quiet", "--out", str(tmp_path / "third")]) == 0
+    assert main(["run", str(tmp_path / "run"), "--quiet", "--out", str(tmp_path / "third")]) == 5
     np.testing.assert_array_equal(Result.load(tmp_path / "third").q, original.q)
 
 
 def test_config_show_of_a_cli_run_is_its_experiment(tmp_path, capsys):
     assert main(["run", "paper-case1", "--duration", "0.2", "--quiet", "--set",
-                 "controller.kp=4", "--out", str(tmp_path / "r")]) == 0
+                 "controller.kp=4", "--out", str(tmp_path / "r")]) == 5  # saved, not synchronized
     capsys.readouterr()
     assert main(["config", "show", str(tmp_path / "r")]) == 0
     shown = capsys.readouterr().out
@@ -252,7 +253,7 @@ def _strip(run: Path, *keys: str) -> None:
 
 def test_old_results_without_sources_still_replay_built_in_arms(tmp_path):
     assert main(["run", "paper-case1", "--duration", "0.1", "--quiet", "--out",
-                 str(tmp_path / "r")]) == 0
+                 str(tmp_path / "r")]) == 5  # saved, not synchronized
     _strip(tmp_path / "r", "arm_sources", "experiment", "controller_config", "sim")
     arms = load_run_arms(Result.load(tmp_path / "r"))
     assert [a.name for a in arms] == ["paper-2link"] * 5

@@ -103,9 +103,9 @@ COMMANDS: dict[str, str | tuple[str, str]] = {
 }
 
 
-#: Shortened runs do not synchronize: they exit with this status (results saved all the same).
-NOT_SYNCHRONIZED = {"mrms run paper-case1 --duration 0.2 --dt 0.005 --out runs/case1",
-                    f"mrms run exp.toml {FAST} --out runs/exp"}
+#: Shortened runs (these, and every `mrms run ... {FAST}`) do not synchronize: they exit
+#: with status 5, their results saved all the same.
+NOT_SYNCHRONIZED = {"mrms run paper-case1 --duration 0.2 --dt 0.005 --out runs/case1"}
 
 
 def guide_blocks() -> list[tuple[str, str, str | None, str]]:
@@ -144,7 +144,8 @@ def _mrms(command: str, scheduler: str = "") -> str:
     buf = io.StringIO()
     with redirect_stdout(buf):
         code = main(argv[1:])
-    expected = EXIT_NOT_SYNCHRONIZED if command in NOT_SYNCHRONIZED else 0
+    shortened_run = command.startswith("mrms run ") and FAST in command
+    expected = EXIT_NOT_SYNCHRONIZED if command in NOT_SYNCHRONIZED or shortened_run else 0
     assert code == expected, f"{command!r} exited with {code}"
     if target:
         Path(target).write_text(buf.getvalue())

@@ -155,8 +155,10 @@ MUTATIONS = [
     ("type-date", "dt = 0.001", "dt = 1979-05-27",
      r"sim\.dt must be a number, string, boolean, array or table, got the date/time"),
     ("type-arm", '"paper-2link"', "3", r"arms\[0\] must be an arm name, a URDF path or a table"),
-    ("type-rbf", 'nn_input = "error"\n\n[controller.rbf_f]',
-     'nn_input = "error"\nrbf_f = 3\n\n[controller.rbf_unused]', r"controller\.rbf_f must be an RBFSpec, a "
+    ("type-rbf", 'nn_input = "error"\n\n[controller.rbf_f]\nlayout = "line"\nn_nodes = 7\n'
+     'width = 1.0\ninput_scale = [\n    0.5,\n    0.5,\n    1.0,\n    1.0,\n]\n'
+     'input_center = [\n    0.0,\n    0.0,\n    0.0,\n    0.0,\n]\n',
+     'nn_input = "error"\nrbf_f = 3\n', r"controller\.rbf_f must be an RBFSpec, a "
                                                       r"table of its fields or None"),
     ("type-table", "kp = 2.0", "kp = { a = 1 }",
      r"controller\.kp must be a number.*got \{'a': 1\}"),
