@@ -215,9 +215,6 @@ def _law(sim: Simulator | LoopSetup) -> tuple[int, Any]:
     if type(ctl) is PDController:
         return 1, ctl
     if type(ctl) is NeuroSyncController:
-        if ctl.net_l.mask is not None:
-            raise Unsupported("the neuro law's leader estimator has per-joint networks "
-                              "(rbf_l.layout='per-joint'), which the compiled path does not cover")
         return 2, ctl
     raise Unsupported(f"law {getattr(ctl, 'name', type(ctl).__name__)!r} has no compiled kernel "
                       "(pd and neuro do)")
@@ -232,11 +229,6 @@ def specification(sim: Simulator | LoopSetup, threads: int, received: bool = Fal
     """
     team, cfg = sim.team, sim.sim
     n, m, nq = team.n_followers, team.nv, team.nq
-    if getattr(sim, "torque_max", None) is not None:
-        # issue 14: the followers' torques clipped to ±torque_max after the law (and its
-        # RNEA), before the torque models, at every evaluation (docs/tuning.md)
-        raise Unsupported(f"sim.torque_limits = {cfg.torque_limits!r} saturates the "
-                          "followers' torques, which the compiled path does not do yet")
     law, ctl = _law(sim)
     # distinct models, each once (same Pinocchio object -> one entry)
     model_ids: dict[int, int] = {}
@@ -312,8 +304,13 @@ def specification(sim: Simulator | LoopSetup, threads: int, received: bool = Fal
             nf = int(net_f.centers.shape[1])
         else:
             nf = int(net_f.n_features)
-        df, nl = int(net_f.input_dim), int(net_l.n_features)
-        ints += [inputs, 1 if per_joint else 0, wrap, nf, df, nl]
+        l_per_joint = net_l.mask is not None
+        if l_per_joint and (received or getattr(sim, "network", None) is not None):
+            raise Unsupported("a per-joint leader estimator (the derived default) under the "
+                              "network layer has no compiled kernel yet")
+        df = int(net_f.input_dim)
+        nl = int(net_l.centers.shape[1]) if l_per_joint else int(net_l.n_features)
+        ints += [inputs, 1 if per_joint else 0, wrap, nf, df, nl, 1 if l_per_joint else 0]
         floats += np.asarray(ctl.blocks.p12, dtype=float).ravel().tolist()
         floats += np.asarray(ctl.blocks.p22, dtype=float).ravel().tolist()
         floats += [float(ctl.rate_f), float(ctl.rate_l), float(c.m_theta_f), float(c.m_theta_l)]
@@ -328,9 +325,21 @@ def specification(sim: Simulator | LoopSetup, threads: int, received: bool = Fal
             floats += ((net_f.centers - center) * inv_w).ravel().tolist()
         lc = np.asarray(net_l.input_center, dtype=float)
         lw = 1.0 / np.asarray(net_l.widths, dtype=float)
-        floats += lc.tolist() + lw.tolist() + ((net_l.centers - lc) * lw).ravel().tolist()
+        floats += lc.tolist() + lw.tolist()
+        if l_per_joint:  # (2, m, nl) like the followers' per-joint centres
+            zla = (net_l.centers[:, :, 0] - lc[:m, None]) * lw[:m, None]
+            zlb = (net_l.centers[:, :, 1] - lc[m:, None]) * lw[m:, None]
+            floats += zla.ravel().tolist() + zlb.ravel().tolist()
+        else:
+            floats += ((net_l.centers - lc) * lw).ravel().tolist()
         floats += np.asarray(arm.s_home, dtype=float).tolist()
         floats += np.asarray(arm.q_home, dtype=float).tolist()
+    # sim.torque_limits (issue 14): the followers' torques clipped to ±torque_max after the
+    # law's RNEA and before the torque models, at every evaluation
+    torque_max = getattr(sim, "torque_max", None)
+    ints.append(0 if torque_max is None else 1)
+    if torque_max is not None:
+        floats += np.asarray(torque_max, dtype=float).ravel().tolist()
     return np.array(ints, dtype=np.int64), np.array(floats, dtype=float)
 
 
@@ -457,7 +466,11 @@ class NativeLoop:
                 nj = ctl.net_f.centers.shape[1]
                 theta = theta.reshape(n, m, m, nj)[:, np.arange(m), np.arange(m), :]
             self.Y[0, arm_y:arm_y + tf] = np.ascontiguousarray(theta).ravel()
-            self.Y[0, arm_y + tf:] = ad["theta_l"].ravel()
+            theta_l = ad["theta_l"]
+            if ctl.net_l.mask is not None:  # per joint: the diagonal blocks
+                nl = ctl.net_l.centers.shape[1]
+                theta_l = theta_l.reshape(1, m, m, nl)[:, np.arange(m), np.arange(m), :]
+            self.Y[0, arm_y + tf:] = np.ascontiguousarray(theta_l).ravel()
 
     def run(self, ql: FloatArray, vl: FloatArray, Q: FloatArray, V: FloatArray,
             ad: dict[str, FloatArray], rec: Any, bar: Any) -> tuple[float, Any]:

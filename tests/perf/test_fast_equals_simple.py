@@ -166,9 +166,9 @@ def test_baseline_laws(law: dict, integrator: str) -> None:
         "per-joint-gains", "per-joint-grid", "per-joint-leader", "projection-active"])
 def test_neuro_variants(change: dict) -> None:
     exp = get_scenario("panda9")
-    # a per-joint leader estimator has no kernel in either fast loop (it runs compute())
-    _check(_experiment("panda9", controller={**exp.controller, **change}),
-           compiled="rbf_l" not in change)
+    # (the derived default of panda9 already has a per-joint grid leader estimator; the
+    # "per-joint-leader" variant is a 3-node line per joint)
+    _check(_experiment("panda9", controller={**exp.controller, **change}))
 
 
 def test_grid_layout_on_the_paper_arm() -> None:
@@ -301,8 +301,8 @@ _SATURATING = {"controller": dict(FIRST_ROUND_CONTROLLER), "initial": {"offset":
 def test_saturation_fast_equals_simple(integrator: str, limits) -> None:  # type: ignore[no-untyped-def]
     exp = _experiment("panda9", integrator=integrator, **_SATURATING)
     exp = dataclasses.replace(exp, sim={**exp.sim, "torque_limits": limits})
-    fast, simple = _run(exp, "fast"), _run(exp, "simple")
-    _assert_same(fast, simple)
+    _check(exp)                                  # Python fast == simple (== compiled)
+    fast = _run(exp, "fast")
     sim = build_simulator(exp, progress=False)
     tmax = sim.torque_max
     assert tmax is not None and tmax.shape == (8, 7)

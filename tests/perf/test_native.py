@@ -144,12 +144,19 @@ def test_uncovered_laws_run_in_python_with_the_reason(controller: dict, reason: 
         sim.run()
 
 
-def test_per_joint_leader_estimator_is_reported() -> None:
+def test_per_joint_leader_estimator_and_saturation_run_compiled() -> None:
+    # issue 14's defaults (a per-joint grid leader estimator) and sim.torque_limits are
+    # covered by the compiled loop (equality: tests/perf/test_fast_equals_simple.py)
     exp = get_scenario("panda9")
     ctl = {**exp.controller, "rbf_l": {"layout": "per-joint", "n_nodes": 3}}
     sim = build_simulator(_short("panda9", controller=ctl), progress=False)
     sim.run()
-    assert (sim.engine, "per-joint networks" in sim.engine_reason) == ("python", True)
+    assert (sim.engine, sim.engine_reason) == ("compiled", "")
+    short = _short("panda9")
+    sim = build_simulator(dataclasses.replace(short, sim={**short.sim, "torque_limits": "urdf"}),
+                          progress=False)
+    sim.run()
+    assert (sim.engine, sim.engine_reason) == ("compiled", "")
 
 
 def test_switches(monkeypatch) -> None:

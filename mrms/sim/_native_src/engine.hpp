@@ -70,9 +70,12 @@ struct Engine {
     std::vector<double> kp, kv, p12, p22;  // (n, m)
     int input = INPUT_ERROR, per_joint = 0, wrap = 0;
     int nf = 0, df = 0, nl = 0;        // features per joint (per-joint) or in total; input dims
+    int l_per_joint = 0;               // leader estimator: one network per joint (nl nodes each)
+    int saturate = 0;                  // sim.torque_limits: followers' torques clipped
+    std::vector<double> tau_max;       // (n, m) limits [N·m] when saturating
     double rate_f = 0, rate_l = 0, rad_f = 0, rad_l = 0;
     std::vector<double> f_center, f_inv_w, f_zc;  // dense: zc (nf, df); per-joint: zc (2, m, nf)
-    std::vector<double> l_center, l_inv_w, l_zc;  // leader estimator, dense (nl, 2m)
+    std::vector<double> l_center, l_inv_w, l_zc;  // leader: dense (nl, 2m); per-joint (2, m, nl)
     std::vector<double> s_home, q_home;
     // layout
     int arm_y = 0, arm_k = 0, n_ad = 0, ly = 0, lk = 0, th_f = 0, th_l = 0;
@@ -151,7 +154,7 @@ inline void Engine::setup() {
     }
     xf.assign(static_cast<size_t>(n) * (df > 0 ? df : 1), 0.0);
     phi_f.assign(static_cast<size_t>(n) * (per_joint ? m * nf : nf) + 1, 0.0);
-    phi_l.assign(nl + 1, 0.0);
+    phi_l.assign(static_cast<size_t>(l_per_joint ? m * nl : nl) + 1, 0.0);
     xl.assign(2 * m, 0.0);
     h.assign(n * m, 0.0);
     rhs.assign(n * m, 0.0);
@@ -358,20 +361,37 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
         const double* yl = y;
         coords(yl, xl.data());
         for (int j = 0; j < m; ++j) xl[m + j] = yl[nq + j];
-        for (int f = 0; f < nl; ++f) {
-            double s = 0;
-            const double* zc = &l_zc[f * w2];
-            for (int d = 0; d < w2; ++d) {
-                const double z = (xl[d] - l_center[d]) * l_inv_w[d] - zc[d];
-                s += z * z;
+        if (l_per_joint) {  // joint j's network sees (s_l,j, q̇_l,j) only
+            const double* zca = l_zc.data();
+            const double* zcb = zca + m * nl;
+            for (int j = 0; j < m; ++j) {
+                const double za = (xl[j] - l_center[j]) * l_inv_w[j];
+                const double zb = (xl[m + j] - l_center[m + j]) * l_inv_w[m + j];
+                double s = 0;
+                for (int f = 0; f < nl; ++f) {
+                    const double a = za - zca[j * nl + f], b = zb - zcb[j * nl + f];
+                    const double p = std::exp(-(a * a + b * b));
+                    phi_l[j * nl + f] = p;
+                    s += tl[j * nl + f] * p;
+                }
+                al_est[j] = s;
             }
-            phi_l[f] = std::exp(-s);
-        }
-        for (int j = 0; j < m; ++j) {
-            double s = 0;
-            const double* t = tl + j * nl;
-            for (int f = 0; f < nl; ++f) s += t[f] * phi_l[f];
-            al_est[j] = s;
+        } else {
+            for (int f = 0; f < nl; ++f) {
+                double s = 0;
+                const double* zc = &l_zc[f * w2];
+                for (int d = 0; d < w2; ++d) {
+                    const double z = (xl[d] - l_center[d]) * l_inv_w[d] - zc[d];
+                    s += z * z;
+                }
+                phi_l[f] = std::exp(-s);
+            }
+            for (int j = 0; j < m; ++j) {
+                double s = 0;
+                const double* t = tl + j * nl;
+                for (int f = 0; f < nl; ++f) s += t[f] * phi_l[f];
+                al_est[j] = s;
+            }
         }
         // follower inputs and features (23), outputs (25)
         const int pf = per_joint ? m * nf : nf;
@@ -538,10 +558,13 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
         }
     }
     if (!net.on) {
-        for (int j = 0; j < m; ++j)
-            for (int f = 0; f < nl; ++f) dtl[j * nl + f] = gl[j] * phi_l[f];
+        for (int j = 0; j < m; ++j) {
+            const double* pl = l_per_joint ? &phi_l[j * nl] : phi_l.data();
+            for (int f = 0; f < nl; ++f) dtl[j * nl + f] = gl[j] * pl[f];
+        }
     } else {
         // (44) with every follower's own regressor: −r_l Σ_i b_i S_i φ_l(x̂_l^i)ᵀ
+        // (a dense leader estimator only: mrms.sim._native refuses a per-joint one here)
         for (int k = 0; k < m * nl; ++k) dtl[k] = 0.0;
         for (int i = 0; i < n; ++i) {
             const double gi = net.lead_gain[i];
@@ -628,6 +651,10 @@ inline void Engine::follower_dynamics(int i, int tid, double t, const double* y,
     double* ki = k + i * w2;
     world_kinematics(models[A.nominal], KN, qi);
     rnea_world(models[A.nominal], KN, W, vi, a_cmd + (i - 1) * m, ti);
+    if (saturate) {  // sim.torque_limits: min then max, as the Python loops
+        const double* u = &tau_max[(i - 1) * m];
+        for (int j = 0; j < m; ++j) ti[j] = std::max(std::min(ti[j], u[j]), -u[j]);
+    }
     double* ex = &extra[i * m];
     extra_torque(A, t, vi, ex);
     for (int j = 0; j < m; ++j) ex[j] += ti[j];

@@ -110,15 +110,19 @@ void parse(Engine& e, Reader& R) {
         e.input = static_cast<int>(R.i()); e.per_joint = static_cast<int>(R.i());
         e.wrap = static_cast<int>(R.i());
         e.nf = static_cast<int>(R.i()); e.df = static_cast<int>(R.i()); e.nl = static_cast<int>(R.i());
+        e.l_per_joint = static_cast<int>(R.i());
         R.fill(e.p12, e.n * e.m); R.fill(e.p22, e.n * e.m);
         e.rate_f = R.f(); e.rate_l = R.f(); e.rad_f = R.f(); e.rad_l = R.f();
         R.fill(e.f_center, e.df); R.fill(e.f_inv_w, e.df);
         R.fill(e.f_zc, e.per_joint ? 2 * e.m * e.nf : e.nf * e.df);
-        R.fill(e.l_center, 2 * e.m); R.fill(e.l_inv_w, 2 * e.m); R.fill(e.l_zc, e.nl * 2 * e.m);
+        R.fill(e.l_center, 2 * e.m); R.fill(e.l_inv_w, 2 * e.m);
+        R.fill(e.l_zc, e.l_per_joint ? 2 * e.m * e.nl : e.nl * 2 * e.m);
         R.fill(e.s_home, e.m); R.fill(e.q_home, e.nq);
     } else if (e.law != mrms::LAW_PD) {
         throw std::runtime_error("law must be 1 (pd) or 2 (neuro)");
     }
+    e.saturate = static_cast<int>(R.i());
+    if (e.saturate) R.fill(e.tau_max, e.n * e.m);
     if (R.pi != R.ni || R.pf != R.nf) throw std::runtime_error("specification has trailing entries");
     for (auto& M : e.models)
         for (auto& J : M.joints)
