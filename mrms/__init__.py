@@ -28,6 +28,7 @@ from mrms.control.baselines import (
 )
 from mrms.control.neuro import NeuroSyncConfig, NeuroSyncController
 from mrms.control.rbf import RBFSpec
+from mrms.control.tuning import TuningTargets, suggest_settings
 from mrms.errors import (
     ConfigError,
     MrmsError,
@@ -85,6 +86,7 @@ __all__ = [
     "Topology",
     "TopologyError",
     "Trajectory",
+    "TuningTargets",
     "URDFError",
     "ViaPoints",
     "__version__",
@@ -94,4 +96,5 @@ __all__ = [
     "load_experiment_file",
     "run_experiment",
     "simulate",
+    "suggest_settings",
 ]

@@ -200,12 +200,20 @@ def figure_leader_acc(result: Result) -> Figure:
     units = joint_units(result)
     est = result.leader_acc_est[s]
     has_est = bool(np.any(np.isfinite(est)))
+    # the summary's relative errors over the second half (issue 14), raw and without the
+    # offset the estimator shares with the compensators
+    rel = result.leader_estimate_error() if has_est else [None] * nv
+    unb = result.leader_estimate_error(unbiased=True) if has_est else [None] * nv
     for j in range(nv):
         ax[j].plot(t, result.leader_acc[s, j], "k-", lw=1.4,
                    label=r"true $\ddot{q}_l$" if j == 0 else None)
         if has_est:
             ax[j].plot(t, est[:, j], color="tab:orange", ls="--", lw=1.4,
                        label=r"estimate $\hat{a}_l$" if j == 0 else None)
+            if rel[j] is not None:
+                ax[j].text(0.99, 0.05, f"relative error (2nd half) {rel[j]:.3g}, "
+                           f"without offset {unb[j]:.3g}", ha="right", va="bottom",
+                           transform=ax[j].transAxes, color="0.3", fontsize="x-small")
         ax[j].set_ylabel(f"{names[j]}\n[{units[j][2]}]")
         ax[j].grid(True, alpha=0.3)
     if not has_est:

@@ -238,8 +238,11 @@ def _print_summary(s: dict[str, Any], out: Path | None) -> None:
     _print_limits(s.get("limits"))
     rel = s.get("leader_acc_rel_error_window")
     if rel and any(x is not None for x in rel):
+        unb = s.get("leader_acc_rel_error_window_unbiased") or [None] * len(rel)
         print("  leader-acceleration estimate, relative error per joint (second half): "
-              + ", ".join("—" if x is None else f"{x:.3g}" for x in rel))
+              + ", ".join("—" if x is None else f"{x:.3g}" for x in rel)
+              + "; without the offset shared with the compensators: "
+              + ", ".join("—" if x is None else f"{x:.3g}" for x in unb))
     verdict = s.get("verdict")
     if verdict is not None:
         if s["synchronized"]:

@@ -115,6 +115,7 @@ class RunContext:
         duration: Simulated time [s].
         initial_offset: Followers' initial position offset [rad].
         initial_velocity: Followers' initial velocity offset [rad/s].
+        initial_seed: Seed of the followers' initial offsets (:mod:`mrms.team.start`).
     """
 
     trajectory: Any = None
@@ -122,6 +123,7 @@ class RunContext:
     duration: float | None = None
     initial_offset: float | None = None
     initial_velocity: float | None = None
+    initial_seed: int | None = None
 
 
 # name -> law; filled by Controller.__init_subclass__. mrms/control/__init__.py imports

@@ -147,6 +147,10 @@ class NeuroSyncConfig:
     def unset(self) -> tuple[str, ...]:
         """The fields left to the derivation (None), in :data:`DERIVED_FIELDS` order."""
         out = [k for k in DERIVED_FIELDS if getattr(self, k) is None]
+        f = self.rbf_f
+        if f is not None and f.input_scale is not None and f.input_center is not None:
+            # error_scale only sizes a derived compensator box
+            out = [k for k in out if k != "error_scale"]
         for k in ("rbf_f", "rbf_l"):
             spec = getattr(self, k)
             if spec is not None and (spec.input_scale is None or spec.input_center is None):

@@ -81,8 +81,6 @@ FloatArray = NDArray[np.float64]
 N_SAMPLES = 2001
 #: Shortest time span [s] over which the trajectory's range is taken.
 MIN_HORIZON = 20.0
-#: Duration [s] of the start transient whose speed the velocity limits must leave room for.
-TRANSIENT_S = 0.25
 #: Poses along the trajectory at which M0, G0 and C0 q̇ are evaluated for the effort bound.
 N_POSES = 24
 
@@ -108,6 +106,8 @@ class TuningTargets:
         effort_margin: ``ρ``: fraction of each effort limit the initial transient may use.
         velocity_margin: Fraction of each velocity limit the leader's speed plus the
             transient may use.
+        velocity_limits: False: the velocity limits do not cap the bandwidth (the
+            verdict still reports a run that exceeds them).
         q_ref: Q's position weight at the reference joint (the paper's 5).
         leader_grid: Nodes per axis of the leader estimator's per-joint grid.
         leader_width: Gaussian width of those nodes, in units of the box half-width.
@@ -129,6 +129,7 @@ class TuningTargets:
     step_factor: float = 0.05
     effort_margin: float = 0.8
     velocity_margin: float = 0.9
+    velocity_limits: bool = True
     q_ref: float = 5.0
     leader_grid: int = 5
     leader_width: float = 0.7
@@ -154,6 +155,7 @@ class TuningTargets:
         for name in ("effort_margin", "stiffness_share", "velocity_margin"):
             _v.real(getattr(self, name), f"tuning.{name}", 0, 1, low_open=True)
         _v.choice(self.follower_layout, "tuning.follower_layout", ("grid", "line"))
+        _v.boolean(self.velocity_limits, "tuning.velocity_limits")
         for name in ("leader_grid", "follower_nodes"):
             _v.integer(getattr(self, name), f"tuning.{name}", 1)
 
@@ -276,40 +278,107 @@ def loop_shape(damping: float, integral_ratio: float, stiffness_share: float) ->
                      peak_vel=float(np.max(np.abs(X[1]))))
 
 
-def _cap(omega: FloatArray, Mabs: FloatArray, base: FloatArray, budget: FloatArray,
-         acc_per_w2: float, acc_per_w: float) -> FloatArray:
-    """Lower ω until ``Σ_k |M_jk| (c2 ω_k² + c1 ω_k) + base_j <= budget_j`` for all j.
+def _limit(values: Any) -> FloatArray:
+    """Limits with ``inf`` where none (or not positive)."""
+    arr = np.asarray(values, dtype=float)
+    return np.where(np.isfinite(arr) & (arr > 0), arr, np.inf)
 
-    Rows without a finite budget, or with no room left at all, are not constraints
-    (the latter are reported as infeasible). Each overloaded row scales the bandwidths
-    of the joints that load it by its own ratio, weighted by their share of the load.
+
+def _mass_matrix(arm: Arm, s: FloatArray) -> FloatArray:
+    import pinocchio as pin
+
+    data = arm.model.createData()
+    M = pin.crba(arm.model, data, arm.from_coordinates(s))
+    return np.triu(M) + np.triu(M, 1).T
+
+
+class _StartTransient:
+    """The team's start transient in the linearized loop, for any bandwidths.
+
+    Per joint k the followers' offsets ``δ`` (n), their rates, the compensators' outputs
+    ``ĥ`` (n) and the leader estimate ``â`` obey (``G = HᵀH``)::
+
+        δ̈ = −kp δ − kv δ̇ − ĥ + â 1,   ĥ̇ = G (ki δ + kd δ̇),   â̇ = −bᵀH (ki δ + kd δ̇) / bᵀb
+
+    from the run's start offsets (:func:`mrms.team.start.start_offsets`), with the gains
+    of :class:`LoopShape` at bandwidth ω. With the time scaled by ω the system does not
+    depend on ω, so one unit response per joint serves every ω:
+    ``u(t) = ω² U_δ(ωt) + ω U_v(ωt)`` and ``δ̇(t) = ω D_δ(ωt) + D_v(ωt)``.
     """
-    om = omega.copy()
-    room = budget - base
-    active = np.isfinite(budget) & (room > 0)
 
-    def load_of(w: FloatArray) -> FloatArray:
-        return Mabs @ (acc_per_w2 * w**2 + acc_per_w * w)
+    #: Dimensionless time span and steps of the unit responses.
+    TAU_END, N_TAU = 25.0, 600
 
-    for _ in range(200):
-        load = load_of(om)
-        over = active & (load > room * (1.0 + 1e-12))
-        if not over.any():
-            break
-        factor = np.ones_like(om)
-        contrib = acc_per_w2 * om**2 + acc_per_w * om
-        for j in np.flatnonzero(over):
-            share = Mabs[j] * contrib / load[j]
-            ratio = math.sqrt(room[j] / load[j])          # load ~ ω²: sqrt brings it in
-            factor = np.minimum(factor, ratio ** np.clip(share * len(om), 0.0, 1.0))
-        om *= np.where(factor < 1.0, np.minimum(factor, 0.999), 1.0)
-    load = load_of(om)                 # a last uniform step guarantees every row
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(active & (load > 0), room / load, np.inf)
-    worst = float(np.min(ratio)) if ratio.size else math.inf
-    if worst < 1.0:
-        om *= math.sqrt(worst)
-    return om
+    def __init__(self, shape: LoopShape, H: FloatArray, b: FloatArray, d0: FloatArray,
+                 dv0: FloatArray, trajectory: Any) -> None:
+        from scipy.linalg import expm
+
+        n, m = d0.shape
+        G = H.T @ H
+        bb = float(b @ b)
+        c = (b @ H) / bb
+        N = 3 * n + 1
+        A = np.zeros((N, N))
+        i_d, i_v, i_h, i_a = slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n), 3 * n
+        A[i_d, i_v] = np.eye(n)
+        A[i_v, i_d] = -shape.kp * np.eye(n)
+        A[i_v, i_v] = -shape.kv * np.eye(n)
+        A[i_v, i_h] = -np.eye(n)
+        A[i_v, i_a] = 1.0
+        A[i_h, i_d] = shape.ki * G
+        A[i_h, i_v] = shape.kd * G
+        A[i_a, i_d] = -shape.ki * c
+        A[i_a, i_v] = -shape.kd * c
+        self.tau = np.linspace(0.0, self.TAU_END, self.N_TAU)
+        step = expm(A * (self.tau[1] - self.tau[0]))
+        out_u = -shape.kp * np.eye(N)[i_d] - shape.kv * np.eye(N)[i_v] - np.eye(N)[i_h] \
+            + np.outer(np.ones(n), np.eye(N)[i_a])
+        # unit responses per joint: U (m, n, T) for δ0 and for v0, D likewise
+        self.U_d = np.zeros((m, n, self.N_TAU))
+        self.U_v = np.zeros((m, n, self.N_TAU))
+        self.D_d = np.zeros((m, n, self.N_TAU))
+        self.D_v = np.zeros((m, n, self.N_TAU))
+        Z = np.zeros((N, 2 * m))
+        Z[i_d, :m] = d0
+        Z[i_v, m:] = dv0
+        for t in range(self.N_TAU):
+            u = out_u @ Z
+            self.U_d[:, :, t], self.U_v[:, :, t] = u[:, :m].T, u[:, m:].T
+            self.D_d[:, :, t], self.D_v[:, :, t] = Z[i_v, :m].T, Z[i_v, m:].T
+            Z = step @ Z
+        self.trajectory = trajectory
+        self.n, self.m = n, m
+
+    def _grid(self, omega: FloatArray) -> FloatArray:
+        t = np.unique(np.concatenate([self.tau / max(float(w), 1e-6) for w in omega]))
+        return t[t <= self.TAU_END / max(float(np.min(omega)), 1e-6)]
+
+    def accelerations(self, omega: FloatArray, t: FloatArray) -> FloatArray:
+        """Commanded accelerations ``u`` (n, m, T) on the physical times ``t``."""
+        out = np.zeros((self.n, self.m, t.size))
+        for k, w in enumerate(omega):
+            tau = w * t
+            for i in range(self.n):
+                out[i, k] = (w * w * np.interp(tau, self.tau, self.U_d[k, i], right=0.0)
+                             + w * np.interp(tau, self.tau, self.U_v[k, i], right=0.0))
+        return out
+
+    def speed(self, k: int, w: float) -> float:
+        """Largest ``|q̇_l,k(t) + δ̇_ik(t)|`` over followers and the transient [rad/s]."""
+        t = self.tau / max(w, 1e-6)
+        _, v, _ = self.trajectory.sample(t)
+        rate = (w * np.array([np.interp(w * t, self.tau, self.D_d[k, i]) for i in range(self.n)])
+                + np.array([np.interp(w * t, self.tau, self.D_v[k, i]) for i in range(self.n)]))
+        return float(np.max(np.abs(np.asarray(v)[:, k][None, :] + rate)))
+
+    def loads(self, omega: FloatArray, M: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Peak ``|Σ_k M_i,jk u_ik(t)|`` (n, m) and each joint's part ``max_t |M_i,jk u_ik|``
+        (n, m, m) for follower i's mass matrix at its start pose."""
+        t = self._grid(omega)
+        u = self.accelerations(omega, t)                         # (n, m, T)
+        tau = np.einsum("ijk,ikt->ijt", M, u)
+        parts = np.max(np.abs(M[:, :, :, None] * u[:, None, :, :]), axis=3)
+        return np.max(np.abs(tau), axis=2), parts
 
 
 def derive_settings(
@@ -321,6 +390,7 @@ def derive_settings(
     duration: float | None = None,
     initial_offset: float = 0.1,
     initial_velocity: float = 0.0,
+    initial_seed: int = 1,
     nn_input: str = "error",
     targets: TuningTargets | None = None,
     error_scale: float | None = None,
@@ -338,6 +408,8 @@ def derive_settings(
             (None: 20 s).
         initial_offset: Followers' initial position offset δ0 [rad].
         initial_velocity: Followers' initial velocity offset v0 [rad/s].
+        initial_seed: Seed of the followers' start offsets (the start transient is that of
+            the very offsets a run with this seed has, :mod:`mrms.team.start`).
         nn_input: The compensator's input (``"error"``, ``"state"``, ``"both"``).
         targets: :class:`TuningTargets` (default: the documented defaults).
         error_scale: Half-width [rad] of the compensator's error box (None: the largest
@@ -370,68 +442,105 @@ def derive_settings(
     omega_traj = float(np.max(rms_a[moving] / rms_v[moving])) if moving.any() else 0.0
     A = np.max(np.abs(a), axis=0)
     shape = loop_shape(tg.damping, tg.integral_ratio, tg.stiffness_share)
+    if topology is not None:
+        H = np.asarray(topology.H, dtype=float)
+        b = np.asarray(topology.leader_gains, dtype=float)
+    else:
+        H, b = np.ones((1, 1)), np.ones(1)
+    n = H.shape[0]
     w_traj = tg.trajectory_factor * omega_traj
     w_step = tg.step_factor / dt
     notes: list[str] = []
     infeasible: list[str] = []
-    # one set of gains for the team: every distinct follower arm caps it (min over arms)
-    team_arms: list[Arm] = []
-    for f in followers or (arm,):
-        if not any(f is g for g in team_arms):
-            team_arms.append(f)
-    omega = np.full(m, w_step)
-    binding = ["step"] * m
-    dyn = []
-    ag = np.zeros(m)
-    for k, f in enumerate(team_arms):
+    arms_of = list(followers) if followers else [arm]
+    arms_of = [arms_of[i % len(arms_of)] for i in range(n)]        # follower i's arm
+    for f in arms_of:
         if f.nv != m:
             raise ConfigError(f"follower arm {f.name!r} has {f.nv} joints, the leader {m}")
-        label = f"{f.name} " if len(team_arms) > 1 else ""
+    distinct: list[Arm] = []
+    for f in arms_of:
+        if not any(f is g for g in distinct):
+            distinct.append(f)
+    # the run's start (mrms.team.start): the very offsets the followers will have
+    from mrms.team.start import start_offsets
+
+    s0, dv0 = start_offsets(n, s[0], arm.lower_limits, arm.upper_limits,
+                            offset=initial_offset, seed=initial_seed, velocity=initial_velocity)
+    d0 = s0 - s[0][None, :]
+    # per follower: effort and velocity limits, M0 at its start pose, the load of the path
+    ag = np.zeros(m)
+    along: dict[int, tuple[FloatArray, FloatArray, FloatArray]] = {}
+    for f in distinct:
         Mabs, Gabs, Cabs, ag_f = _dynamics_along(f, s, v)
         ag = np.maximum(ag, ag_f)
-        effort = np.asarray(f.effort_limits, dtype=float)
-        effort = np.where(np.isfinite(effort) & (effort > 0), effort, np.inf)
-        base = Gabs + Cabs + Mabs @ A
-        budget = tg.effort_margin * effort
-        dyn.append((f, Mabs, base, effort))
+        along[id(f)] = (Mabs, Gabs + Cabs + Mabs @ A, ag_f)
+    eff = np.array([_limit(f.effort_limits) for f in arms_of])           # (n, m)
+    vmax = np.array([_limit(f.velocity_limits) for f in arms_of])
+    base = np.array([along[id(f)][1] for f in arms_of])                  # (n, m)
+    M_start = np.array([_mass_matrix(f, s0[i]) for i, f in enumerate(arms_of)])  # (n, m, m)
+    budget = tg.effort_margin * eff
+    label = {id(f): (f"{f.name} " if len(distinct) > 1 else "") for f in distinct}
+    seen: set[tuple[int, int]] = set()
+    for i, f in enumerate(arms_of):
         for j in range(m):
-            if np.isfinite(budget[j]) and base[j] >= budget[j]:
-                infeasible.append(
-                    f"{label}joint {f.joint_names[j]!r}: gravity, Coriolis and the trajectory "
-                    f"need {base[j]:.3g} N·m, more than {tg.effort_margin:g} × its effort "
-                    f"limit {effort[j]:.3g} N·m; no gains keep this joint within its limit "
-                    "(slow or shrink the trajectory, or set sim.torque_limits to saturate)")
-        # effort: |τ_j| <= Σ_k |M_jk| (peak_acc ω_k² δ0 + kv_k v0) + base_j
-        capped = _cap(omega, Mabs, base, budget, shape.peak_acc * initial_offset,
-                      shape.kv * initial_velocity)
-        for j in range(m):
-            if capped[j] < omega[j] * (1.0 - 1e-9):
-                binding[j] = "effort"
-        omega = capped
-        # speed: |q̇_l,j| + peak_vel ω_j δ0 + v0 <= velocity_margin × v_max,j, with the
-        # leader's speed during the start transient (the first TRANSIENT_S)
-        vmax = np.asarray(f.velocity_limits, dtype=float)
-        vmax = np.where(np.isfinite(vmax) & (vmax > 0), vmax, np.inf)
-        early = np.linspace(0.0, horizon, N_SAMPLES) <= TRANSIENT_S
-        v_room = tg.velocity_margin * vmax - np.max(np.abs(v[early]), axis=0) - initial_velocity
-        v_peak = np.max(np.abs(v), axis=0)
-        for j in range(m):
-            if np.isfinite(vmax[j]) and v_peak[j] > vmax[j]:
-                infeasible.append(f"{label}joint {f.joint_names[j]!r}: the trajectory itself "
-                                  f"moves at {v_peak[j]:.3g} rad/s, above its velocity limit "
-                                  f"{vmax[j]:.3g}")
-            if not np.isfinite(v_room[j]) or initial_offset <= 0:
+            key = (id(f), j)
+            if key in seen:
                 continue
-            if v_room[j] <= 0:
+            seen.add(key)
+            if np.isfinite(budget[i, j]) and base[i, j] >= budget[i, j]:
                 infeasible.append(
-                    f"{label}joint {f.joint_names[j]!r}: the leader's speed at the start "
-                    f"leaves no room below {tg.velocity_margin:g} × its velocity limit "
-                    f"{vmax[j]:.3g} rad/s for the {initial_offset:g} rad initial offset")
+                    f"{label[id(f)]}joint {f.joint_names[j]!r}: gravity, Coriolis and the "
+                    f"trajectory need {base[i, j]:.3g} N·m, more than {tg.effort_margin:g} × "
+                    f"its effort limit {eff[i, j]:.3g} N·m; no gains keep this joint within "
+                    "its limit (slow or shrink the trajectory, or set sim.torque_limits to "
+                    "saturate)")
+            v_peak = float(np.max(np.abs(v[:, j])))
+            if np.isfinite(vmax[i, j]) and v_peak > tg.velocity_margin * vmax[i, j]:
+                infeasible.append(
+                    f"{label[id(f)]}joint {f.joint_names[j]!r}: the trajectory itself moves at "
+                    f"{v_peak:.3g} rad/s, above {tg.velocity_margin:g} × its velocity limit "
+                    f"{vmax[i, j]:.3g} rad/s")
+    start = _StartTransient(shape, H, b, d0, dv0, trajectory)
+    omega = np.full(m, w_step)
+    binding = ["step"] * m
+    # speed: max_t |q̇_l,j(t) + δ̇_ij(t)| <= velocity_margin × v_max (each joint on its own)
+    if tg.velocity_limits and initial_offset + initial_velocity > 0:
+        vroom = tg.velocity_margin * vmax
+        for j in range(m):
+            if not np.all(np.isfinite(vroom[:, j])):
                 continue
-            w_v = v_room[j] / (shape.peak_vel * initial_offset)
-            if w_v < omega[j]:
-                omega[j] = w_v
-                binding[j] = "velocity"
+            if start.speed(j, omega[j]) <= np.min(vroom[:, j]):
+                continue
+            lo, hi = 0.0, omega[j]
+            for _ in range(40):                                    # bisection on ω_j
+                mid = 0.5 * (lo + hi)
+                if start.speed(j, mid) <= np.min(vroom[:, j]):
+                    lo = mid
+                else:
+                    hi = mid
+            omega[j], binding[j] = max(lo, 1e-3), "velocity"
+    # effort: max_t |Σ_k M0_jk(q_i(0)) u_ik(t)| + path load <= effort_margin × τ_max
+    room = budget - base
+    active = np.isfinite(budget) & (room > 0)
+    for _ in range(60):
+        load, parts = start.loads(omega, M_start)                  # (n, m), (n, m, m)
+        ratio = np.where(active, room / np.maximum(load, 1e-300), np.inf)
+        if not np.any(ratio < 1.0 - 1e-9):
+            break
+        factor = np.ones(m)
+        for i, j in zip(*np.nonzero(ratio < 1.0 - 1e-9), strict=True):
+            share = parts[i, j] / max(float(np.max(parts[i, j])), 1e-300)
+            factor = np.minimum(factor, ratio[i, j] ** (0.5 * np.clip(share, 0.0, 1.0)))
+        lowered = factor < 1.0
+        for k in np.flatnonzero(lowered):
+            binding[k] = "effort"
+        omega = omega * np.where(lowered, np.minimum(factor, 0.999), 1.0)
+    load, _ = start.loads(omega, M_start)
+    ratio = np.where(active, room / np.maximum(load, 1e-300), np.inf)
+    worst = float(np.min(ratio)) if ratio.size else math.inf
+    if worst < 1.0:                     # exact: every ω times λ scales every load by λ²
+        omega = omega * math.sqrt(worst)
+        binding = [("effort" if bd == "step" else bd) for bd in binding]
     w_model = np.sqrt(tg.model_error * (ag + A) / tg.pd_residual)
     demand = np.maximum(np.maximum(w_model, w_traj), tg.min_bandwidth)
     omega = np.maximum(omega, 1e-3)
@@ -458,14 +567,12 @@ def derive_settings(
     kv = shape.kv * omega
     kd = shape.kd * omega**2          # x p22
     ki = shape.ki * omega**3          # x p12
-    # the worst follower arm's estimate of the start transient's torque, per joint
-    torque = np.zeros(m)
-    effort = np.full(m, np.inf)
-    for f, Mabs, base, eff in dyn:
-        est = Mabs @ (shape.peak_acc * omega**2 * initial_offset + kv * initial_velocity) + base
-        worse = est / eff > torque / effort
-        torque = np.where(worse, est, torque)
-        effort = np.where(worse, eff, effort)
+    # the start transient's torque [N·m] per joint, worst follower (by its limit)
+    load, _ = start.loads(omega, M_start)
+    total = load + base
+    worst_i = np.argmax(total / eff, axis=0)
+    torque = total[worst_i, np.arange(m)]
+    effort = eff[worst_i, np.arange(m)]
 
     # ------------------------------------------------------------- networks
     from mrms.control.rbf import RBFNetwork, RBFSpec
@@ -481,11 +588,6 @@ def derive_settings(
     grid = {"layout": "per-joint", "joint_layout": "grid", "n_nodes": k * k,
             "width": float(tg.leader_width), "input_scale": _tup(state_scale),
             "input_center": _tup(state_center)}
-    if topology is not None:
-        H = np.asarray(topology.H, dtype=float)
-        b = np.asarray(topology.leader_gains, dtype=float)
-    else:
-        H, b = np.ones((1, 1)), np.ones(1)
     e0 = (float(error_scale) if error_scale is not None
           else float(np.max(np.sum(np.abs(H), axis=1))) * max(initial_offset, 0.01))
     # the transient's velocity error peaks near 0.4 ω δ0 (triple pole at −ω)
@@ -629,12 +731,13 @@ def resolve_config(settings: NeuroSyncConfig, team: Any, context: Any = None
         trajectory = build_trajectory({"kind": "around-home"}, team.leader)
     targets = settings.tuning or TuningTargets()
     if targets.bandwidth is None:
-        if settings.kp is not None:
+        shape = loop_shape(targets.damping, targets.integral_ratio, targets.stiffness_share)
+        if settings.kp is not None:   # kp = shape.kp ω², kv = shape.kv ω
             kp = gain_array("kp", settings.kp, n, m).mean(axis=0)
-            targets = replace(targets, bandwidth=_tup(np.sqrt(kp / 2.0)))
+            targets = replace(targets, bandwidth=_tup(np.sqrt(kp / shape.kp)))
         elif settings.kv is not None:
             kv = gain_array("kv", settings.kv, n, m).mean(axis=0)
-            targets = replace(targets, bandwidth=_tup(kv / 3.0))
+            targets = replace(targets, bandwidth=_tup(kv / shape.kv))
 
     def get(name: str, default: Any) -> Any:
         value = getattr(context, name, None)
@@ -643,10 +746,12 @@ def resolve_config(settings: NeuroSyncConfig, team: Any, context: Any = None
     der = derive_settings(
         team.leader, trajectory, topology=team.topology, dt=float(get("dt", 1e-3)),
         duration=get("duration", None), initial_offset=float(get("initial_offset", 0.1)),
-        initial_velocity=float(get("initial_velocity", 0.0)), nn_input=settings.nn_input,
+        initial_velocity=float(get("initial_velocity", 0.0)),
+        initial_seed=int(get("initial_seed", 1)), nn_input=settings.nn_input,
         targets=targets, error_scale=settings.error_scale, followers=list(team.followers))
+    unset = settings.unset
     values: dict[str, Any] = {k: der.config[k] for k in DERIVED_FIELDS
-                              if getattr(settings, k) is None}
+                              if getattr(settings, k) is None and k in unset}
     from mrms.control.rbf import RBFSpec
 
     for key, box in (("rbf_f", der.inputs["follower_box"]), ("rbf_l", der.inputs["leader_box"])):

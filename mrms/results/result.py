@@ -216,13 +216,17 @@ class Result:
             "control_effort_rms": np.sqrt(np.mean(tau, axis=0)),
         }
 
-    def leader_estimate_error(self, window: tuple[float, float] | None = None
-                              ) -> list[float | None]:
+    def leader_estimate_error(self, window: tuple[float, float] | None = None, *,
+                              unbiased: bool = False) -> list[float | None]:
         """Relative error of the leader-acceleration estimate per joint over ``window``.
 
-        ``RMS(â_l,j − q̈_l,j) / RMS(q̈_l,j)`` (default window: the second half). None for a
-        law without an estimate (``leader_acc_est`` NaN) or a joint whose true
-        acceleration is ~0 there (RMS below 1e-9 rad/s²), where a ratio means nothing.
+        ``RMS(â_l,j − q̈_l,j) / RMS(q̈_l,j)`` (default window: the second half). With
+        ``unbiased``, the window's mean of ``â_l,j − q̈_l,j`` is removed first: a constant
+        the estimator shares with every follower's compensator (only ``â_l − ĥ_i``
+        acts, ``docs/tuning.md``), so that what remains measures whether the estimator
+        represents the leader's acceleration. None for a law without an estimate
+        (``leader_acc_est`` NaN) or a joint whose true acceleration is ~0 there (RMS
+        below 1e-9 rad/s²), where a ratio means nothing.
         """
         mask = self.window_mask(window)
         est, true = self.leader_acc_est[mask], self.leader_acc[mask]
@@ -232,8 +236,11 @@ class Result:
             if not e.size or not np.all(np.isfinite(e)):
                 out.append(None)
                 continue
+            d = e - a
+            if unbiased:
+                d = d - np.mean(d)
             scale = float(np.sqrt(np.mean(a**2)))
-            out.append(float(np.sqrt(np.mean((e - a) ** 2))) / scale if scale > 1e-9 else None)
+            out.append(float(np.sqrt(np.mean(d**2))) / scale if scale > 1e-9 else None)
         return out
 
     def limit_report(self) -> dict[str, Any] | None:
@@ -283,6 +290,7 @@ class Result:
         out["synchronized"] = v.synchronized
         out["verdict"] = v.to_dict()
         out["leader_acc_rel_error_window"] = self.leader_estimate_error()
+        out["leader_acc_rel_error_window_unbiased"] = self.leader_estimate_error(unbiased=True)
         out["limits"] = self.limit_report()
         if self.diverged:
             out["divergence"] = md.get("divergence")

@@ -119,6 +119,7 @@ def verdict(result: Result) -> Verdict:
     derivation = ctrl.get("derivation") if isinstance(ctrl, dict) else None
     if isinstance(derivation, dict):
         warnings.extend(f"arm-aware defaults: {x}" for x in derivation.get("infeasible") or [])
+        warnings.extend(f"arm-aware defaults: {x}" for x in derivation.get("notes") or [])
     report = limit_report(result)
     if report is None:
         warnings.append("the result records no limits (saved by an older mrms): judged on "

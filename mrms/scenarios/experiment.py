@@ -20,7 +20,11 @@ from mrms import _validate as _v
 from mrms.control.base import controller_class, controller_names
 from mrms.errors import ConfigError
 
-__all__ = ["ARM_KEYS", "CONTROLLERS", "Experiment", "apply_override", "parse_value"]
+__all__ = ["ARM_KEYS", "CONTROLLERS", "DEFAULT_NAME", "Experiment", "apply_override",
+           "parse_value"]
+
+#: ``name`` of an experiment file that gives none (the file's stem is used when read).
+DEFAULT_NAME = "experiment"
 
 #: The built-in laws ``controller.name`` accepts (every registered law is accepted:
 #: :func:`mrms.control.controller_names`).
@@ -112,12 +116,19 @@ class Experiment:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Experiment:
-        """Build from :meth:`to_dict` output; unknown keys are refused."""
+        """Build from :meth:`to_dict` output; unknown keys are refused.
+
+        ``arms``, ``topology`` and ``trajectory`` are required; a missing ``controller``
+        is the neuro law with every setting derived from the arm (``{"name": "neuro"}``,
+        ``docs/tuning.md``) and a missing ``name`` is :data:`DEFAULT_NAME`.
+        """
         if not isinstance(data, Mapping):
             raise ConfigError(f"an experiment must be a table, got {type(data).__name__}")
         _v.known_keys(data, "", [f.name for f in fields(cls)])
-        _v.required_keys(data, "", ("name", "arms", "topology", "controller", "trajectory"))
+        _v.required_keys(data, "", ("arms", "topology", "trajectory"))
         kwargs = dict(data)
+        kwargs.setdefault("name", DEFAULT_NAME)
+        kwargs.setdefault("controller", {"name": "neuro"})
         if isinstance(kwargs.get("arms"), list):
             kwargs["arms"] = tuple(kwargs["arms"])
         if isinstance(kwargs.get("uncertainty"), list):

@@ -110,10 +110,11 @@ def high_dof_uncertainty(payload_kg: float) -> tuple[dict[str, Any], ...]:
 
 
 def _team(name: str, description: str, arms: tuple[str, ...], topology: dict[str, Any],
-          payload_kg: float, leader_arm: str = "") -> Experiment:
+          payload_kg: float, leader_arm: str = "",
+          controller: dict[str, Any] | None = None) -> Experiment:
     return Experiment(
         name=name, description=description, arms=arms, leader_arm=leader_arm,
-        topology=topology, controller=dict(HIGH_DOF_CONTROLLER),
+        topology=topology, controller=dict(controller or HIGH_DOF_CONTROLLER),
         trajectory=dict(HIGH_DOF_TRAJECTORY), uncertainty=high_dof_uncertainty(payload_kg),
         sim=dict(HIGH_DOF_SIM), initial=dict(HIGH_DOF_INITIAL), seed=0,
     )
@@ -127,7 +128,11 @@ SCENARIOS: dict[str, Experiment] = {
         _team("ur5x5", "High DOF: leader + 4 UR5 (6 DOF), paper5 topology", ("ur5",),
               {"preset": "paper5"}, 0.40),
         _team("kinova5", "High DOF: leader + 4 Kinova j2s6s200 (continuous joints), paper5",
-              ("kinova",), {"preset": "paper5"}, 0.10),
+              ("kinova",), {"preset": "paper5"}, 0.10,
+              # the Kinova's speed limits (0.63-0.84 rad/s) would cap the derived bandwidths
+              # at 8-33 rad/s (RMS 0.063); the scenario keeps the first round's disregard
+              # of them, explicitly, and its verdict says they are exceeded
+              controller={"name": "neuro", "tuning": {"velocity_limits": False}}),
         _team("xarm7-ring", "High DOF: leader + 6 xArm7 on a ring, one leader link",
               ("xarm7",), {"generator": "ring", "n": 6}, 0.25),
         _team("mixed6", "High DOF: UR5 leader, followers UR3/UR10/UR5/UR3/UR10, tree",

@@ -118,11 +118,12 @@ def load_experiment_file(path: str | Path, *, build: bool = True) -> Experiment:
         line = raw[: exc.start].count(b"\n") + 1
         raise ConfigError(f"{path}, line {line}: not UTF-8 text (byte {exc.start})") from None
     return load_experiment_text(text, source=str(path), base_dir=path.resolve().parent,
-                                build=build)
+                                build=build, default_name=path.stem)
 
 
 def load_experiment_text(text: str, *, source: str = "<string>",
-                         base_dir: str | Path | None = None, build: bool = True) -> Experiment:
+                         base_dir: str | Path | None = None, build: bool = True,
+                         default_name: str | None = None) -> Experiment:
     """Parse and validate experiment TOML held in a string.
 
     Args:
@@ -131,6 +132,8 @@ def load_experiment_text(text: str, *, source: str = "<string>",
         base_dir: Folder against which relative arm paths are resolved
             (None: left as written).
         build: See :func:`load_experiment_file`.
+        default_name: ``name`` when the text gives none (a file's stem); None: the
+            library's :data:`~mrms.scenarios.experiment.DEFAULT_NAME`.
 
     Raises:
         ConfigError: As :func:`load_experiment_file`.
@@ -149,6 +152,8 @@ def load_experiment_text(text: str, *, source: str = "<string>",
         _check_tree(data, "", 0)
         if base_dir is not None:
             data = _resolve_paths(data, Path(base_dir))
+        if default_name is not None and isinstance(data, dict) and "name" not in data:
+            data = {"name": default_name, **data}
         exp = Experiment.from_dict(data)
         validate_experiment(exp, build=build)
     except ConfigError as exc:

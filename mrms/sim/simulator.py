@@ -147,7 +147,8 @@ class Simulator:
         self.network, self._net_report = self._network_setup(network)
         controller.run_context = RunContext(
             trajectory=trajectory, dt=self.sim.dt, duration=self.sim.duration,
-            initial_offset=self.initial.offset, initial_velocity=self.initial.velocity)
+            initial_offset=self.initial.offset, initial_velocity=self.initial.velocity,
+            initial_seed=self.initial.seed)
         controller.bind(team)
         #: what the last :meth:`run`'s loop did (:attr:`mrms.sim.loop.Loop.path`)
         self.path: dict[str, str] = {}
@@ -227,16 +228,13 @@ class Simulator:
         arm = self.team.leader
         s_d, v_d, _ = self.trajectory.evaluate(0.0)
         ql, vl = arm.from_coordinates(s_d), v_d
-        n, m = self.team.n_followers, self.team.nv
-        rng = np.random.default_rng(self.initial.seed)
-        signs = rng.choice([-1.0, 1.0], size=(n, m))
-        mags = rng.uniform(0.5, 1.0, size=(n, m))
-        s0 = arm.to_coordinates(ql)[None, :] + self.initial.offset * signs * mags
-        lo, hi = arm.lower_limits, arm.upper_limits
-        pad = 0.02 * np.where(np.isfinite(hi - lo), hi - lo, 0.0)
-        s0 = np.clip(s0, lo + pad, hi - pad)
+        from mrms.team.start import start_offsets
+
+        s0, dv = start_offsets(self.team.n_followers, arm.to_coordinates(ql), arm.lower_limits,
+                               arm.upper_limits, offset=self.initial.offset,
+                               seed=self.initial.seed, velocity=self.initial.velocity)
         Q = arm.from_coordinates(s0)
-        V = (0.0 if self.initial.at_rest else vl[None, :]) + self.initial.velocity * signs * mags
+        V = (0.0 if self.initial.at_rest else vl[None, :]) + dv
         return ql, vl, Q, V
 
     # ------------------------------------------------------------ memory

@@ -8,6 +8,9 @@ accelerations ``h`` per joint (``mrms scaling mismatch``).
 :mod:`mrms.studies.network`: synchronization against network delay, loss, dwell
 time and trigger threshold (``mrms scaling delay|loss|dwell|trigger``,
 ``docs/network.md``); tables and plots in :mod:`mrms.studies.network_report`.
+:mod:`mrms.studies.sync`: does a team of an arm synchronize with nothing but the arm
+(issue 14's acceptance; ``tests/corpus/sync_table.py``, ``docs/tuning.md``).
+:mod:`mrms.studies.tune`: the budgeted search of ``mrms tune``.
 """
 
 from mrms.studies.mismatch import RECIPES, acceleration_mismatch, mismatch_table, recipe
@@ -27,17 +30,22 @@ from mrms.studies.scaling import (
     run_cases,
     team_cases,
 )
+from mrms.studies.sync import REGISTRY_ARMS, sync_experiment, sync_row
+from mrms.studies.tune import Candidate, TuneResult, tune
 
 __all__ = [
     "COLUMNS",
+    "Candidate",
+    "Case",
     "DOFS",
     "FULL",
     "QUICK",
     "RECIPES",
+    "REGISTRY_ARMS",
+    "StudySettings",
     "TEAM_SIZES",
     "TEAM_TOPOLOGIES",
-    "Case",
-    "StudySettings",
+    "TuneResult",
     "acceleration_mismatch",
     "controller_spec",
     "dof_cases",
@@ -48,7 +56,10 @@ __all__ = [
     "recipe",
     "run_case",
     "run_cases",
+    "sync_experiment",
+    "sync_row",
     "team_cases",
+    "tune",
     "write_csv",
     "write_outputs",
 ]

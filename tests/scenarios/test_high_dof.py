@@ -28,7 +28,10 @@ def test_all_registered_in_builtin() -> None:
 @pytest.mark.parametrize("name", NAMES)
 def test_recipe(name: str) -> None:
     exp = HIGH_DOF[name]
-    assert exp.controller == HIGH_DOF_CONTROLLER          # one gain set for every team
+    # every setting derived (docs/tuning.md); kinova5 declares that its bandwidths are not
+    # capped by the Kinova's speed limits (its verdict then says they are exceeded)
+    extra = {"tuning": {"velocity_limits": False}} if name == "kinova5" else {}
+    assert exp.controller == {**HIGH_DOF_CONTROLLER, **extra}
     assert exp.sim["duration"] == 20.0 and exp.sim["dt"] == 1e-3
     kinds = [u["kind"] for u in exp.uncertainty]
     assert kinds == ["random-inertial", "tip-payload", "joint-friction"]
