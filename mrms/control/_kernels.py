@@ -41,6 +41,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from mrms.control.base import TeamState
     from mrms.control.baselines import PDController
     from mrms.control.neuro import NeuroSyncController
+    from mrms.control.rbf import RBFNetwork
 
 __all__ = ["FUSED_PER_JOINT_MAX_DOF", "NeuroKernel", "PDKernel", "compact_weights",
            "kernel_supported"]
@@ -287,7 +288,7 @@ class NeuroKernel:
                       if acceleration is None else _nothing)
         self.theta_f, self.theta_l = theta_f, theta_l
         self.d_theta_f, self.d_theta_l = d_adaptive["theta_f"], d_adaptive["theta_l"]
-        self._radius = (float(c.m_theta_f), float(c.m_theta_l))
+        self._radius = ctl.radius
         self._project_f = _Projection(self.theta_f, self.d_theta_f, self._radius[0])
         self._project_l = _Projection(self.theta_l, self.d_theta_l, self._radius[1])
         self._gate = tuple(r * r * (1.0 - _ad.BOUNDARY_RTOL) ** 2 * (1.0 - _GATE_RTOL)
@@ -346,7 +347,6 @@ class NeuroKernel:
                                          self._tau3)
         theta, d_theta = self._theta_all, self._d_all
         theta_f, theta_l = self.theta_f, self.theta_l
-        dtf, dtl = self.d_theta_f, self.d_theta_l
         stack, he, kmat, pmat = self._stack, self._he, self._kmat, self._pmat
         he_f, he_g = he[:n], he[n:]
         grad3 = grad[:, :, None]

@@ -223,6 +223,9 @@ class NeuroSyncController(Controller):
         q_v = gain_array("q_v", c.q_v, n, m)
         self.blocks = _ly.solve_lyapunov_blocks(self.kp, self.kv, q_p, q_v)
         self._q_min = float(min(q_p.min(), q_v.min()))
+        assert c.m_theta_f is not None and c.m_theta_l is not None  # set by resolve_config
+        #: projection radii ``(M_θf, M_θl)`` of the weight balls (43), (45)
+        self.radius: tuple[float, float] = (float(c.m_theta_f), float(c.m_theta_l))
         self.rate_f = _ad.learning_rate(c.gamma_f, c.rate)  # type: ignore[arg-type]
         self.rate_l = _ad.learning_rate(c.gamma_l, c.rate)  # type: ignore[arg-type]
         s_home = team.leader.s_home
@@ -343,7 +346,7 @@ class NeuroSyncController(Controller):
         g = self.solver.transpose_apply(S, self._g)
         np.negative(g, out=g)                                     # g = B1ᵀP𝔼
         df = _ad.weight_derivative(g, phi, self.rate_f, self.net_f.mask, out=d_adaptive["theta_f"])
-        _ad.projected_update(theta_f, df, self.config.m_theta_f, out=df)      # (42)-(43)
+        _ad.projected_update(theta_f, df, self.radius[0], out=df)      # (42)-(43)
         if rx is None:
             gl = (self.b @ S)[None, :]                            # B2ᵀP𝔼, (1, m)
             dl = _ad.weight_derivative(gl, phil, self.rate_l, self.net_l.mask,
@@ -355,7 +358,7 @@ class NeuroSyncController(Controller):
             dl *= -self.rate_l
             if self.net_l.mask is not None:
                 dl *= self.net_l.mask
-        _ad.projected_update(theta_l, dl, self.config.m_theta_l, out=dl)      # (44)-(45)
+        _ad.projected_update(theta_l, dl, self.radius[1], out=dl)      # (44)-(45)
 
     def kernel(
         self,
@@ -393,7 +396,7 @@ class NeuroSyncController(Controller):
         # inside (one norm for both weight sets when they are adjacent in memory and
         # share the radius, as in the simulator's state vector).
         theta_f, theta_l = adaptive["theta_f"], adaptive["theta_l"]
-        rf, rl = self.config.m_theta_f, self.config.m_theta_l
+        rf, rl = self.radius
         cache = getattr(self, "_project_cache", None)
         if cache is None or cache[0] is not theta_f or cache[1] is not theta_l:
             both = joined(theta_f, theta_l) if rf == rl else None

@@ -57,7 +57,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -584,8 +584,9 @@ def derive_settings(
     v_half = np.maximum(0.5 * (v_hi - v_lo) * pad, 0.05)
     state_center = np.concatenate([0.5 * (s_lo + s_hi), 0.5 * (v_lo + v_hi)])
     state_scale = np.concatenate([s_half, v_half])
-    k = tg.leader_grid
-    grid = {"layout": "per-joint", "joint_layout": "grid", "n_nodes": k * k,
+    k_grid = int(tg.leader_grid)
+    grid: dict[str, Any] = {"layout": "per-joint", "joint_layout": "grid",
+                            "n_nodes": k_grid * k_grid,
             "width": float(tg.leader_width), "input_scale": _tup(state_scale),
             "input_center": _tup(state_center)}
     e0 = (float(error_scale) if error_scale is not None
@@ -597,10 +598,11 @@ def derive_settings(
     boxes = {"error": (err_scale, np.zeros(2 * m)), "state": (state_scale, state_center),
              "both": (np.concatenate([err_scale, state_scale]),
                       np.concatenate([np.zeros(2 * m), state_center]))}
+    rbf_f: dict[str, Any]
     if nn_input == "error" and tg.follower_layout == "grid":
         # the leader estimator's grid over the error box: same node count, so the two
         # networks stack in the fast path (one product for the team and the leader)
-        rbf_f = {"layout": "per-joint", "joint_layout": "grid", "n_nodes": k * k,
+        rbf_f = {"layout": "per-joint", "joint_layout": "grid", "n_nodes": k_grid * k_grid,
                  "width": float(tg.leader_width),
                  "input_scale": _tup(np.concatenate([np.full(m, e0), np.full(m, ev0)])),
                  "input_center": 0.0}
@@ -663,7 +665,8 @@ def derive_settings(
         "horizon_s": horizon, "omega_trajectory": omega_traj, "max_leader_acc": _tup(A),
         "gravity_acc": _tup(ag), "model_error": tg.model_error,
         "bandwidth_trajectory": w_traj, "bandwidth_model": _tup(w_model),
-        "bandwidth_step": w_step, "shape": asdict(shape), "initial_error": e0, "initial_velocity_error": ev0,
+        "bandwidth_step": w_step, "shape": asdict(shape), "initial_error": e0,
+        "initial_velocity_error": ev0,
         "feature_energy_f": energy_f, "feature_energy_l": energy_l, "leader_listeners": n_b,
         "reference_joint": arm.joint_names[ref], "dt": dt, "initial_offset": initial_offset,
         "follower_box": {"scale": _tup(boxes[nn_input][0]), "center": _tup(boxes[nn_input][1])},
@@ -700,8 +703,10 @@ def suggest_settings(
     if trajectory is None or isinstance(trajectory, Mapping):
         from mrms.scenarios.build import build_trajectory
 
-        trajectory = build_trajectory(dict(trajectory or {"kind": "around-home"}), arm)
-    return NeuroSyncConfig(**derive_settings(arm, trajectory, **kwargs).config)
+        traj = build_trajectory(dict(trajectory or {"kind": "around-home"}), arm)
+    else:
+        traj = trajectory
+    return NeuroSyncConfig(**derive_settings(arm, traj, **kwargs).config)
 
 
 def resolve_config(settings: NeuroSyncConfig, team: Any, context: Any = None

@@ -244,7 +244,8 @@ class Result:
         return out
 
     def limit_report(self) -> dict[str, Any] | None:
-        """Peak ratios and time at the followers' limits (:func:`mrms.results.limits.limit_report`)."""
+        """Peak ratios and time at the followers' limits
+        (:func:`mrms.results.limits.limit_report`)."""
         from mrms.results.limits import limit_report
 
         return limit_report(self)

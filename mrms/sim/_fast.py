@@ -115,6 +115,10 @@ class _Stage:
         self.evaluate = loop.evaluator(self)
 
 
+def _no_saturation() -> None:
+    """Stands in for the saturation when ``sim.torque_limits`` does not saturate."""
+
+
 class FastLoop:
     """The simulator's default (fast) loop in Python; a :class:`mrms.sim.loop.Loop`.
 
@@ -292,6 +296,8 @@ class FastLoop:
                 plants(t)                                          # q̈ = true ABA, every arm
                 rates()
 
+            clip: Callable[[], None] = sat if sat is not None else _no_saturation
+
             def evaluate_saturated(t: float, row: int, which: int) -> None:
                 copyto(vc, V)
                 dot(y0, gain, out=a_cmd)
@@ -299,7 +305,7 @@ class FastLoop:
                 dot(Hb, Y, out=e)
                 control(t)
                 rnea()
-                sat()                                              # sim.torque_limits
+                clip()                                             # sim.torque_limits
                 plants(t)
                 rates()
 

@@ -124,9 +124,10 @@ class SimpleLoop:
                 solver = getattr(self.setup.controller, "solver", None)
                 net.after_first(solver.last if solver is not None else None)
             self._g += 1
-        if self._torque_max is not None:                  # sim.torque_limits
-            np.minimum(self._tau, self._torque_max, out=self._tau)
-            np.maximum(self._tau, self._torque_min, out=self._tau)
+        upper, lower = self._torque_max, self._torque_min
+        if upper is not None and lower is not None:       # sim.torque_limits
+            np.minimum(self._tau, upper, out=self._tau)
+            np.maximum(self._tau, lower, out=self._tau)
         A = np.empty((self._n, self._m))
         for i, plant in enumerate(self.setup.team.plants):
             A[i] = plant.forward_dynamics(t, Q[i], V[i], self._tau[i])

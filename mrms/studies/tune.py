@@ -166,8 +166,8 @@ def tune(exp: Any, *, budget: int = 12, duration: float = 4.0, seed: int = 0) ->
         log.info("tune: candidate %d: s=%.3g kappa=%.3g f=%.3g rms=%.4g %s", k, s, kappa, f,
                  rms, "ok" if feasible else why)
         candidates.append(cand)
-    feasible = [c for c in candidates if c.feasible]
-    best = min(feasible, key=lambda c: (c.rms, c.index)) if feasible else candidates[0]
+    ok = [c for c in candidates if c.feasible]
+    best = min(ok, key=lambda c: (c.rms, c.index)) if ok else candidates[0]
     targets = {**base_targets.to_dict(), "integral_ratio": best.integral_ratio,
                "stiffness_share": best.stiffness_share}
     if best.index > 0:

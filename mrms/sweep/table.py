@@ -3,7 +3,8 @@
 Columns: ``point``, ``replica``, the swept keys, ``seed``,
 ``initial_seed``, ``status`` (``ok`` / ``diverged`` / ``error``),
 ``synchronized`` (the verdict of :func:`mrms.results.verdict.verdict`:
-``true``/``false``, empty for an error), the metrics of :meth:`mrms.Result.metrics`, ``error`` (one line) and
+``true``/``false``, empty for an error), the metrics of
+:meth:`mrms.Result.metrics`, ``error`` (one line) and
 ``wall_time_s``. Floats are written with ``repr`` (they read back
 bit-identical). Every row is one physical line, written with a single
 ``write`` then flushed and fsynced, so a process killed at any moment

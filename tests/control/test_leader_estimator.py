@@ -16,6 +16,7 @@ import dataclasses
 
 import numpy as np
 import pinocchio as pin
+
 from mrms.control.rbf import RBFNetwork, RBFSpec
 from mrms.scenarios.build import build_simulator
 from mrms.scenarios.builtin import get_scenario

@@ -18,7 +18,7 @@ import mrms
 from mrms.control import lyapunov as _ly
 from mrms.control.neuro import NeuroSyncConfig, NeuroSyncController
 from mrms.control.rbf import RBFNetwork
-from mrms.control.tuning import TuningTargets, derive_settings, loop_shape, suggest_settings
+from mrms.control.tuning import TuningTargets, derive_settings, loop_shape
 from mrms.errors import ConfigError
 from mrms.robots import load_arm
 from mrms.scenarios.build import build_simulator, build_trajectory

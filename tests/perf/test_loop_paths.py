@@ -55,8 +55,9 @@ def test_continuous_joints_take_the_general_kernel_on_the_manifold(integrator: s
      {"kernel": "pd", "leader": "merged", "projection": "kernel"}),
     ("mixed6", {"controller": {"name": "oracle", "kp": 400.0, "kv": 40.0}},
      {"kernel": "compute", "leader": "separate", "projection": "kernel"}),
+    # a per-joint leader estimator has a fast kernel too (issue 14: the derived default)
     ("panda9", {"controller": {"rbf_l": {"layout": "per-joint", "n_nodes": 3}}},
-     {"kernel": "compute", "leader": "separate", "projection": "kernel"}),
+     {"kernel": "neuro/general", "leader": "merged", "projection": "kernel"}),
     ("panda9", {"controller": {"mode": "distributed", "sweeps": 3}},
      {"kernel": "neuro/general", "leader": "merged", "projection": "kernel"}),
     ("panda9", {"controller": {"nn_input": "state"}},

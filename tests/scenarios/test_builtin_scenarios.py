@@ -86,8 +86,8 @@ def test_scenario_run_equals_a_hand_built_run():
                       input_center=(0.0, 0.0, 0.0, 0.0)),
         rbf_l=RBFSpec(layout="line", n_nodes=7, width=1.0, input_scale=(0.5, 0.5, 1.0, 1.0),
                       input_center=(1.0, 1.0, 0.0, 0.0)))
-    r2 = simulate(team, ctl, Sinusoid.paper(), sim=SimConfig(duration=0.05, dt=1e-3, record_every=10,
-                                                  progress=False))
+    r2 = simulate(team, ctl, Sinusoid.paper(),
+                  sim=SimConfig(duration=0.05, dt=1e-3, record_every=10, progress=False))
     for key in ("t", "q", "dq", "tau", "e_p", "e_v", "theta_f_norm"):
         assert np.array_equal(getattr(r1, key), getattr(r2, key)), key
     assert r1.metadata["scenario"] == "paper-case1"
