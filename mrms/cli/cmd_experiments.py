@@ -23,12 +23,18 @@ def _experiment(target: str, overrides: list[str] | None) -> Any:
 
 
 def _cmd_config_show(args: argparse.Namespace) -> int:
-    from mrms.scenarios.toml_write import dump_experiment, expand_defaults
+    from mrms.scenarios.toml_write import (
+        derivation_comment,
+        dump_experiment,
+        expand_defaults_derivation,
+    )
 
     exp = _experiment(args.target, args.set)
+    notes = ""
     if args.defaults:
-        exp = expand_defaults(exp)
-    sys.stdout.write(_run_header(args.target) + dump_experiment(exp))
+        exp, derivation = expand_defaults_derivation(exp)
+        notes = derivation_comment(derivation)
+    sys.stdout.write(_run_header(args.target) + notes + dump_experiment(exp))
     return 0
 
 

@@ -3,54 +3,40 @@ r"""Arm-aware defaults of the neuro-agent law: every unset setting derived from 
 The paper tunes one 2-link arm by hand (kp = 2, kv = 10, Γ = 20). Its numbers do not
 carry over to other arms (``docs/high-dof.md``), so a setting the user leaves unset
 is derived from three things only: the arm's nominal model and limits, the leader's
-trajectory and the run (step ``dt``, initial offsets, topology). The formulas are
-documented in ``docs/tuning.md``; in short, per joint ``j``:
+trajectory and the run (step ``dt``, the followers' seeded start offsets, topology).
+``docs/tuning.md`` documents every formula; in short, per joint ``j``:
+
+Loop shape (:func:`loop_shape`)
+    The linearized joint loop with its adaptive term,
+    ``s³ + kv s² + (kp + kd) s + ki`` (``kd = x p22``, ``ki = x p12``, ``x = Γ ‖φ‖²``),
+    gets the poles ``(s + ω/κ)(s² + 2ζω s + ω²)``, the share ``f`` of the stiffness
+    acting at once: ``kv = (1/κ + 2ζ) ω``, ``kp = f (1 + 2ζ/κ) ω²``,
+    ``kd = (1 − f)(1 + 2ζ/κ) ω²``, ``ki = ω³/κ``.
 
 Bandwidth ``ω_j`` [rad/s]
-    ``ω_j = min(max(ω_T, ω_M,j, ω_min), ω_dt, ω_τ,j)``:
+    The largest the step (``ω_j <= c_dt / dt``) and every follower arm's velocity and
+    effort limits allow, for the run's own start transient (the linearized team loop
+    with the topology's modes and the leader estimate, from
+    :func:`mrms.team.start.start_offsets`): ``max_t |q̇_l,j + δ̇_ij| <= ρ_v q̇_max,ij``
+    and ``max_t |Σ_k M0_jk u_ik| + L_ij <= ρ τ_max,ij`` with ``L_ij`` the path's own
+    load (gravity, Coriolis, ``Σ_k |M0_jk| max|q̈_l,k|``). A joint whose limit cannot
+    carry ``L_ij`` even with zero gains is reported as infeasible; one that gets less
+    than the trajectory and model error ask for (``max(k_T ω_traj, ω_M,j, ω_min)``) is
+    a note. A user-given ``tuning.bandwidth`` replaces the derived one.
 
-    * ``ω_T = k_T ω_traj``: a decade (``k_T = 10``) above the trajectory's frequency
-      ``ω_traj = max_j RMS(q̈_l,j) / RMS(q̇_l,j)``;
-    * ``ω_M,j = sqrt(ε (a_g,j + A_j) / e_pd)``: a PD residual ``h/kp`` of at most
-      ``e_pd`` for a relative model error ``ε`` of the gravity acceleration
-      ``a_g,j = max |(M0⁻¹ G0)_j|`` and of the trajectory's acceleration ``A_j = max|q̈_l,j|``;
-    * ``ω_dt = c_dt / dt``: the step resolves the fastest closed-loop pole;
-    * ``ω_τ,j``: the largest bandwidth whose initial transient stays inside the effort
-      limit (below).
-
-    A user-given ``bandwidth`` replaces ``max(ω_T, ω_M,j, ω_min)``.
-
-Gains and Q
-    Pole placement of the linearized joint loop with the adaptive term
-    (``s³ + kv s² + (kp + x p22) s + x p12``, ``x`` = adaptation rate times the
-    feature energy): a triple pole at ``−ω_j`` gives, with ``Q_j = diag(q_p,j, q_v,j)``
-    and ``q_v,j = q_p,j / ω_j²``:
-
-    ``kp_j = 2 ω_j²``, ``kv_j = 3 ω_j``, ``x_j = 4 ω_j⁵ / q_p,j``.
-
-    One learning rate per network, ``Γ = x_ref / ‖φ‖²`` (``x_ref`` at the reference
-    joint, ``‖φ‖²`` the network's feature energy: at zero error for the compensator,
-    averaged along the trajectory for the leader estimator, divided by the number of
-    followers that hear the leader), and ``q_p,j = 5 x_ref ω_j⁵ / (x_ref ω_ref⁵)``
-    places every joint's pole (5 is the paper's Q = 5 I at the reference joint).
-
-Effort
-    The initial transient commands ``−kp δ0`` on top of gravity and the trajectory:
-    ``Σ_k |M_jk| (kp_k δ0 + kv_k v0 + A_k) + |G_j| + |C_j| ≤ ρ τ_max,j`` over poses
-    along the trajectory, ``ρ = 0.8``. Bandwidths are lowered, in proportion to each
-    joint's share of an overloaded row, until every row fits. A row that does not
-    fit even with zero gains (gravity and the trajectory alone exceed the limit) is
-    reported as infeasible.
+Q and rates
+    ``x = 2 kp ki / q_p`` and ``q_v = q_p (kd kv / ki − 1) / kp``; one rate per network
+    ``Γ = x_ref / ‖φ‖²`` (the reference joint, of median ω, at ``q_p = q_ref = 5``) and
+    ``q_p,j = 2 kp_j ki_j / x_ref``; the leader estimator's rate is divided by the
+    number of followers that hear the leader (``Σ b_i²``).
 
 Networks
-    Leader estimator: one 5 × 5 grid per joint over ``(s_j, q̇_j)``, the box being the
-    trajectory's range padded by 10 % (at least ``±0.05`` rad, ``±0.05`` rad/s), width
-    0.7 of the half-width: it represents the paper's leader acceleration exactly
-    (``docs/tuning.md``). Compensator with error inputs: 7 nodes per joint on the
-    diagonal of ``±E0`` rad, ``±ω E0`` rad/s, width 1, ``E0`` the largest initial error
-    (11) (``max_i Σ_j |H_ij| δ0``); with state inputs the same grid as the leader's.
-    Projection radii: ten times the weight norm that represents the largest expected
-    output (``A_j`` for the estimator, ``ε (a_g,j + A_j)`` for the compensator).
+    Leader estimator: one 5 × 5 grid per joint over ``(s_j, q̇_j)`` on the trajectory's
+    range padded by 10 %, width 0.7 of the half-width (it represents the paper's leader
+    acceleration; the diagonal "line" cannot). Compensator with error inputs: the same
+    grid over the error box ``±E0`` rad, ``±Ev0`` rad/s (``E0`` the largest initial error
+    (11)). Projection radii: ``c_M = 10`` times the weight norm that carries the
+    leader's acceleration and the model error.
 """
 
 from __future__ import annotations

@@ -40,8 +40,8 @@ every setting is derived from the arm, the trajectory and the run (issue 14,
 ``docs/tuning.md``): per-joint bandwidths as high as the 1 ms step, the effort limits
 and the velocity limits allow for the 0.1 rad start offsets, the gains, Q and
 learning rates that place the poles of each joint's adaptive loop there, a
-compensator of 7 nodes per joint over the initial error box, and a leader estimator
-of a 5 × 5 grid per joint over the trajectory's range. The first round's hand-tuned
+compensator of a 5 × 5 grid per joint over the initial error box, and a leader
+estimator of a 5 × 5 grid per joint over the trajectory's range. The first round's hand-tuned
 set (issue 5: kp = 400, kv = 40, Γ = 5e5, Q = diag(5, 0.1), line leader estimator) is
 kept as :data:`FIRST_ROUND_CONTROLLER` for comparison; ``docs/high-dof.md`` has both.
 

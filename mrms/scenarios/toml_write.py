@@ -15,7 +15,7 @@ from mrms.control.base import controller_class
 from mrms.errors import ConfigError
 from mrms.scenarios.experiment import Experiment
 
-__all__ = ["dump_experiment", "expand_defaults"]
+__all__ = ["derivation_comment", "dump_experiment", "expand_defaults", "expand_defaults_derivation"]
 
 _TABLE_ORDER = ("topology", "controller", "trajectory", "sim", "leader", "initial", "network")
 
@@ -87,6 +87,33 @@ def dump_experiment(exp: Experiment, *, header: bool = True) -> str:
 
 
 def expand_defaults(exp: Experiment, *, derive: bool = True) -> Experiment:
+    """See :func:`expand_defaults_derivation` (the same, without the derivation)."""
+    return expand_defaults_derivation(exp, derive=derive)[0]
+
+
+def derivation_comment(derivation: Any) -> str:
+    """``# ...`` lines saying how the derived controller settings came about: the
+    bandwidth per joint [rad/s] and which limit set it, the start transient's estimated
+    peak torque against the effort limit, and what the derivation found infeasible
+    (``docs/tuning.md``); '' for None."""
+    if derivation is None:
+        return ""
+
+    def nums(values: Any) -> str:
+        return ", ".join(f"{float(v):.4g}" for v in values)
+
+    lines = ["# controller settings derived from the arm, trajectory and run (docs/tuning.md):",
+             f"#   bandwidth ω per joint [rad/s]: {nums(derivation.bandwidth)}",
+             f"#   set by (per joint): {', '.join(derivation.binding)}",
+             f"#   start transient's peak |τ| [N·m]: {nums(derivation.torque_estimate)}",
+             f"#   effort limits [N·m]: {nums(derivation.effort_limits)}"]
+    lines += [f"#   infeasible: {s}" for s in derivation.infeasible]
+    lines += [f"#   note: {s}" for s in derivation.notes]
+    return "\n".join(lines) + "\n"
+
+
+def expand_defaults_derivation(exp: Experiment, *, derive: bool = True
+                               ) -> tuple[Experiment, Any]:
     """A copy with every default of ``sim``, ``leader``, ``initial`` and the controller written out.
 
     Args:
@@ -96,6 +123,10 @@ def expand_defaults(exp: Experiment, *, derive: bool = True) -> Experiment:
             False writes only the library's fixed defaults.
 
     The copy runs to the same result; it shows every setting there is.
+
+    Returns:
+        ``(copy, derivation)``: the :class:`mrms.control.tuning.Derivation` of the
+        controller's derived settings, or None (nothing derived, or ``derive=False``).
     """
     from mrms.sim.config import InitialConditions, LeaderConfig, SimConfig
 
@@ -114,7 +145,8 @@ def expand_defaults(exp: Experiment, *, derive: bool = True) -> Experiment:
 
         controller = build_simulator(exp, progress=False).controller
         data["controller"] = {**controller.to_config(), "name": name}
-        return Experiment.from_dict(_drop_none(data, ""))
+        return (Experiment.from_dict(_drop_none(data, "")),
+                getattr(controller, "derivation", None))
     base = {k: v for k, v in controller_class(name).parameters().items() if v is not None}
     data["controller"] = {"name": name, **base, **{k: v for k, v in ctrl.items() if k != "name"}}
-    return Experiment.from_dict(data)
+    return Experiment.from_dict(data), None

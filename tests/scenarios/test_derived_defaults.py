@@ -47,6 +47,12 @@ def test_config_show_defaults_prints_the_derived_values_and_runs_the_same(
         assert key in ctrl, key
     assert len(ctrl["kp"]) == 7 and ctrl["rbf_l"]["joint_layout"] == "grid"
     assert full.sim["torque_limits"] == "report"
+    # how they came about, as comments: one bandwidth and one binding limit per joint
+    comments = [ln for ln in text.splitlines() if ln.startswith("#   ")]
+    bw = next(ln for ln in comments if "bandwidth" in ln).split(":", 1)[1].split(",")
+    assert len(bw) == 7 and all(float(w) > 0 for w in bw)
+    by = next(ln for ln in comments if "set by" in ln).split(":", 1)[1].split(",")
+    assert {b.strip() for b in by} <= {"step", "effort", "velocity", "target"}, by
     (tmp_path / "full.toml").write_text(text)
     for name, target in (("a", path), ("b", tmp_path / "full.toml")):
         main(["run", str(target), "--quiet", "--out", str(tmp_path / name)])

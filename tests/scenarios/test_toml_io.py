@@ -274,8 +274,9 @@ def test_binary_file_is_not_utf8(tmp_path: Path) -> None:
 def test_empty_file_lists_missing_keys(tmp_path: Path) -> None:
     path = tmp_path / "empty.toml"
     path.write_text("")
-    with pytest.raises(ConfigError, match=r"empty\.toml: missing keys \['name', 'arms', "
-                                          r"'topology', 'controller', 'trajectory'\]"):
+    # issue 14: name and controller have defaults (the file's stem, the derived neuro law)
+    with pytest.raises(ConfigError, match=r"empty\.toml: missing keys \['arms', 'topology', "
+                                          r"'trajectory'\]"):
         load_experiment_file(path)
 
 
