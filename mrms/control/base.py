@@ -299,8 +299,8 @@ def controller_from_dict(spec: Mapping[str, Any], *, key: str = "controller") ->
     """A law from its table ``{"name": NAME, ...parameters}`` (see :meth:`Controller.from_dict`).
 
     >>> law = controller_from_dict({"name": "pd", "kp": 3.0})
-    >>> law.name, law.config.kp, law.config.kv
-    ('pd', 3.0, 10.0)
+    >>> law.name, law.config.kp, law.config.kv     # kv None: derived when bound
+    ('pd', 3.0, None)
     >>> controller_from_dict({"name": "pd", "kpp": 3.0})  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...

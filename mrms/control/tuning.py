@@ -687,9 +687,9 @@ def suggest_settings(
     from mrms.control.neuro import NeuroSyncConfig
 
     if trajectory is None or isinstance(trajectory, Mapping):
-        from mrms.scenarios.build import build_trajectory
+        from mrms.trajectories import trajectory_from_dict
 
-        traj = build_trajectory(dict(trajectory or {"kind": "around-home"}), arm)
+        traj = trajectory_from_dict(dict(trajectory or {"kind": "around-home"}), arm)
     else:
         traj = trajectory
     return NeuroSyncConfig(**derive_settings(arm, traj, **kwargs).config)
@@ -717,9 +717,9 @@ def resolve_config(settings: NeuroSyncConfig, team: Any, context: Any = None
     n, m = team.n_followers, team.nv
     trajectory = getattr(context, "trajectory", None)
     if trajectory is None:
-        from mrms.scenarios.build import build_trajectory
+        from mrms.trajectories import trajectory_from_dict
 
-        trajectory = build_trajectory({"kind": "around-home"}, team.leader)
+        trajectory = trajectory_from_dict({"kind": "around-home"}, team.leader)
     targets = settings.tuning or TuningTargets()
     if targets.bandwidth is None:
         shape = loop_shape(targets.damping, targets.integral_ratio, targets.stiffness_share)
