@@ -28,6 +28,7 @@ from mrms.control.neuro import NeuroSyncController
 from mrms.network import NetworkConfig
 from mrms.plant import InertialScaling
 from mrms.robots import load_arm
+from mrms.scenarios.builtin import get_scenario
 from mrms.sim import InitialConditions, SimConfig
 from mrms.sim.simulator import Simulator
 from mrms.team import Team, Topology
@@ -44,7 +45,10 @@ def _simulator(law: str, mode: str, network: NetworkConfig | None) -> Simulator:
     arm = load_arm("paper-2link")
     team = Team.build(arm, Topology.from_edges(EDGES), uncertainty=[InertialScaling(0.8)])
     if law == "neuro":
-        ctl: object = NeuroSyncController(kp=2.0, kv=10.0, gamma_f=20.0, gamma_l=20.0)
+        # every setting of paper-case1 written out (issue 14 derives what is left unset):
+        # the reference below is written for its dense line networks
+        paper = {k: v for k, v in get_scenario("paper-case1").controller.items() if k != "name"}
+        ctl: object = NeuroSyncController(**paper)
     else:
         ctl = PDController(kp=4.0, kv=6.0, mode="distributed")
     return Simulator(team, ctl, Sinusoid.paper(), mode=mode, network=network,  # type: ignore[arg-type]

@@ -166,7 +166,7 @@ def _switching(graphs: list, **schedule: object) -> Experiment:
     return Experiment(
         name="switching", arms=("paper-2link",), topology={"n_followers": 2,
                                                            "edges": SWITCH_EDGES},
-        controller={"name": "neuro", "kp": 2.0, "kv": 10.0, "gamma_f": 20.0, "gamma_l": 20.0},
+        controller=dict(get_scenario("paper-case1").controller),   # the paper's settings
         trajectory={"kind": "paper"}, uncertainty=({"kind": "inertial-scaling", "factor": 0.8},),
         sim={"duration": 10.0, "dt": 1e-3, "integrator": "rk4", "record_every": 10},
         network={"schedule": {"graphs": graphs, "dwell": 0.05, **schedule}})
