@@ -305,7 +305,7 @@ def specification(sim: Simulator | LoopSetup, threads: int, received: bool = Fal
         else:
             nf = int(net_f.n_features)
         l_per_joint = net_l.mask is not None
-        if l_per_joint and (received or getattr(sim, "network", None) is not None):
+        if l_per_joint and getattr(sim, "network", None) is not None:
             raise Unsupported("a per-joint leader estimator (the derived default) under the "
                               "network layer has no compiled kernel yet")
         df = int(net_f.input_dim)
