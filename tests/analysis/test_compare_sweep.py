@@ -31,9 +31,9 @@ def _ink(png: Path) -> float:
 def two_runs(tmp_path_factory) -> tuple[Path, Path]:
     root = tmp_path_factory.mktemp("runs")
     a, b = root / "neuro", root / "pd"
-    assert main(["run", "paper-case1", "--duration", "0.6", "--quiet", "--out", str(a)]) == 0
+    assert main(["run", "paper-case1", "--duration", "0.6", "--quiet", "--out", str(a)]) in (0, 5)
     assert main(["run", "paper-case1", "--duration", "0.6", "--quiet", "--set", "controller=pd",
-                 "--out", str(b)]) == 0
+                 "--out", str(b)]) in (0, 5)
     return a, b
 
 
@@ -105,7 +105,7 @@ def test_compare_refusals_and_labels(two_runs, tmp_path):
 def test_compare_of_runs_with_different_joint_counts_says_which_were_left_out(two_runs,
                                                                                tmp_path):
     assert main(["run", "ur5x5", "--duration", "0.05", "--quiet", "--out",
-                 str(tmp_path / "panda")]) == 0
+                 str(tmp_path / "panda")]) in (0, 5)
     results = [Result.load(two_runs[0]), Result.load(tmp_path / "panda")]
     from mrms.analysis.compare import figure_compare_joint_errors
 

@@ -16,7 +16,7 @@ from tests.viz._helpers import SUBPROCESS_TIMEOUT_S, child_env
 
 
 def test_without_out_it_says_nothing_is_saved_and_how_to_save(capsys):
-    assert main(["run", "paper-case1", "--duration", "0.05", "--quiet"]) == 0
+    assert main(["run", "paper-case1", "--duration", "0.05", "--quiet"]) in (0, 5)
     out = capsys.readouterr().out
     assert "nothing was saved: add --out DIR to write result.npz and summary.json" in out
     assert out.index("scenario paper-case1: controller neuro") == 0
@@ -24,7 +24,7 @@ def test_without_out_it_says_nothing_is_saved_and_how_to_save(capsys):
 
 def test_with_out_it_says_what_it_wrote(tmp_path, capsys):
     assert main(["run", "paper-case1", "--duration", "0.05", "--quiet", "--out",
-                 str(tmp_path)]) == 0
+                 str(tmp_path)]) in (0, 5)
     out = capsys.readouterr().out
     assert f"wrote {tmp_path / 'result.npz'}" in out and "nothing was saved" not in out
 
@@ -54,7 +54,7 @@ def test_in_a_terminal_the_header_comes_first_and_the_bar_counts_simulated_secon
             break
         chunks.append(data)
     os.close(master)
-    assert proc.wait(SUBPROCESS_TIMEOUT_S) == 0
+    assert proc.wait(SUBPROCESS_TIMEOUT_S) == 5          # 0.3 s: saved, not synchronized yet
     screen = b"".join(chunks).decode("utf-8", "replace")
     header = screen.index("scenario paper-case1: controller neuro")
     bars = [m.start() for m in re.finditer(r"simulated:", screen)]

@@ -146,7 +146,7 @@ def test_spacing_follows_the_motion_and_the_camera_sees_every_point(paper_run):
 def panda9_short(tmp_path_factory) -> Path:
     """panda9 for 2 s (the layout and framing follow the recorded motion)."""
     out = tmp_path_factory.mktemp("panda9")
-    assert main(["run", "panda9", "--duration", "2", "--quiet", "--out", str(out)]) == 0
+    assert main(["run", "panda9", "--duration", "2", "--quiet", "--out", str(out)]) in (0, 5)
     return out
 
 
