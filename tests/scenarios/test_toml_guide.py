@@ -105,7 +105,10 @@ COMMANDS: dict[str, str | tuple[str, str]] = {
 
 #: Shortened runs (these, and every `mrms run ... {FAST}`) do not synchronize: they exit
 #: with status 5, their results saved all the same.
-NOT_SYNCHRONIZED = {"mrms run paper-case1 --duration 0.2 --dt 0.005 --out runs/case1"}
+NOT_SYNCHRONIZED = {"mrms run paper-case1 --duration 0.2 --dt 0.005 --out runs/case1",
+                    "mrms run paper-case1 --duration 0.2 --dt 0.005 --set controller=pd "
+                    "--out runs/case1-pd",
+                    "mrms run runs/case1 --out runs/case1-again"}   # re-runs the short run
 
 
 def guide_blocks() -> list[tuple[str, str, str | None, str]]:
