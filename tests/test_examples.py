@@ -212,6 +212,65 @@ def test_sweep_from_python(tmp_path: Path) -> None:
             == [{k: v for k, v in r.items() if k not in drop} for r in local])
 
 
+def _corpus(entry_id: str) -> Path:
+    """The vendor file of a corpus entry; skips with the reason when the corpus is not fetched."""
+    from tests.corpus import entries, require
+
+    (entry,) = [e for e in entries() if e.id == entry_id]
+    require(entry)
+    return entry.file
+
+
+def _check_own_arm_run(name: str, out: Path, stdout: str, joints: int) -> None:
+    from mrms import Result
+
+    result = Result.load(out / "run")
+    assert result.dof == joints and result.n_followers == 4
+    assert np.all(np.isfinite(result.e_p)) and not result.diverged
+    rms = _number(r"RMS ‖𝔼‖ over the second half ([0-9.e+-]+)", stdout)
+    assert rms == pytest.approx(result.metrics()["sync_error_rms_window"], rel=1e-3)
+    # the arm-aware defaults synchronize this vendor arm even in the 2 s run, and the
+    # printed verdict is the saved run's
+    verdict = result.verdict()
+    assert verdict.synchronized, verdict.describe()
+    assert verdict.describe() in stdout
+    html = (out / "replay.html").read_text(encoding="utf-8")
+    assert len(html) > 100_000 and "<html" in html.lower()
+    assert_figure(out / f"{name}.png")
+
+
+@pytest.mark.parametrize("name", ["own_urdf_team.py", "own_mjcf_team.py"])
+def test_own_arm_examples_refuse_a_missing_file(name: str, tmp_path: Path) -> None:
+    proc = run_example(name, tmp_path, str(tmp_path / "nothing.xml"), status=2)
+    assert "does not exist" in proc.stderr and "tests/corpus/fetch.py" in proc.stderr
+
+
+def test_own_urdf_team(tmp_path: Path) -> None:
+    """The default arm is the corpus's pybullet KUKA iiwa (run without an argument)."""
+    path = _corpus("pybullet/kuka_iiwa")
+    proc = run_example("own_urdf_team.py", tmp_path)
+    assert proc.stdout.startswith(f"{path.stem}: 7 joints")
+    assert "lbr_iiwa_joint_7" in proc.stdout and "static-base" in proc.stdout
+    _check_own_arm_run("own_urdf_team", tmp_path, proc.stdout, 7)
+
+
+def test_own_mjcf_team(tmp_path: Path) -> None:
+    """The default arm is the corpus's robosuite xArm 7 (MJCF, effort limits from actuators)."""
+    import mrms
+    from mrms.results.result import ARRAY_KEYS
+
+    _corpus("robosuite/xarm7")
+    proc = run_example("own_mjcf_team.py", tmp_path)
+    assert proc.stdout.startswith("xarm7: 7 joints")
+    assert "[N·m]: [80.0, 80.0, 80.0, 80.0, 80.0, 80.0, 80.0]" in proc.stdout
+    _check_own_arm_run("own_mjcf_team", tmp_path, proc.stdout, 7)
+    # the TOML it wrote is the same run: `mrms run experiment.toml` gives the same arrays
+    again = mrms.run_experiment(mrms.load_experiment_file(tmp_path / "experiment.toml"))
+    saved = mrms.Result.load(tmp_path / "run")
+    for key in ARRAY_KEYS:
+        np.testing.assert_array_equal(getattr(again, key), getattr(saved, key), err_msg=key)
+
+
 def test_delays_and_failures(tmp_path: Path) -> None:
     from mrms import Result
 

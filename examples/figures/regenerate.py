@@ -22,6 +22,8 @@ EXAMPLES = HERE.parent
 FIGURES = {
     "high_dof_team": "high_dof_team.png",
     "paper_case1": "paper_case1.png",
+    "own_urdf_team": "own_urdf_team.png",
+    "own_mjcf_team": "own_mjcf_team.png",
     "custom_law": "compare/compare_sync_error.png",
     "sweep_from_python": "plots/sweep_sync_error_rms_window.png",
     "replay_and_video": "replay_and_video.png",
