@@ -45,7 +45,9 @@ def _one_line_exit_2(proc: subprocess.CompletedProcess) -> str:
 def run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("hostile") / "run"
     proc = _mrms("run", "paper-case1", "--set", "sim.duration=0.5", "--quiet", "--out", str(out))
-    assert proc.returncode == 0, proc.stderr
+    # A 0.5 s run is saved but has not synchronized yet: exit 5 (EXIT_NOT_SYNCHRONIZED).
+    assert proc.returncode == 5, proc.stderr
+    assert (out / "result.npz").is_file() and (out / "summary.json").is_file()
     return out
 
 
