@@ -389,18 +389,21 @@ def _report_data(out: Path, quick: bool, summaries: dict[str, dict[str, Any]],
             limits[name] = {"velocity": (rep["velocity"].get("worst") or {}).get("value"),
                             "effort": (rep["effort"].get("worst") or {}).get("value"),
                             "position_exceeded": bool(rep["position"]["exceeded"])}
-    tolerance = _tolerance()
+    tolerance = _tolerance(out)
     return ReportData(summaries=summaries, quick=quick, wall=wall, tolerance=tolerance,
                       stability=stability, beta=beta, remark7=remark7, lyap_diff=lyap_diff,
                       settings=settings, example1=example1, limits=limits,
                       arm_limits=arm_limits)
 
 
-def _tolerance() -> float:
-    """The verdict's default tolerance for the paper arm (:mod:`mrms.results.verdict`)."""
+def _tolerance(out: Path) -> float:
+    """The verdict's tolerance for the paper arm (:func:`mrms.results.verdict.sync_tolerance`
+    of Case 1's run; its default rule when that run is missing)."""
     from mrms.reproduce.report import TOLERANCE_FALLBACK
+    from mrms.results.verdict import sync_tolerance
 
-    return TOLERANCE_FALLBACK
+    res = _load(out, "paper-case1-direct")
+    return sync_tolerance(res) if res is not None else TOLERANCE_FALLBACK
 
 
 def remark7_as_stated(result: Result) -> dict[str, float]:

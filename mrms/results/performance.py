@@ -25,7 +25,6 @@ default tolerance of the synchronization verdict, 1 % of the smallest joint rang
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -35,26 +34,11 @@ __all__ = ["default_band", "performance", "settling_index"]
 
 
 def default_band(result: Any) -> float:
-    """The band ε [rad]: ``sim.sync_tolerance`` if set, else 1 % of the smallest range.
+    """The band ε [rad]: the verdict's tolerance (:func:`mrms.results.verdict.sync_tolerance`:
+    ``sim.sync_tolerance`` if set, else 1 % of the smallest joint range, capped at 2π)."""
+    from mrms.results.verdict import sync_tolerance
 
-    Ranges come from the result's recorded limits (``metadata["limits"]``), each capped
-    at 2π; without recorded limits, 2π (so ε = 0.0628 rad, the paper arm's value).
-    """
-    md = result.metadata
-    tol = md.get("sync_tolerance")
-    if tol is None:
-        tol = (md.get("sim") or {}).get("sync_tolerance")
-    if tol is not None:
-        return float(tol)
-    limits = md.get("limits") or {}
-    lower, upper = limits.get("lower"), limits.get("upper")
-    span = 2 * math.pi
-    if lower and upper:
-        for lo_row, hi_row in zip(lower, upper, strict=False):
-            for lo, hi in zip(lo_row, hi_row, strict=False):
-                if lo is not None and hi is not None:
-                    span = min(span, float(hi) - float(lo))
-    return 0.01 * span
+    return sync_tolerance(result)
 
 
 def settling_index(norm: NDArray[np.float64], band: float) -> int | None:
