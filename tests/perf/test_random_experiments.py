@@ -12,8 +12,18 @@ compiled loop (issue 20) is built and covers the example, it must agree too.
 The parameter ranges keep every example well inside stability at the drawn step
 (kp <= 400 1/s², kv <= 40 1/s, dt <= 2 ms: dt * sqrt(kp) <= 0.04; adaptation rates
 <= 1e3 with projection radii >= 10), so no example can depend on rounding being
-amplified by an unstable loop. The default suite draws 25 examples; the slow
-variant 400.
+amplified by an unstable loop. Joint friction counts too: in its tanh's linear
+region it is a damping ``(viscous + coulomb / smoothing)``, which the arm's inverse
+inertia turns into rates up to ``1.7e4 1/s`` on kinova's wrist for 0.5 N·m of
+absolute Coulomb friction (``dt * rate = 8.4`` at 0.5 ms, beyond RK4's 2.79: the
+loops' 1e-19 rounding differences then grow ~1e4x per step). Absolute friction is
+therefore drawn in units of the arm's smallest effective joint inertia, which bounds
+that rate by ``nv * 15 1/s`` as for ``relative_to="inertia"``, and :func:`_check`
+asserts the bound on every example (:func:`_friction_rate`).
+
+The examples are derandomized (a fixed sequence per test, no example database):
+every run checks the same experiments, none depends on a lucky draw. The default
+suite draws 25 examples; the slow variant 400 (its own fixed sequence).
 """
 
 from __future__ import annotations
@@ -21,6 +31,8 @@ from __future__ import annotations
 import functools
 from typing import Any
 
+import numpy as np
+import pinocchio as pin
 import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
@@ -41,6 +53,43 @@ STEPS = 20
 @functools.cache
 def _arm(name: str) -> Any:
     return load_arm(name)
+
+
+@functools.cache
+def _inverse_inertia(name: str) -> Any:
+    """The nominal ``M0⁻¹`` of arm ``name`` at its home pose (symmetric, full)."""
+    arm = _arm(name)
+    data = arm.model.createData()
+    pin.computeMinverse(arm.model, data, arm.from_coordinates(arm.s_home))
+    upper = np.triu(data.Minv)
+    return upper + np.triu(upper, 1).T
+
+
+def _min_joint_inertia(name: str) -> float:
+    """The smallest effective joint inertia ``1 / (M0⁻¹)_kk`` of arm ``name`` [kg·m²]."""
+    return float(np.min(1.0 / np.diag(_inverse_inertia(name))))
+
+
+#: Largest ``dt * rate`` of the linearized friction drawn (RK4's real-axis bound is
+#: 2.79, Euler's 2): the drawn friction stays well inside stability.
+FRICTION_DT_RATE = 0.5
+
+
+def _friction_rate(spec: dict[str, Any]) -> float:
+    """Largest rate [1/s] of the spec's friction linearized at v = 0 (home inertia)."""
+    minv = _inverse_inertia(spec["arm"])
+    rate = 0.0
+    for u in spec["uncertainty"]:
+        if u["kind"] != "joint-friction":
+            continue
+        damping = (1 + u["spread"]) * (u["viscous"] + u["coulomb"] / u.get("smoothing", 0.05))
+        if u["relative_to"] == "inertia":
+            damping = damping / np.diag(minv)
+        else:
+            damping = np.full(len(minv), damping)
+        s = np.sqrt(damping)
+        rate = max(rate, float(np.linalg.eigvalsh(s[:, None] * minv * s[None, :]).max()))
+    return rate
 
 
 def _gain(draw: Any, lo: float, hi: float, m: int) -> Any:
@@ -90,10 +139,12 @@ def experiments(draw: Any) -> dict[str, Any]:
         elif kind == "tip-payload":
             unc.append({"kind": kind, "mass": draw(st.floats(0.01, 0.5)), "radius": 0.03})
         elif kind == "joint-friction":
-            unc.append({"kind": kind, "viscous": draw(st.floats(0.0, 0.5)),
-                        "coulomb": draw(st.floats(0.0, 0.5)),
-                        "spread": draw(st.floats(0.0, 0.5)),
-                        "relative_to": draw(st.sampled_from(["absolute", "inertia"]))})
+            relative_to = draw(st.sampled_from(["absolute", "inertia"]))
+            # absolute: [N·m] per (rad/s² on the lightest joint), see the module docstring
+            unit = _min_joint_inertia(arm) if relative_to == "absolute" else 1.0
+            unc.append({"kind": kind, "viscous": unit * draw(st.floats(0.0, 0.5)),
+                        "coulomb": unit * draw(st.floats(0.0, 0.5)),
+                        "spread": draw(st.floats(0.0, 0.5)), "relative_to": relative_to})
         else:
             unc.append({"kind": kind, "signal": draw(st.sampled_from(["sinusoid", "noise"])),
                         "amplitude": draw(st.floats(0.0, 0.5)),
@@ -140,6 +191,13 @@ def _expected_kernel(spec: dict[str, Any]) -> str:
 
 
 def _check(spec: dict[str, Any]) -> None:
+    # an unstable step amplifies rounding: the comparison would then test nothing
+    assert spec["sim"]["dt"] * _friction_rate(spec) <= FRICTION_DT_RATE, spec
+    _compare(spec)
+
+
+def _compare(spec: dict[str, Any]) -> None:
+    """Python fast == simple (and compiled == simple where it runs) on ``spec``."""
     simple = _simulator(spec, "simple").run()
     sim = _simulator(spec, "fast")
     fast = sim.run()
@@ -192,9 +250,23 @@ _EDGES = [
      "sim": {"duration": 0.01, "dt": 5e-4, "record_every": 1, "integrator": "rk4"},
      "leader": {"mode": "computed-torque"}, "initial": {"offset": 0.0, "velocity": 0.0,
                                                         "seed": 0}},
+    # issue-16's draw (BROKEN.md): 0.5 N·m absolute Coulomb friction on kinova. At its
+    # dt = 0.5 ms the friction's rate (1.7e4 1/s) made RK4 unstable and the loops'
+    # 1e-19 differences grew to 3.4e-5; at 20 µs it is inside stability and they agree.
+    {"arm": "kinova", "topology": {"n": 1, "seed": 0, "extra_edges": 0},
+     "controller": {"name": "pd", "kp": [1.0] * 6, "kv": [1.0] * 6, "mode": "centralized",
+                    "sweeps": 1},
+     "uncertainty": [{"kind": "disturbance", "signal": "sinusoid", "amplitude": 0.0,
+                      "frequency": 1.0},
+                     {"kind": "joint-friction", "viscous": 0.0, "coulomb": 0.5, "spread": 0.0,
+                      "relative_to": "absolute"}],
+     "trajectory": {"kind": "around-home", "amplitude": 0.0}, "seed": 0,
+     "sim": {"duration": 0.0004, "dt": 2e-5, "record_every": 1, "integrator": "rk4"},
+     "leader": {"mode": "computed-torque"}, "initial": {"offset": 0.0, "velocity": 0.0,
+                                                        "seed": 0}},
 ]
 
-_SETTINGS = {"deadline": None, "database": None,
+_SETTINGS = {"deadline": None, "database": None, "derandomize": True,
              "suppress_health_check": [HealthCheck.too_slow, HealthCheck.data_too_large]}
 
 
@@ -203,6 +275,7 @@ _SETTINGS = {"deadline": None, "database": None,
 @example(_EDGES[0])
 @example(_EDGES[1])
 @example(_EDGES[2])
+@example(_EDGES[3])
 def test_fast_equals_simple_on_random_experiments(spec: dict[str, Any]) -> None:
     _check(spec)
 
@@ -212,3 +285,23 @@ def test_fast_equals_simple_on_random_experiments(spec: dict[str, Any]) -> None:
 @given(experiments())
 def test_fast_equals_simple_on_many_random_experiments(spec: dict[str, Any]) -> None:
     _check(spec)
+
+
+def test_friction_rate_explains_the_unstable_draw() -> None:
+    """issue-16's draw at its own step is outside stability; the strategy cannot draw it."""
+    spec = {**_EDGES[3], "sim": {**_EDGES[3]["sim"], "dt": 5e-4, "duration": 0.01}}
+    rate = _friction_rate(spec)
+    assert 1.5e4 < rate < 2e4                      # the wrist: c / (smoothing · I_eff)
+    assert 5e-4 * rate > 2.79                      # beyond RK4's real-axis bound
+    assert 2e-5 * rate <= FRICTION_DT_RATE         # the pinned example's step is inside
+    with pytest.raises(AssertionError, match="q"):   # rounding amplified, not a bug
+        _compare(spec)
+    # the strategy's worst friction on the stiffest arm at its largest step stays inside
+    worst = {"arm": "kinova", "sim": {"dt": 2e-3}, "uncertainty": [
+        {"kind": "joint-friction", "viscous": 0.5 * _min_joint_inertia("kinova"),
+         "coulomb": 0.5 * _min_joint_inertia("kinova"), "spread": 0.5,
+         "relative_to": "absolute"},
+        {"kind": "joint-friction", "viscous": 0.5, "coulomb": 0.5, "spread": 0.5,
+         "relative_to": "inertia"}]}
+    for arm in ARMS:
+        assert 2e-3 * _friction_rate({**worst, "arm": arm}) <= FRICTION_DT_RATE, arm
