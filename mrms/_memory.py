@@ -22,15 +22,20 @@ from mrms.errors import ConfigError, MrmsError
 __all__ = ["available_bytes", "budget_bytes", "check_fits"]
 
 
-def _meminfo(key: str) -> int | None:
+def _proc_kib(path: str, key: str) -> int | None:
+    """Bytes of the ``key: N kB`` line of a /proc file, or None where it cannot be read."""
     try:
-        with open("/proc/meminfo") as fh:
+        with open(path) as fh:
             for line in fh:
                 if line.startswith(key + ":"):
                     return int(line.split()[1]) * 1024
     except (OSError, ValueError, IndexError):
         return None
     return None
+
+
+def _meminfo(key: str) -> int | None:
+    return _proc_kib("/proc/meminfo", key)
 
 
 def _read_int(path: Path) -> int | None:
@@ -66,14 +71,7 @@ def _cgroup_headroom() -> int | None:
 
 
 def _status_kib(key: str) -> int | None:
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith(key + ":"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
+    return _proc_kib("/proc/self/status", key)
 
 
 def _rlimit_headroom() -> int | None:
