@@ -68,6 +68,7 @@ __all__ = [
     "join",
     "key",
     "known_keys",
+    "finite_tree",
     "known_names",
     "names_key",
     "output",
@@ -374,6 +375,34 @@ def choice(value: Any, key: str, choices: Collection[str], *,
         raise error(f"{key} must be one of {list(choices)}, got {value!r}"
                     f"{suggest(value, choices)}")
     return value
+
+
+def finite_tree(value: Any, key: str = "", *, root: str = "value",
+                each: Callable[[Any, str, int], None] | None = None, depth: int = 0) -> None:
+    """Every float in a tree of tables and lists is finite (no NaN, no inf).
+
+    ``key`` is the path of ``value`` (``""``: the whole tree, called ``root`` in
+    messages); ``each(node, where, depth)`` runs first on every node, parents
+    before their children (the TOML reader checks depth, dates and array sizes
+    there).
+
+    >>> finite_tree({"sim": {"dt": float("nan")}})
+    Traceback (most recent call last):
+    ...
+    mrms.errors.ConfigError: sim.dt must be finite, got nan
+    """
+    where = key or root
+    if each is not None:
+        each(value, where, depth)
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{where} must be finite, got {value}")
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            finite_tree(v, f"{key}.{k}" if key else str(k), root=root, each=each,
+                        depth=depth + 1)
+    elif isinstance(value, (list, tuple)):
+        for k, v in enumerate(value):
+            finite_tree(v, f"{key}[{k}]", root=root, each=each, depth=depth + 1)
 
 
 def table(value: Any, key: str, *, error: type[Exception] = ConfigError) -> dict[str, Any]:

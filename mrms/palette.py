@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError
 
 __all__ = [
@@ -55,8 +56,7 @@ def follower_colors(n: int) -> FloatArray:
     Hues are spread evenly over the follower range (one follower is blue), so
     neighbours differ by ``200° / (n - 1)``: 67° for 4 followers, 29° for 8.
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-        raise ConfigError(f"number of followers must be an integer >= 0, got {n!r}")
+    n = _v.integer(n, "number of followers", 0)
     lo, hi = _HUE_RANGE
     hues = [0.6] if n == 1 else list(np.linspace(lo, hi, int(n)))
     return np.array([colorsys.hsv_to_rgb(h, _SATURATION, _VALUE) for h in hues]).reshape(n, 3)
@@ -79,8 +79,7 @@ def run_colors(n: int) -> FloatArray:
     The first seven are the Okabe-Ito colours (black first); more runs cycle
     through them with lighter shades.
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-        raise ConfigError(f"number of runs must be an integer >= 0, got {n!r}")
+    n = _v.integer(n, "number of runs", 0)
     base = np.array([[int(h[k:k + 2], 16) / 255.0 for k in (1, 3, 5)] for h in _RUN_COLORS])
     out = np.empty((int(n), 3))
     for k in range(int(n)):

@@ -215,3 +215,28 @@ def test_registered_classes_can_opt_out() -> None:
         kind: ClassVar[str] = "test-quiet"
 
     assert "test-quiet" not in uncertainty_kinds()
+
+
+def test_finite_tree_names_the_path_and_visits_parents_first() -> None:
+    seen: list[tuple[str, int]] = []
+    v.finite_tree({"a": [1.0, (2, {"b": 3.0})]}, each=lambda node, where, depth:
+                  seen.append((where, depth)))
+    assert seen == [("value", 0), ("a", 1), ("a[0]", 2), ("a[1]", 2), ("a[1][0]", 3),
+                    ("a[1][1]", 3), ("a[1][1].b", 4)]
+    with pytest.raises(ConfigError, match=r"^a\[1\]\[1\]\.b must be finite, got -inf$"):
+        v.finite_tree({"a": [1.0, (2, {"b": float("-inf")})]})
+    with pytest.raises(ConfigError, match=r"^the file must be finite, got nan$"):
+        v.finite_tree(float("nan"), root="the file")
+
+
+def test_experiment_and_toml_reader_share_the_finite_check() -> None:
+    from mrms.scenarios.builtin import get_scenario
+    from mrms.scenarios.experiment import Experiment
+    from mrms.scenarios.toml_io import load_experiment_text
+
+    data = get_scenario("paper-case1").to_dict()
+    data["controller"]["kp"] = float("nan")
+    with pytest.raises(ConfigError, match=r"^controller\.kp must be finite, got nan$"):
+        Experiment.from_dict(data)
+    with pytest.raises(ConfigError, match=r"^e\.toml: controller\.kp must be finite, got nan$"):
+        load_experiment_text('name = "x"\n[controller]\nkp = nan\n', source="e.toml")

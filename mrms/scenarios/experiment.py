@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import copy
 import json
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -101,7 +100,7 @@ class Experiment:
         object.__setattr__(self, "uncertainty", tuple(dict(u) for u in unc))
         controller_class(self.controller.get("name"))
         object.__setattr__(self, "seed", _v.integer(self.seed, "seed", 0))
-        _check_finite_tree(self.to_dict(), "")
+        _v.finite_tree(self.to_dict())
 
     # ---------------------------------------------------------- plain data
     def to_dict(self) -> dict[str, Any]:
@@ -268,12 +267,3 @@ def _check_inertia_keys(arm: Mapping[str, Any], key: str) -> None:
                           "'collision' or 'visual'")
 
 
-def _check_finite_tree(value: Any, path: str) -> None:
-    if isinstance(value, float) and not math.isfinite(value):
-        raise ConfigError(f"{path or 'value'} must be finite, got {value}")
-    if isinstance(value, Mapping):
-        for k, v in value.items():
-            _check_finite_tree(v, f"{path}.{k}" if path else str(k))
-    elif isinstance(value, (list, tuple)):
-        for k, v in enumerate(value):
-            _check_finite_tree(v, f"{path}[{k}]")

@@ -42,13 +42,13 @@ here with the checks): ``load_experiment_text(dump_experiment(exp)) == exp``.
 from __future__ import annotations
 
 import datetime as _dt
-import math
 import re
 import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from mrms import _validate as _v
 from mrms.errors import ConfigError
 from mrms.scenarios.experiment import Experiment
 from mrms.scenarios.toml_write import dump_experiment, expand_defaults
@@ -149,7 +149,7 @@ def load_experiment_text(text: str, *, source: str = "<string>",
         raise ConfigError(f"{source}: arrays or tables nested too deep to read (an "
                           f"experiment nests at most {MAX_DEPTH} levels)") from None
     try:
-        _check_tree(data, "", 0)
+        _v.finite_tree(data, root="the file", each=_check_node)
         if base_dir is not None:
             data = _resolve_paths(data, Path(base_dir))
         if default_name is not None and isinstance(data, dict) and "name" not in data:
@@ -177,24 +177,16 @@ def _toml_message(exc: Exception) -> str:
     return _TOML_EOF.sub("", _TOML_LOCATION.sub("", msg))
 
 
-def _check_tree(value: Any, path: str, depth: int) -> None:
-    """Types TOML allows but experiments do not (dates), NaN/Inf, huge arrays, depth."""
-    where = path or "the file"
+def _check_node(value: Any, where: str, depth: int) -> None:
+    """Types TOML allows but experiments do not (dates), huge arrays, depth (NaN/Inf:
+    :func:`mrms._validate.finite_tree`, which calls this on every node)."""
     if depth > MAX_DEPTH:
         raise ConfigError(f"{where} is nested more than {MAX_DEPTH} levels deep")
-    if isinstance(value, float) and not math.isfinite(value):
-        raise ConfigError(f"{where} must be finite, got {value}")
     if isinstance(value, (_dt.date, _dt.time, _dt.datetime)):
         raise ConfigError(f"{where} must be a number, string, boolean, array or table, "
                           f"got the date/time {value.isoformat()}")
-    if isinstance(value, Mapping):
-        for k, v in value.items():
-            _check_tree(v, f"{path}.{k}" if path else str(k), depth + 1)
-    elif isinstance(value, list):
-        if len(value) > MAX_ARRAY_ITEMS:
-            raise ConfigError(f"{where} has {len(value)} items; at most {MAX_ARRAY_ITEMS}")
-        for k, v in enumerate(value):
-            _check_tree(v, f"{path}[{k}]", depth + 1)
+    if isinstance(value, list) and len(value) > MAX_ARRAY_ITEMS:
+        raise ConfigError(f"{where} has {len(value)} items; at most {MAX_ARRAY_ITEMS}")
 
 
 def _is_registry_name(name: str) -> bool:

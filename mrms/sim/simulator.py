@@ -112,13 +112,16 @@ class Simulator:
         network: Any = None,
     ) -> None:
         _v.choice(mode, "Simulator mode", MODES)
+        given: object = threads
+        threads_key = "Simulator threads"
         if threads is None:
+            threads_key = "MRMS_THREADS"
             raw = os.environ.get("MRMS_THREADS", "1")
             try:
-                threads = int(raw)
+                given = int(raw)
             except ValueError:
-                raise ConfigError(f"MRMS_THREADS must be an integer >= 1, got {raw!r}") from None
-        threads = _v.integer(threads, "Simulator threads", 1)
+                given = raw  # refused below, quoted as the user set it
+        threads = _v.integer(given, threads_key, 1)
         if compiled not in (None, True, False):
             raise ConfigError(f"Simulator compiled must be None, True or False, got {compiled!r}")
         self.mode = mode

@@ -132,8 +132,7 @@ def controller_spec(name: str) -> dict[str, Any]:
     ones are copied, derived ones are derived alike for every law)."""
     if name == "neuro":
         return dict(HIGH_DOF_CONTROLLER)
-    if name not in CONTROLLERS:
-        raise ConfigError(f"controller must be one of {list(CONTROLLERS)}, got {name!r}")
+    _v.choice(name, "study controller", CONTROLLERS)
     return {"name": name, **{k: HIGH_DOF_CONTROLLER[k] for k in ("kp", "kv")
                              if k in HIGH_DOF_CONTROLLER}}
 

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mrms import _validate as _v
 from mrms.errors import TopologyError
 
 if TYPE_CHECKING:
@@ -43,8 +44,7 @@ def draw_topology(topology: Topology, ax: Axes | None = None, *, layout: str = "
     from matplotlib.figure import Figure
     from matplotlib.patches import FancyArrowPatch
 
-    if layout not in LAYOUTS:
-        raise TopologyError(f"unknown layout {layout!r}; choose from {list(LAYOUTS)}")
+    _v.choice(layout, "Topology.draw layout", LAYOUTS, error=TopologyError)
     n = topology.n_followers
     pos = _positions(topology, layout)
     if ax is None:

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mrms.errors import ConfigError
+from mrms import _validate as _v
 from mrms.viz._meshes import (
     LIGHT_TRIANGLES_PER_ARM,
     MeshData,
@@ -131,8 +131,7 @@ class TeamScene:
                  geometry: str = "light", material_colors: bool = False,
                  motion: FloatArray | None = None, yaw: float | None = None,
                  ghosts: bool = False) -> None:
-        if geometry not in GEOMETRY_KINDS:
-            raise ConfigError(f"geometry must be one of {list(GEOMETRY_KINDS)}, got {geometry!r}")
+        _v.choice(geometry, "geometry", GEOMETRY_KINDS)
         from pinocchio.visualize import MeshcatVisualizer
 
         self.vis = vis

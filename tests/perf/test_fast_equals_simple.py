@@ -271,6 +271,9 @@ def test_threads_from_the_environment(monkeypatch) -> None:
     monkeypatch.setenv("MRMS_THREADS", "two")
     with pytest.raises(ConfigError, match="MRMS_THREADS must be an integer >= 1, got 'two'"):
         Simulator(sim.team, sim.controller, sim.trajectory)
+    monkeypatch.setenv("MRMS_THREADS", "0")  # the variable named, not the argument
+    with pytest.raises(ConfigError, match="^MRMS_THREADS must be an integer >= 1, got 0$"):
+        Simulator(sim.team, sim.controller, sim.trajectory)
     monkeypatch.delenv("MRMS_THREADS")
     assert Simulator(sim.team, sim.controller, sim.trajectory).threads == 1
 

@@ -78,6 +78,9 @@ def test_errors_name_the_bad_value() -> None:
         StudySettings(duration=1.0, dt=1e-3, controllers=("lqr",))
     with pytest.raises(ConfigError, match=r"study dt must be a finite number > 0, got 0"):
         StudySettings(duration=1.0, dt=0)
+    with pytest.raises(ConfigError, match=r"study controller must be one of \['neuro', 'pd', "
+                                          r"'oracle'\], got 'pdd' \(did you mean 'pd'\?\)"):
+        controller_spec("pdd")
 
 
 def test_run_case_row_and_tracking() -> None:

@@ -225,8 +225,11 @@ def test_query_and_layout_errors() -> None:
         t.block("L", 2)
     with pytest.raises(TopologyError, match=r"got 'laplacain' \(did you mean 'laplacian'\?\)"):
         t.block("laplacain", 2)
-    with pytest.raises(TopologyError, match=r"unknown layout 'spring'; choose from"):
+    with pytest.raises(TopologyError, match=r"Topology\.draw layout must be one of "
+                                            r"\['circular', 'layered'\], got 'spring'$"):
         t.draw(layout="spring")
+    with pytest.raises(TopologyError, match=r"got 'layerd' \(did you mean 'layered'\?\)"):
+        t.draw(layout="layerd")
     with pytest.raises(DimensionError, match=r"rhs must have shape \(4,\) or \(4, k\).*\(3,\)"):
         t.solve_H(np.ones(3))
     with pytest.raises(TopologyError, match=r"topology: missing key 'edges'"):

@@ -193,3 +193,16 @@ def test_an_unbounded_floor_plane_leaves_the_swept_box_finite(tmp_path):
     assert 0.0 < boxes[0, 1, 2] - boxes[0, 0, 2] < 1.0
     assert math.isfinite(row_spacing(boxes, 0.0))
     assert reach(arms[1], "collision") == pytest.approx(reach(arms[0], "collision"), abs=1e-12)
+
+
+def test_colour_counts_are_checked_by_the_catalogue():
+    from mrms.palette import run_colors
+
+    assert follower_colors(np.int64(3)).shape == (3, 3)
+    assert follower_colors(0).shape == (0, 3)
+    for bad in (-1, 2.5, True, "3"):
+        with pytest.raises(ConfigError,
+                           match=rf"^number of followers must be an integer >= 0, got {bad!r}$"):
+            follower_colors(bad)
+    with pytest.raises(ConfigError, match=r"^number of runs must be an integer >= 0, got -2$"):
+        run_colors(-2)

@@ -219,6 +219,7 @@ def test_bad_options_name_the_valid_choices(paper_run):
         ({"color_by": "speed"}, r"color_by must be one of \['index', 'error', 'material'\]"),
         ({"layout": "grid"}, r"layout must be one of \['auto', 'row', 'rows', 'circle'\]"),
         ({"geometry": "mesh"}, r"geometry must be one of \['light', 'visual', 'collision'\]"),
+        ({"geometry": "visul"}, r"got 'visul' \(did you mean 'visual'\?\)"),
         ({"speed": 0}, r"speed \(1 = real time\) must be a finite number > 0, got 0"),
         ({"speed": float("inf")}, r"speed \(1 = real time\) must be a finite number > 0"),
         ({"fps": 0}, r"fps must be a finite number in \(0, 240\], got 0"),
