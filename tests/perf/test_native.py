@@ -242,3 +242,15 @@ def test_received_stale_leader_states_give_their_errors() -> None:
     np.testing.assert_allclose(rec.e_p[k], H @ q[1:] - np.outer(b, q0), rtol=0, atol=1e-12)
     np.testing.assert_allclose(rec.e_v[k], H @ dq[1:] - np.outer(b, v0), rtol=0, atol=1e-12)
     assert not np.allclose(rec.e_p[k], H @ q[1:] - np.outer(b, q[0]))  # the live ones differ
+
+
+def test_projection_margin_is_pythons_boundary_rtol() -> None:
+    """The compiled projection starts at radius * (1 - BOUNDARY_RTOL), the same margin as
+    mrms.control.adaptive; the C++ names it once and the module exports it."""
+    from pathlib import Path
+
+    from mrms.control.adaptive import BOUNDARY_RTOL
+
+    assert _native._ext().BOUNDARY_RTOL == BOUNDARY_RTOL
+    src = (Path(_native.__file__).parent / "_native_src" / "engine.hpp").read_text()
+    assert src.count("1e-9") == 1 and "constexpr double BOUNDARY_RTOL = 1e-9;" in src

@@ -21,6 +21,10 @@
 
 namespace mrms {
 
+// Relative margin inside a weight ball where the projection starts: Python's
+// mrms.control.adaptive.BOUNDARY_RTOL (the module exports it; a test checks they agree).
+constexpr double BOUNDARY_RTOL = 1e-9;
+
 enum Law : int { LAW_PD = 1, LAW_NEURO = 2 };
 enum Input : int { INPUT_ERROR = 0, INPUT_STATE = 1, INPUT_BOTH = 2 };
 
@@ -341,7 +345,7 @@ inline void Engine::clip(double* y) {
 inline void project_block(const double* th, double* d, int size, double radius) {
     double sq = 0;
     for (int k = 0; k < size; ++k) sq += th[k] * th[k];
-    const double r = radius * (1.0 - 1e-9);
+    const double r = radius * (1.0 - BOUNDARY_RTOL);
     if (!(sq >= r * r)) return;
     double ip = 0;
     for (int k = 0; k < size; ++k) ip += th[k] * d[k];

@@ -704,5 +704,11 @@ PyMODINIT_FUNC PyInit__native_ext(void) {
         return nullptr;
     }
     PyModule_AddIntConstant(mod, "VERSION", 1);
+    PyObject* rtol = PyFloat_FromDouble(mrms::BOUNDARY_RTOL);
+    if (rtol == nullptr || PyModule_AddObject(mod, "BOUNDARY_RTOL", rtol) < 0) {
+        Py_XDECREF(rtol);
+        Py_DECREF(mod);
+        return nullptr;
+    }
     return mod;
 }
