@@ -30,7 +30,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -38,6 +37,7 @@ from typing import Any
 from mrms import _validate as _v
 from mrms.scenarios.builtin import get_scenario
 from mrms.scenarios.experiment import Experiment
+from mrms.studies._run import run_timed
 
 __all__ = [
     "BURST",
@@ -275,18 +275,7 @@ def run_network_case(case: NetworkCase) -> dict[str, Any]:
 
 
 def _run_case(case: NetworkCase) -> tuple[dict[str, Any], Any]:
-    from mrms.errors import SimulationDiverged
-    from mrms.scenarios.build import build_simulator
-
-    sim = build_simulator(case.experiment, progress=False)
-    t0 = time.perf_counter()
-    try:
-        result = sim.run()
-    except SimulationDiverged as exc:
-        result = exc.result
-        if result is None:
-            raise
-    wall = time.perf_counter() - t0
+    sim, result, wall = run_timed(case.experiment)
     m = result.metrics()
     ok, tol = synchronized(result, sim.team.leader)
     net = result.summary().get("network", {})

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import logging
 import math
-import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -41,6 +40,7 @@ from mrms.scenarios.high_dof import (
     HIGH_DOF_TRAJECTORY,
     high_dof_uncertainty,
 )
+from mrms.studies._run import run_timed
 
 __all__ = [
     "COLUMNS",
@@ -182,18 +182,7 @@ def team_cases(settings: StudySettings, sizes: Sequence[int] = TEAM_SIZES,
 
 def run_case(case: Case) -> dict[str, Any]:
     """Run one case and return its table row (see :data:`COLUMNS`)."""
-    from mrms.errors import SimulationDiverged
-    from mrms.scenarios.build import build_simulator
-
-    sim = build_simulator(case.experiment, progress=False)
-    t0 = time.perf_counter()
-    try:
-        result = sim.run()
-    except SimulationDiverged as exc:
-        result = exc.result
-        if result is None:
-            raise
-    wall = time.perf_counter() - t0
+    _, result, wall = run_timed(case.experiment)
     exp = case.experiment
     row: dict[str, Any] = {
         "study": case.study, "arm": case.arm, "dof": case.dof, "n_followers": case.n_followers,
