@@ -251,6 +251,8 @@ def test_projection_margin_is_pythons_boundary_rtol() -> None:
 
     from mrms.control.adaptive import BOUNDARY_RTOL
 
-    assert _native._ext().BOUNDARY_RTOL == BOUNDARY_RTOL
+    assert getattr(_native._ext(), "BOUNDARY_RTOL", None) == BOUNDARY_RTOL, (
+        "the built extension predates engine.hpp's BOUNDARY_RTOL: rebuild it "
+        "(pip install -e . or python setup.py build_ext --inplace)")
     src = (Path(_native.__file__).parent / "_native_src" / "engine.hpp").read_text()
     assert src.count("1e-9") == 1 and "constexpr double BOUNDARY_RTOL = 1e-9;" in src
