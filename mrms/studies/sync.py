@@ -50,8 +50,8 @@ def _worst(part: dict[str, Any] | None) -> float:
 
 def sync_row(name: str, arm: Any, *, duration: float = 4.0) -> dict[str, Any]:
     """Run :func:`sync_experiment` and return its table row (never raises for a run)."""
-    from mrms.errors import SimulationDiverged
     from mrms.scenarios.build import build_simulator
+    from mrms.studies._run import run_recorded
 
     row: dict[str, Any] = {"arm": name, "dof": None, "rms": math.nan, "meets_acceptance": False,
                            "peak_torque_ratio": math.nan,
@@ -64,10 +64,7 @@ def sync_row(name: str, arm: Any, *, duration: float = 4.0) -> dict[str, Any]:
         row["why"] = f"not run: {type(exc).__name__}: {str(exc).splitlines()[0][:160]}"
         return row
     row["dof"] = sim.team.nv
-    try:
-        result = sim.run()
-    except SimulationDiverged as exc:
-        result = exc.result
+    result = run_recorded(sim, empty=True)
     row["wall_s"] = time.perf_counter() - t0
     row["engine"] = sim.engine
     if result is None:
