@@ -46,11 +46,9 @@ def build_mjcf_model(path: Path, *, source: str) -> Any:
         with _native_stderr.captured():
             return pin.buildModelFromMJCF(str(path))
     except Exception as exc:  # Pinocchio raises ValueError/RuntimeError/IndexError
-        reason = " ".join(str(exc).split())
-        if "message:" in reason:
-            reason = reason.split("message:", 1)[1].strip()
         raise URDFStructureError(f"{source}: Pinocchio's MJCF parser could not build a model: "
-                                 f"{type(exc).__name__}: {reason[:300]}") from exc
+                                 f"{type(exc).__name__}: "
+                                 f"{_native_stderr.exception_reason(exc)}") from exc
 
 
 def _floats(text: str | None) -> list[float] | None:

@@ -20,7 +20,7 @@ import sys
 import tempfile
 from collections.abc import Iterator
 
-__all__ = ["captured", "first_error"]
+__all__ = ["captured", "exception_reason", "first_error"]
 
 log = logging.getLogger("mrms.robots")
 _MAX_CAPTURED = 64 * 1024
@@ -56,3 +56,13 @@ def first_error(lines: list[str]) -> str:
         if line.lower().startswith("error:"):
             return " ".join(line[len("error:"):].split())
     return ""
+
+
+def exception_reason(exc: BaseException, limit: int = 300) -> str:
+    """``exc``'s message on one line, for a library error that re-raises it: whitespace
+    collapsed, only what follows Pinocchio's ``message:`` (its C++ file, line and
+    function go), at most ``limit`` characters."""
+    reason = " ".join(str(exc).split())
+    if "message:" in reason:
+        reason = reason.split("message:", 1)[1].strip()
+    return reason[:limit]

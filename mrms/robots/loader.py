@@ -490,11 +490,8 @@ def _load(
                     dirs = [str(p) for p in plain] + ([str(base_dir)] if base_dir else [])
                     geom = pin.buildGeomFromUrdfString(full, text, gtype, package_dirs=dirs)
         except (ValueError, RuntimeError) as exc:  # coal/assimp: a mesh file it cannot read
-            reason = " ".join(str(exc).split())
-            if "message:" in reason:
-                reason = reason.split("message:", 1)[1].strip()
             raise URDFError(f"{source}: the {kind} meshes could not be loaded: "
-                            f"{reason[:300]}") from exc
+                            f"{_native_stderr.exception_reason(exc)}") from exc
         if lock_ids:
             _, geom = pin.buildReducedModel(named, geom, lock_ids, q_ref)
         _scene_safe_names(geom)

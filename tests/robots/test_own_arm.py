@@ -497,6 +497,28 @@ def test_mjcf_armature_is_kept_and_can_be_overridden(tmp_path):
     assert load_arm(path, armature={"elbow": 0.1}).model.armature.tolist() == [0.2, 0.1]
 
 
+def test_mjcf_the_parser_refuses_says_why_on_one_line(tmp_path):
+    # Pinocchio's message starts with its C++ file, function and line; only the reason stays
+    path = _write(tmp_path, MJCF.format(armature="").replace(
+        '<compiler angle="radian"/>', '<compiler angle="radian" eulerseq="abc"/>'), "two.xml")
+    with pytest.raises(URDFStructureError, match=r"^\S*two\.xml: Pinocchio's MJCF parser could "
+                       r"not build a model: ValueError: Model tried to use euler angles but euler "
+                       r"sequence is wrong$"):
+        load_arm(path)
+
+
+def test_a_native_exception_reason_is_one_line_without_the_cpp_location():
+    from mrms.robots._native_stderr import exception_reason
+
+    exc = ValueError("From file: /src/mjcf-graph.cpp\nin function: void f()\nat line: 819\n"
+                     "message:\nModel tried   to use\n euler angles\n")
+    assert exception_reason(exc) == "Model tried to use euler angles"
+    assert exception_reason(RuntimeError("Could not load\n  resource  x.stl")) == \
+        "Could not load resource x.stl"
+    assert exception_reason(ValueError("x" * 400)) == "x" * 300
+    assert exception_reason(ValueError("message: abcdef"), limit=3) == "abc"
+
+
 def test_mjcf_free_joint_is_refused(tmp_path):
     text = MJCF.format(armature="").replace('<joint name="shoulder" type="hinge" axis="0 1 0" '
                                             'range="-2 2" />', '<freejoint name="float"/>')
