@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import io
 import math
 from collections.abc import Sequence
@@ -11,7 +10,7 @@ from typing import Any
 
 from mrms.results._atomic import atomic_write_bytes, atomic_write_text
 from mrms.studies.network import NETWORK_COLUMNS, largest_synchronized_delay
-from mrms.studies.report import write_rows
+from mrms.studies.report import read_rows, write_rows
 
 __all__ = ["network_markdown", "plot_network", "read_network_csv", "write_network_csv",
            "write_network_outputs"]
@@ -38,21 +37,8 @@ def write_network_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
 
 def read_network_csv(path: str | Path) -> list[dict[str, Any]]:
     """Rows written by :func:`write_network_csv`, numbers and flags parsed back."""
-    text = {"study", "scenario", "controller", "variant", "integrator"}
-    flags = {"synchronized", "diverged", "jointly_connected"}
-    rows = []
-    with open(path, encoding="utf-8", newline="") as f:
-        for raw in csv.DictReader(f):
-            row: dict[str, Any] = {}
-            for k, v in raw.items():
-                if k in text:
-                    row[k] = v
-                elif k in flags:
-                    row[k] = None if v == "" else v == "True"
-                else:
-                    row[k] = float(v) if v != "" else math.nan
-            rows.append(row)
-    return rows
+    return read_rows(path, text=("study", "scenario", "controller", "variant", "integrator"),
+                     flags=("synchronized", "diverged", "jointly_connected"))
 
 
 def _fmt(key: str, v: Any) -> str:

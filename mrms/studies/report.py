@@ -5,15 +5,16 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
 
+from mrms.errors import ResultFileError
 from mrms.results._atomic import atomic_write_bytes, atomic_write_text
 from mrms.studies.scaling import COLUMNS
 
-__all__ = ["markdown_table", "output_paths", "plot_rows", "read_csv", "write_csv", "write_outputs",
-           "write_rows"]
+__all__ = ["markdown_table", "output_paths", "plot_rows", "read_csv", "read_rows", "write_csv",
+           "write_outputs", "write_rows"]
 
 _MD_COLUMNS: tuple[tuple[str, str], ...] = (
     ("arm", "arm"), ("dof", "DOF"), ("n_followers", "n"), ("topology", "topology"),
@@ -43,23 +44,55 @@ def write_rows(rows: Sequence[dict[str, Any]], columns: Sequence[str], path: str
 
 def read_csv(path: str | Path) -> list[dict[str, Any]]:
     """Rows of a table written by :func:`write_csv`, numbers parsed back."""
-    ints = {"dof", "n_followers"}
-    text = {"study", "arm", "topology", "controller"}
+    return read_rows(path, text=("study", "arm", "topology", "controller"),
+                     ints=("dof", "n_followers"), flags=("diverged",))
+
+
+def read_rows(path: str | Path, *, text: Collection[str], ints: Collection[str] = (),
+              flags: Collection[str] = ()) -> list[dict[str, Any]]:
+    """Rows of a CSV table written by :func:`write_rows`, cells parsed back: the
+    ``text`` columns as strings, ``ints`` as integers, ``flags`` as booleans (``True``
+    / ``False``), every other column as a float. An empty cell (an entry the row did not
+    have) is ``None``, or NaN in a float column.
+
+    Raises:
+        ResultFileError: a cell that is not what its column holds (file, line, column).
+    """
     rows = []
     with open(path, encoding="utf-8", newline="") as f:
-        for raw in csv.DictReader(f):
+        reader = csv.DictReader(f)
+        for raw in reader:
+            if None in raw or None in raw.values():
+                raise ResultFileError(f"{path}: line {reader.line_num} does not have one cell "
+                                      f"per column of the header ({len(reader.fieldnames or ())})")
             row: dict[str, Any] = {}
             for k, v in raw.items():
-                if k in text:
-                    row[k] = v
-                elif k in ints:
-                    row[k] = int(v)
-                elif k == "diverged":
-                    row[k] = v == "True"
-                else:
-                    row[k] = float(v)
+                kind = "text" if k in text else "int" if k in ints else \
+                    "flag" if k in flags else "float"
+                try:
+                    row[k] = _cell(v, kind)
+                except ValueError:
+                    raise ResultFileError(f"{path}: line {reader.line_num}, column {k!r}: "
+                                          f"{v!r} is not {_KINDS[kind]}") from None
             rows.append(row)
     return rows
+
+
+_KINDS = {"int": "an integer", "flag": "True or False", "float": "a number"}
+
+
+def _cell(v: str, kind: str) -> Any:
+    if kind == "text":
+        return v
+    if v == "":
+        return math.nan if kind == "float" else None
+    if kind == "int":
+        return int(v)
+    if kind == "flag":
+        if v not in ("True", "False"):
+            raise ValueError(v)
+        return v == "True"
+    return float(v)
 
 
 def _fmt(key: str, value: Any) -> str:
