@@ -64,20 +64,32 @@ _DELAYS: dict[str, type[Delay]] = {}
 _LOSSES: dict[str, type[Loss]] = {}
 
 
-def _params(obj: Any) -> dict[str, Any]:
-    return {"kind": obj.kind, **asdict(obj)}
-
-
-class Delay(ABC):
-    """A delay model (subclasses register their ``kind``)."""
+class _Model(ABC):
+    """A channel model of one family (:class:`Delay`, :class:`Loss`): a concrete class
+    registers its ``kind`` in the family's registry (``class X(Delay, register=False)``
+    keeps it out) and writes itself back as its TOML table."""
 
     kind: ClassVar[str] = ""
+    _registry: ClassVar[dict[str, Any]]
+    _family: ClassVar[str]
 
     def __init_subclass__(cls, register: bool = True, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         if register and cls.kind:
-            _v.register(_DELAYS, cls.kind, cls, "delay kind", lambda a, b: a.__qualname__
-                        == b.__qualname__)
+            _v.register(cls._registry, cls.kind, cls, f"{cls._family} kind",
+                        lambda a, b: a.__qualname__ == b.__qualname__)
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"kind": ..., parameters}`` (the TOML table)."""
+        model: Any = self  # every concrete model is a frozen dataclass
+        return {"kind": self.kind, **asdict(model)}
+
+
+class Delay(_Model):
+    """A delay model (subclasses register their ``kind``)."""
+
+    _registry = _DELAYS
+    _family = "delay"
 
     @property
     @abstractmethod
@@ -90,10 +102,6 @@ class Delay(ABC):
     @abstractmethod
     def sample(self, t: FloatArray, u: FloatArray) -> FloatArray:
         """Delays [s] of messages sent at times ``t`` [s] given uniform draws ``u`` in [0, 1)."""
-
-    def to_dict(self) -> dict[str, Any]:
-        """``{"kind": ..., parameters}`` (the TOML table)."""
-        return _params(self)
 
     @property
     def is_zero(self) -> bool:
@@ -180,16 +188,11 @@ class UniformDelay(Delay):
         return self.min + (self.max - self.min) * u
 
 
-class Loss(ABC):
+class Loss(_Model):
     """A loss model (subclasses register their ``kind``)."""
 
-    kind: ClassVar[str] = ""
-
-    def __init_subclass__(cls, register: bool = True, **kwargs: Any) -> None:
-        super().__init_subclass__(**kwargs)
-        if register and cls.kind:
-            _v.register(_LOSSES, cls.kind, cls, "loss kind", lambda a, b: a.__qualname__
-                        == b.__qualname__)
+    _registry = _LOSSES
+    _family = "loss"
 
     @property
     def is_none(self) -> bool:
@@ -215,10 +218,6 @@ class Loss(ABC):
             u_loss: Uniform draws of the losses, one per message.
             state: The channel state before the first of these messages.
         """
-
-    def to_dict(self) -> dict[str, Any]:
-        """``{"kind": ..., parameters}`` (the TOML table)."""
-        return _params(self)
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,30 @@ def test_shorthands_and_defaults() -> None:
     assert set(loss_kinds()) >= {"none", "bernoulli", "gilbert-elliott"}
 
 
+def test_each_family_registers_its_own_kinds() -> None:
+    from dataclasses import dataclass
+
+    from mrms.network import Delay, Loss
+
+    # each family refuses a second class for one of its kinds, naming the first
+    with pytest.raises(TypeError, match=r"loss kind 'bernoulli' is already used by "
+                       r"mrms\.network\.models\.BernoulliLoss"):
+        @dataclass(frozen=True)
+        class Other(Loss):
+            kind = "bernoulli"
+    with pytest.raises(TypeError, match=r"delay kind 'uniform' is already used by "):
+        @dataclass(frozen=True)
+        class OtherDelay(Delay):
+            kind = "uniform"
+
+    @dataclass(frozen=True)
+    class Kept(Delay, register=False):
+        kind = "kept-out"
+    assert "kept-out" not in delay_kinds() and "uniform" not in loss_kinds()
+    assert UniformDelay(0.0, 0.1).to_dict() == {"kind": "uniform", "min": 0.0, "max": 0.1}
+    assert GilbertElliottLoss(p_good_bad=0.1).to_dict()["kind"] == "gilbert-elliott"
+
+
 def test_round_trip_through_the_table() -> None:
     c = NetworkConfig(
         delay={"kind": "sinusoid", "mean": 0.02, "amplitude": 0.01, "frequency": 0.5},
