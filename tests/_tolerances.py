@@ -111,6 +111,12 @@ MESH_CAPSULE_RTOL = 1e-3
 # written out); measured: 0.0 (bit-identical) in all four cases (neuro/pd x simple/
 # compiled) on this machine, against 1e-3 for the same runs without the delay.
 NETWORK_ORACLE_ATOL = 1e-12
+# The compiled loop under a network layer vs the simple loop (every leader-estimator
+# layout, both consensus modes and integrators, the built-in scenarios with derived
+# settings; tests/network/test_network_compiled.py), absolute on arrays of order 1 and
+# relative to the largest entry above it: the same operations in another order; measured
+# at most 1.2e-14 (kinova5's q̇, 0.04 s) -- the issue's bar.
+NETWORK_COMPILED_ATOL = 1e-12
 # mrms.network.theory.delay_error (frequency domain) vs RK4 on the delayed linear
 # dynamics it solves (tests/network/test_theory.py, dt = 1 ms, 20 s, RMS over the last
 # two periods): 2.4e-5 relative for both feed-forwards (what is left of the transient and

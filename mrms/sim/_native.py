@@ -17,10 +17,11 @@ What the extension computes (``mrms/sim/_native_src``):
   Euler and RK4 with continuous joints on the manifold, the recording and the
   divergence test: one Python call per chunk of 512 steps.
 
-Covered: laws ``pd`` and ``neuro`` (every input, layout except a per-joint leader
-estimator, both consensus modes), revolute, prismatic and continuous joints with any
-axis and armature, joint friction and disturbances, tracking or kinematic leaders,
-both integrators, any thread count. Anything else (``oracle``, ``conventional``,
+Covered: laws ``pd`` and ``neuro`` (every input, every layout of the follower networks
+and of the leader estimator, both consensus modes), revolute, prismatic and continuous
+joints with any axis and armature, joint friction and disturbances, tracking or
+kinematic leaders, both integrators, any thread count, with or without the network
+layer (the same coverage either way). Anything else (``oracle``, ``conventional``,
 mimic or other joint kinds, user torque models) reports its reason and runs in Python.
 
 Received states (for a network layer, issue 18): with ``received=True`` the errors
@@ -305,9 +306,6 @@ def specification(sim: Simulator | LoopSetup, threads: int, received: bool = Fal
         else:
             nf = int(net_f.n_features)
         l_per_joint = net_l.mask is not None
-        if l_per_joint and getattr(sim, "network", None) is not None:
-            raise Unsupported("a per-joint leader estimator (the derived default) under the "
-                              "network layer has no compiled kernel yet")
         df = int(net_f.input_dim)
         nl = int(net_l.centers.shape[1]) if l_per_joint else int(net_l.n_features)
         ints += [inputs, 1 if per_joint else 0, wrap, nf, df, nl, 1 if l_per_joint else 0]
@@ -376,8 +374,15 @@ class NativeLoop:
         sim = LoopSetup.of(sim, threads)
         ints, floats = spec if spec is not None else specification(sim, threads, received)
         self.sim = sim
-        #: :attr:`mrms.sim.loop.Loop.path`
+        #: :attr:`mrms.sim.loop.Loop.path`; under a network layer also ``"network": "layer"``
+        #: and, for the neuro law, the leader estimator's ``"estimator"`` (``"dense"`` or
+        #: ``"per-joint"``: every follower evaluates it at the leader state it holds)
         self.path: dict[str, str] = {"engine": "compiled"}
+        if sim.network is not None:
+            self.path["network"] = "layer"
+            law, ctl = _law(sim)
+            if law == 2:
+                self.path["estimator"] = "dense" if ctl.net_l.mask is None else "per-joint"
         team = sim.team
         n, m, nq = team.n_followers, team.nv, team.nq
         self.n, self.m, self.nq = n, m, nq

@@ -105,6 +105,10 @@ struct Engine {
     void follower_dynamics(int i, int tid, double t, const double* y, double* k);
     void errors(const double* y);
     void law_eval(const double* y, double* k, bool base);
+    // leader estimator (32) at x = [s_l, q̇_l] (2m): features ph (nl dense, m * nl per
+    // joint) and estimate a = θ̂_l φ_l (m); the same arithmetic for the live leader state
+    // and for what each follower holds of it (network)
+    void leader_estimate(const double* tl, const double* x, double* ph, double* a) const;
     void extra_torque(const ArmRow& a, double t, const double* v, double* out) const;
     void clip(double* y);
     void step(double t, int row);
@@ -354,6 +358,43 @@ inline void project_block(const double* th, double* d, int size, double radius) 
     for (int k = 0; k < size; ++k) d[k] -= f * th[k];
 }
 
+inline void Engine::leader_estimate(const double* tl, const double* x, double* ph,
+                                    double* a) const {
+    const int w2 = 2 * m;
+    if (l_per_joint) {  // joint j's network sees (s_l,j, q̇_l,j) only
+        const double* zca = l_zc.data();
+        const double* zcb = zca + m * nl;
+        for (int j = 0; j < m; ++j) {
+            const double za = (x[j] - l_center[j]) * l_inv_w[j];
+            const double zb = (x[m + j] - l_center[m + j]) * l_inv_w[m + j];
+            double s = 0;
+            for (int f = 0; f < nl; ++f) {
+                const double u = za - zca[j * nl + f], v = zb - zcb[j * nl + f];
+                const double p = std::exp(-(u * u + v * v));
+                ph[j * nl + f] = p;
+                s += tl[j * nl + f] * p;
+            }
+            a[j] = s;
+        }
+        return;
+    }
+    for (int f = 0; f < nl; ++f) {
+        double s = 0;
+        const double* zc = &l_zc[f * w2];
+        for (int d = 0; d < w2; ++d) {
+            const double z = (x[d] - l_center[d]) * l_inv_w[d] - zc[d];
+            s += z * z;
+        }
+        ph[f] = std::exp(-s);
+    }
+    for (int j = 0; j < m; ++j) {
+        double s = 0;
+        const double* t = tl + j * nl;
+        for (int f = 0; f < nl; ++f) s += t[f] * ph[f];
+        a[j] = s;
+    }
+}
+
 inline void Engine::law_eval(const double* y, double* k, bool base) {
     // commanded accelerations a_cmd (n, m) and, for the neuro law, the weight derivatives
     const int w2 = 2 * m, rq = nq + m;
@@ -365,38 +406,7 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
         const double* yl = y;
         coords(yl, xl.data());
         for (int j = 0; j < m; ++j) xl[m + j] = yl[nq + j];
-        if (l_per_joint) {  // joint j's network sees (s_l,j, q̇_l,j) only
-            const double* zca = l_zc.data();
-            const double* zcb = zca + m * nl;
-            for (int j = 0; j < m; ++j) {
-                const double za = (xl[j] - l_center[j]) * l_inv_w[j];
-                const double zb = (xl[m + j] - l_center[m + j]) * l_inv_w[m + j];
-                double s = 0;
-                for (int f = 0; f < nl; ++f) {
-                    const double a = za - zca[j * nl + f], b = zb - zcb[j * nl + f];
-                    const double p = std::exp(-(a * a + b * b));
-                    phi_l[j * nl + f] = p;
-                    s += tl[j * nl + f] * p;
-                }
-                al_est[j] = s;
-            }
-        } else {
-            for (int f = 0; f < nl; ++f) {
-                double s = 0;
-                const double* zc = &l_zc[f * w2];
-                for (int d = 0; d < w2; ++d) {
-                    const double z = (xl[d] - l_center[d]) * l_inv_w[d] - zc[d];
-                    s += z * z;
-                }
-                phi_l[f] = std::exp(-s);
-            }
-            for (int j = 0; j < m; ++j) {
-                double s = 0;
-                const double* t = tl + j * nl;
-                for (int f = 0; f < nl; ++f) s += t[f] * phi_l[f];
-                al_est[j] = s;
-            }
-        }
+        leader_estimate(tl, xl.data(), phi_l.data(), al_est);
         // follower inputs and features (23), outputs (25)
         const int pf = per_joint ? m * nf : nf;
         for (int i = 0; i < n; ++i) {
@@ -459,12 +469,14 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
             // network: follower i's estimator reads the leader state it holds,
             // â_l^i = θ̂_l φ_l(x̂_l^i), and its feed-forward is b_i â_l^i where it holds one
             double* x = net.xrx.data();
+            double* a = net.xrx.data() + w2;
+            const int pl = l_per_joint ? m * nl : nl;
             for (int i = 0; i < n; ++i) {
                 const double gi = net.lead_gain[i];
-                double* ph = &net.phi_rx[static_cast<size_t>(i) * nl];
+                double* ph = &net.phi_rx[static_cast<size_t>(i) * pl];
                 const double* Ei = E + i * w2;
                 if (gi == 0.0) {
-                    for (int f = 0; f < nl; ++f) ph[f] = 0.0;
+                    for (int f = 0; f < pl; ++f) ph[f] = 0.0;
                     for (int j = 0; j < m; ++j)
                         r[i * m + j] = -kp[i * m + j] * Ei[j] - kv[i * m + j] * Ei[m + j];
                     continue;
@@ -472,21 +484,9 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
                 const double* xl_i = &net.lead_x[static_cast<size_t>(i) * rq];
                 coords(xl_i, x);
                 for (int j = 0; j < m; ++j) x[m + j] = xl_i[nq + j];
-                for (int f = 0; f < nl; ++f) {
-                    double s2 = 0;
-                    const double* zc = &l_zc[f * w2];
-                    for (int d = 0; d < w2; ++d) {
-                        const double z = (x[d] - l_center[d]) * l_inv_w[d] - zc[d];
-                        s2 += z * z;
-                    }
-                    ph[f] = std::exp(-s2);
-                }
-                for (int j = 0; j < m; ++j) {
-                    double a = 0;
-                    const double* t = tl + j * nl;
-                    for (int f = 0; f < nl; ++f) a += t[f] * ph[f];
-                    r[i * m + j] = gi * a - kp[i * m + j] * Ei[j] - kv[i * m + j] * Ei[m + j];
-                }
+                leader_estimate(tl, x, ph, a);
+                for (int j = 0; j < m; ++j)
+                    r[i * m + j] = gi * a[j] - kp[i * m + j] * Ei[j] - kv[i * m + j] * Ei[m + j];
             }
         }
     } else {
@@ -568,15 +568,17 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
         }
     } else {
         // (44) with every follower's own regressor: −r_l Σ_i b_i S_i φ_l(x̂_l^i)ᵀ
-        // (a dense leader estimator only: mrms.sim._native refuses a per-joint one here)
+        // (per joint: joint j's block sees only joint j's features of x̂_l^i)
+        const int pl = l_per_joint ? m * nl : nl;
         for (int k = 0; k < m * nl; ++k) dtl[k] = 0.0;
         for (int i = 0; i < n; ++i) {
             const double gi = net.lead_gain[i];
             if (gi == 0.0) continue;
-            const double* ph = &net.phi_rx[static_cast<size_t>(i) * nl];
+            const double* ph = &net.phi_rx[static_cast<size_t>(i) * pl];
             for (int j = 0; j < m; ++j) {
                 const double c = -rate_l * gi * S[i * m + j];
-                for (int f = 0; f < nl; ++f) dtl[j * nl + f] += c * ph[f];
+                const double* pj = l_per_joint ? ph + j * nl : ph;
+                for (int f = 0; f < nl; ++f) dtl[j * nl + f] += c * pj[f];
             }
         }
     }
@@ -756,9 +758,10 @@ inline void Engine::step(double t, int row) {
 inline void Engine::net_setup() {
     net.lead_x.assign(static_cast<size_t>(n) * (nq + m), 0.0);
     net.lead_gain.assign(n, 0.0);
-    net.phi_rx.assign(static_cast<size_t>(n) * (nl > 0 ? nl : 1), 0.0);
+    const int pl = l_per_joint ? m * nl : nl;  // leader features per follower
+    net.phi_rx.assign(static_cast<size_t>(n) * (pl > 0 ? pl : 1), 0.0);
     net.true_e.assign(static_cast<size_t>(n) * 2 * m, 0.0);
-    net.xrx.assign(2 * m, 0.0);
+    net.xrx.assign(3 * m, 0.0);  // x̂_l^i = [s, q̇] and its estimate â_l^i
     net.lead_edge.assign(n, -1);
     const int ne = static_cast<int>(e_w.size());
     for (int e = 0; e < ne; ++e)
