@@ -11,6 +11,8 @@ loop that ran (``engine``: the compiled loop where it covers the run) and that t
 network actually delayed and lost messages (its counts). Times are CPU seconds of
 this process; on a shared machine they are less disturbed than wall time.
 
+The scenarios run with their own settings (``panda9``'s derived defaults: a per-joint
+leader estimator; the ``engine`` column names the estimator the network run used).
 Cases: ``panda9`` (RK4 and Euler) with a constant delay of 5 ms and 10 % Bernoulli
 loss; the same with a uniform delay in [2, 8] ms and bursty (Gilbert-Elliott)
 losses; with event-triggered sending; and ``paper-case1`` with the first network.
@@ -55,6 +57,13 @@ def _run(scenario: str, integrator: str, duration: float, network: dict[str, Any
     return time.process_time() - t0, sim, res
 
 
+def _estimator(sim: Any) -> str:
+    """`` (per-joint)`` / `` (dense)``: the neuro law's leader estimator the network run
+    evaluated (the compiled loop's path says it), "" for other laws or loops."""
+    est = getattr(sim, "path", {}).get("estimator")
+    return f" ({est})" if est else ""
+
+
 def measure(scenario: str, integrator: str, duration: float, name: str, reps: int
             ) -> dict[str, Any]:
     """Interleaved repetitions of the run without and with the network ``name``."""
@@ -72,7 +81,8 @@ def measure(scenario: str, integrator: str, duration: float, name: str, reps: in
     assert sim_n is not None and res_n is not None and sim_p is not None
     msg = res_n.metadata["network"]["messages"]
     return {"case": scenario, "integrator": integrator, "network": name,
-            "engine": f"{sim_p.engine} / {sim_n.engine}", "plain_s": statistics.median(plain),
+            "engine": f"{sim_p.engine} / {sim_n.engine}"
+                      f"{_estimator(sim_n)}", "plain_s": statistics.median(plain),
             "network_s": statistics.median(networked), "ratio": statistics.median(ratios),
             "ratio_min": min(ratios), "ratio_max": max(ratios), "sent": msg["sent"],
             "lost": msg["lost"], "diverged": res_n.diverged,
@@ -96,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"# load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     except OSError:  # pragma: no cover - not on every platform
         pass
-    print("| case | int. | network | engine (plain / network) | plain s | network s | ratio "
+    print("| case | int. | network | engine (plain / network (leader estimator)) | plain s | "
+          "network s | ratio "
           "(min-max) | messages sent | lost | target ≤ 1.5 |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     worst = 0.0

@@ -148,6 +148,8 @@ _VARIANTS: tuple[tuple[str, str, Callable[[Any], dict[str, Any]], tuple[str, ...
     ("net-bursty", "paper-case1", _network(_BURSTY), ("rk4", "euler")),
     ("net-triggered", "paper-case1", _network(_TRIGGERED), ("rk4",)),
     ("net-switching", "paper-case1", _network(_SWITCHING), ("rk4",)),
+    # the derived defaults (per-joint leader estimator) under a network (compiled since issue-18b)
+    ("net-derived", "panda9", _network(_BURSTY), ("rk4", "euler")),
 )
 
 

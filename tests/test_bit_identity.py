@@ -32,7 +32,7 @@ def test_every_builtin_scenario_in_both_modes_and_integrators(tool) -> None:  # 
                 assert f"{name}/{integrator}/{mode}" in labels
     laws = {c.label.split("+")[1].split("/")[0] for c in tool.cases() if "+" in c.label}
     assert {"pd", "oracle", "conventional", "distributed", "projection", "kinematic"} <= laws
-    assert {"net-bursty", "net-triggered", "net-switching"} <= laws
+    assert {"net-bursty", "net-triggered", "net-switching", "net-derived"} <= laws
 
 
 def test_network_cases_digest_the_network_arrays(tool) -> None:  # type: ignore[no-untyped-def]
