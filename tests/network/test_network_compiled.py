@@ -5,9 +5,9 @@ real runs) under a network fell back to the simple loop. Here every leader-estim
 layout, both consensus modes, both integrators and the built-in scenarios with their
 derived settings run through the compiled loop (its :attr:`~mrms.sim.loop.Loop.path`
 says so: ``"network": "layer"`` and the estimator's layout) and equal the simple loop
-to :data:`NETWORK_COMPILED_ATOL`; delays stay physical seconds when dt changes, and the
-loss process is reproducible per seed and independent of the number of workers on
-this path too.
+to :data:`NETWORK_COMPILED_ATOL`; delays stay physical seconds when dt changes. (The
+loss process on this path, reproducible per seed and independent of the number of
+workers: ``test_network_runs.py::test_loss_is_reproducible_per_seed_and_independent_of_workers``.)
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import json
 import numpy as np
 import pytest
 
-from mrms.results.result import ARRAY_KEYS, Result
+from mrms.results.result import Result
 from mrms.scenarios.build import build_simulator
 from mrms.scenarios.builtin import get_scenario
 from mrms.scenarios.experiment import Experiment
@@ -153,34 +153,3 @@ def test_delays_are_seconds_whatever_dt_on_the_compiled_path(dt: float) -> None:
     np.testing.assert_allclose(age[held], delay, rtol=0, atol=1e-12)
     stats = res.summary()["network"]
     assert stats["delay_mean_s"] == pytest.approx(delay, abs=1e-12)
-
-
-def test_loss_is_reproducible_per_seed_and_independent_of_workers_compiled(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from mrms.sweep import LocalExecutor, Sweep, parse_grid, run_sweep
-
-    base = _exp("paper-case1", "sim.duration=0.2", network={"loss": 0.2, "delay": 0.004},
-                rbf_l=LEADER_LAYOUTS["per-joint-line"])
-    sweep = Sweep(base, (parse_grid("network.loss=0.1,0.4"),), seeds=2)
-    outs = {}
-    for workers in (1, 2):
-        save = tmp_path / f"runs-{workers}"
-        run_sweep(sweep, tmp_path / f"t{workers}.csv", executor=LocalExecutor(workers),
-                  progress=False, save_dir=save)
-        outs[workers] = {p.name: Result.load(p) for p in sorted(save.iterdir())}
-    assert list(outs[1]) == list(outs[2]) and len(outs[1]) == 4
-    for name, r1 in outs[1].items():
-        r2 = outs[2][name]
-        for r in (r1, r2):
-            assert r.metadata["engine"]["path"] == {"engine": "compiled", "network": "layer",
-                                                    "estimator": "per-joint"}, name
-        for k in ARRAY_KEYS:
-            assert np.array_equal(getattr(r1, k), getattr(r2, k), equal_nan=True), (name, k)
-        for k in r1.network:
-            assert np.array_equal(r1.network[k], r2.network[k], equal_nan=True), (name, k)
-    runs = list(outs[1].values())
-    # replicas draw other losses (the network's seed follows the run's)
-    assert not np.array_equal(runs[0].network["net_lost"], runs[1].network["net_lost"])
-    again, _ = _run(base)
-    same, _ = _run(base)
-    assert np.array_equal(again.network["net_lost"], same.network["net_lost"])
-    assert np.array_equal(again.q, same.q)

@@ -225,10 +225,20 @@ def test_result_files_keep_the_network(tmp_path) -> None:  # type: ignore[no-unt
         res.metadata["network"]["messages"]["lost_fraction"])
 
 
-def test_loss_is_reproducible_per_seed_and_independent_of_workers(tmp_path) -> None:  # type: ignore[no-untyped-def]
+# the paper's dense leader estimator, and the derived default's per-joint one (which the
+# compiled loop runs under a network too: tests/network/test_network_compiled.py)
+@pytest.mark.parametrize("rbf_l", [None, {"layout": "per-joint", "n_nodes": 5}],
+                         ids=["dense", "per-joint"])
+def test_loss_is_reproducible_per_seed_and_independent_of_workers(tmp_path, rbf_l) -> None:  # type: ignore[no-untyped-def]
     from mrms.sweep import LocalExecutor, Sweep, parse_grid, run_sweep
 
-    base = _case1("sim.duration=0.3", network={"loss": 0.2, "delay": 0.004})
+    extra = [] if rbf_l is None else [f"controller.rbf_l={json.dumps(rbf_l)}"]
+    base = _case1("sim.duration=0.3", *extra, network={"loss": 0.2, "delay": 0.004})
+    _, probe = _run(base)
+    path = probe.path                                                    # type: ignore[attr-defined]
+    if COMPILED:  # the loop every replica below takes, in either worker count
+        assert path == {"engine": "compiled", "network": "layer",
+                        "estimator": "dense" if rbf_l is None else "per-joint"}
     sweep = Sweep(base, (parse_grid("network.loss=0.1,0.4"),), seeds=2)
     outs = {}
     for workers in (1, 2):
@@ -239,6 +249,7 @@ def test_loss_is_reproducible_per_seed_and_independent_of_workers(tmp_path) -> N
     assert list(outs[1]) == list(outs[2]) and len(outs[1]) == 4
     for name, r1 in outs[1].items():
         r2 = outs[2][name]
+        assert r1.metadata["engine"]["path"] == r2.metadata["engine"]["path"] == path, name
         assert _same_arrays(r1, r2)
         for k in r1.network:
             assert np.array_equal(r1.network[k], r2.network[k], equal_nan=True)
