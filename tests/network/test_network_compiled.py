@@ -23,6 +23,7 @@ from mrms.scenarios.builtin import get_scenario
 from mrms.scenarios.experiment import Experiment
 from mrms.sim import _native
 from tests._tolerances import NETWORK_COMPILED_ATOL
+from tests.network.test_network_runs import NETWORKS  # the networks of the dense case
 
 COMPILED, WHY_NOT = _native.available()
 pytestmark = pytest.mark.skipif(not COMPILED, reason=f"compiled loop not built: {WHY_NOT}")
@@ -32,18 +33,6 @@ pytestmark = pytest.mark.skipif(not COMPILED, reason=f"compiled loop not built: 
 LEADER_LAYOUTS = {
     "per-joint-grid": {"layout": "per-joint", "n_nodes": 9, "joint_layout": "grid"},
     "per-joint-line": {"layout": "per-joint", "n_nodes": 5, "joint_layout": "line"},
-}
-
-NETWORKS = {
-    "delay+loss": {"delay": 0.002, "loss": 0.3},
-    "bursty+uniform": {"delay": {"kind": "uniform", "min": 0.0, "max": 0.01},
-                       "loss": {"kind": "gilbert-elliott", "p_good_bad": 0.05, "p_bad_good": 0.3}},
-    "trigger": {"delay": 0.001, "trigger": {"threshold": 0.003, "relative": 0.01,
-                                            "leader": True}},
-    "schedule": {"delay": 0.0015, "schedule": {
-        "graphs": [[[2, 1], [3, 1], [0, 3], [0, 4]], [[4, 1], [3, 2], [2, 3], [0, 4]]],
-        "dwell": 0.02, "on_down": "forget",
-        "failures": [{"edge": [0, 4], "at": 0.05, "until": 0.09}]}},
 }
 
 COUNTS = ("net_sent", "net_lost", "net_dropped", "net_delivered", "net_used", "net_broadcasts",
@@ -89,8 +78,9 @@ def _path(sim: object, result: Result, estimator: str) -> None:
     assert result.metadata["engine"]["path"] == path
 
 
-@pytest.mark.parametrize("integrator", ["rk4", "euler"])
-@pytest.mark.parametrize("consensus", ["centralized", "distributed"])
+# each consensus mode and each integrator once per layout (the dense case runs all four)
+@pytest.mark.parametrize(("consensus", "integrator"), [("centralized", "rk4"),
+                                                       ("distributed", "euler")])
 @pytest.mark.parametrize("layout", sorted(LEADER_LAYOUTS))
 def test_every_leader_estimator_layout_runs_compiled_and_equals_the_simple_loop(
         layout: str, consensus: str, integrator: str) -> None:
