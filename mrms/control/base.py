@@ -265,6 +265,12 @@ class Controller(ABC):
         """The law's estimate of the leader's acceleration, ``(m,)`` (NaN if none)."""
         return np.full(state.v_leader.shape, np.nan)
 
+    def friction_cancelled(self) -> float:
+        """The fraction of the plants' joint-friction torque the law cancels exactly (0: none,
+        the default; the oracle, which computes with the true plant: 1). The step check of
+        :mod:`mrms.sim._stiffness` scales the followers' friction damping by ``|1 - it|``."""
+        return 0.0
+
     def describe(self) -> dict[str, Any]:
         """Parameters for the result metadata."""
         return {"name": self.name}

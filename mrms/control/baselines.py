@@ -220,6 +220,11 @@ class ConventionalController(_Consensus):
                                    Mt @ tau3[i] - kh * (n0 - nt + extra))
             tau[i] = n0 + M0 @ tau1
 
+    def friction_cancelled(self) -> float:
+        """κ_h: the law cancels that fraction of the true h, friction included (q̈ = τ3 +
+        (1 − κ_h) h up to the M0 / M_t mixing of the solve)."""
+        return self.h_factor
+
     def describe(self) -> dict[str, Any]:
         d = super().describe()
         d.update(h_factor=self.h_factor, leader_acc_factor=self.leader_acc_factor)
@@ -242,6 +247,10 @@ class OracleController(_Consensus):
         tau3 = self._tau3_from(state, state.a_leader)
         for i, plant in enumerate(self.team.plants):
             tau[i] = plant.inverse_dynamics(state.t, state.q[i], state.v[i], tau3[i])
+
+    def friction_cancelled(self) -> float:
+        """1: the true plant's inverse dynamics cancel its friction exactly (q̈ = τ3)."""
+        return 1.0
 
     def leader_acceleration_estimate(
         self, state: TeamState, adaptive: dict[str, FloatArray]

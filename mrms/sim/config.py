@@ -47,6 +47,9 @@ class SimConfig:
         sync_tolerance: The verdict's tolerance on the windowed RMS of ‖𝔼‖ [rad];
             None: 1 % of the smallest joint range (:mod:`mrms.results.verdict`).
         progress: Show a progress bar (None: only on an interactive terminal).
+        check_dt: Refuse, before the run, a ``dt`` the plants' joint friction makes
+            numerically unstable (``dt`` times the friction's decay rate beyond the
+            integrator's bound, :mod:`mrms.sim._stiffness`); ``False`` runs it anyway.
     """
 
     duration: float = 20.0
@@ -57,6 +60,7 @@ class SimConfig:
     torque_limits: str | tuple[float, ...] = "report"
     sync_tolerance: float | None = None
     progress: bool | None = None
+    check_dt: bool = True
 
     def __post_init__(self) -> None:
         _v.real(self.duration, "sim.duration", 0, low_open=True)
@@ -81,6 +85,8 @@ class SimConfig:
                               f"or a non-empty list of limits [N·m] per joint, got {limits!r}")
         if self.sync_tolerance is not None:
             _v.real(self.sync_tolerance, "sim.sync_tolerance", 0, low_open=True, unit="rad")
+        if not isinstance(self.check_dt, bool):
+            raise ConfigError(f"sim.check_dt must be true or false, got {self.check_dt!r}")
         if self.n_steps > 50_000_000:
             raise ConfigError(f"sim.duration / sim.dt = {self.n_steps} steps is more than 5e7")
 
@@ -95,9 +101,12 @@ class SimConfig:
         return self.torque_limits not in ("report", "none")
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain dictionary (TOML-friendly; ``progress`` and an unset tolerance omitted)."""
+        """Plain dictionary (TOML-friendly; ``progress``, an unset tolerance and the default
+        ``check_dt`` omitted)."""
         d = asdict(self)
         d.pop("progress")
+        if d["check_dt"]:
+            d.pop("check_dt")
         if d["sync_tolerance"] is None:
             d.pop("sync_tolerance")
         if isinstance(d["torque_limits"], tuple):

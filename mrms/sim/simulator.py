@@ -161,6 +161,10 @@ class Simulator:
         #: or None (``sim.torque_limits`` "report" or "none"); every loop applies it
         #: (:attr:`mrms.sim.loop.LoopSetup.torque_max`)
         self.torque_max = self._torque_max()
+        from mrms.sim._stiffness import check_step
+
+        #: the stiffest joint friction of the plants (:func:`mrms.sim._stiffness.check_step`)
+        self.friction = check_step(self)
 
     def setup(self, network: Any = None) -> LoopSetup:
         """The :class:`~mrms.sim.loop.LoopSetup` of this simulator's run (``network``: the

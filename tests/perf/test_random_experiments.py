@@ -38,6 +38,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from mrms.control import controller_from_dict
+from mrms.errors import ConfigError
 from mrms.plant.uncertainty import uncertainty_from_dict
 from mrms.robots import load_arm
 from mrms.sim import InitialConditions, LeaderConfig, SimConfig, Simulator
@@ -294,8 +295,12 @@ def test_friction_rate_explains_the_unstable_draw() -> None:
     assert 1.5e4 < rate < 2e4                      # the wrist: c / (smoothing · I_eff)
     assert 5e-4 * rate > 2.79                      # beyond RK4's real-axis bound
     assert 2e-5 * rate <= FRICTION_DT_RATE         # the pinned example's step is inside
-    with pytest.raises(AssertionError, match="q"):   # rounding amplified, not a bug
-        _compare(spec)
+    # mrms refuses it up front (mrms.sim._stiffness, found by this test); run anyway,
+    # the loops' rounding differences are amplified (not a bug of a loop)
+    with pytest.raises(ConfigError, match="is unstable with the joint friction of follower"):
+        _simulator(spec, "simple")
+    with pytest.raises(AssertionError, match="q"):
+        _compare({**spec, "sim": {**spec["sim"], "check_dt": False}})
     # the strategy's worst friction on the stiffest arm at its largest step stays inside
     worst = {"arm": "kinova", "sim": {"dt": 2e-3}, "uncertainty": [
         {"kind": "joint-friction", "viscous": 0.5 * _min_joint_inertia("kinova"),
