@@ -363,7 +363,10 @@ class _StartTransient:
         t = self._grid(omega)
         u = self.accelerations(omega, t)                         # (n, m, T)
         tau = np.einsum("ijk,ikt->ijt", M, u)
-        parts = np.max(np.abs(M[:, :, :, None] * u[:, None, :, :]), axis=3)
+        # follower by follower: the products are (m, m, T) at a time, not (n, m, m, T)
+        # (8 Pandas: 12.5 MiB at once; 4096 would have needed 6.4 GB)
+        parts = np.stack([np.max(np.abs(M[i, :, :, None] * u[i, None, :, :]), axis=2)
+                          for i in range(M.shape[0])])
         return np.max(np.abs(tau), axis=2), parts
 
 
