@@ -112,6 +112,9 @@ LIMITS: dict[str, Limit] = {lim.name: lim for lim in (
           "numbers (4096 followers: 128 MiB each)"),
     Limit("replay_frames", 20_000, "", "animation frames", "frames of a replay",
           "HTML or window: frames = simulated duration x fps / speed (11 minutes at 30 fps)"),
+    Limit("stream_chunk", 64 * MiB, "bytes", "bytes", "chunk of a streamed recording",
+          "what a run streamed to disk (`mrms run --stream`, `Simulator(stream_to=...)`) "
+          "holds of its recording in memory before appending it to the file"),
     Limit("memory", 0, "bytes", "bytes", "memory of a run or a result",
           "estimated from what the input declares before anything large is allocated; by "
           "default the memory available at that moment (free memory, cgroup and "
@@ -128,7 +131,8 @@ def format_bytes(n: float) -> str:
     """``1.5 GiB``, ``300 MiB``, ``12 kiB``, ``512 B``."""
     for unit, size in (("TiB", 1024**4), ("GiB", GiB), ("MiB", MiB), ("kiB", KiB)):
         if abs(n) >= size:
-            return f"{n / size:.3g} {unit}"
+            value = n / size
+            return f"{value:.0f} {unit}" if abs(value) >= 1000 else f"{value:.3g} {unit}"
     return f"{int(n)} B"
 
 

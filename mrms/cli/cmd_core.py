@@ -159,6 +159,30 @@ def _save_run(result: Any, args: argparse.Namespace, inputs: list[Path]) -> Path
     return Path(args.out)
 
 
+def _run_streamed(sim: Any, args: argparse.Namespace, inputs: list[Path]
+                  ) -> tuple[Any, dict[str, Any]]:
+    """Run streaming into the temporary folder that becomes ``--out`` (as one unit)."""
+    from mrms.errors import SimulationDiverged
+    from mrms.results._outputs import RUN_MARKERS, write_output_dir
+
+    diverged = None
+    with write_output_dir(args.out, overwrite=args.overwrite, markers=RUN_MARKERS,
+                          inputs=inputs, what="run") as tmp:
+        sim.stream_to = tmp
+        try:
+            result = sim.run()
+        except SimulationDiverged as exc:
+            if exc.result is None:
+                raise
+            diverged, result = exc, exc.result
+        result.save(tmp)  # summary.json beside the streamed result.npz (not written again)
+        summary = json.loads((tmp / "summary.json").read_text(encoding="utf-8"))
+    if diverged is not None:
+        print(f"partial result (flagged diverged) written to {args.out}", file=sys.stderr)
+        raise diverged
+    return result, summary
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from mrms.errors import SimulationDiverged
     from mrms.results._outputs import RUN_MARKERS, check_output_dir
@@ -167,6 +191,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     exp = _load_experiment(args.scenario)
     _check_rerun(args.scenario)
     inputs = experiment_inputs(args.scenario, exp)
+    if args.stream and not args.out:
+        from mrms.errors import ConfigError
+
+        raise ConfigError("--stream writes the recording into the run folder: give --out DIR")
     if args.out:  # before the run: a long run is not wasted on a target it may not write
         check_output_dir(args.out, overwrite=args.overwrite, markers=RUN_MARKERS,
                          inputs=inputs, what="run")
@@ -185,16 +213,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
         view = start_live_view(sim, args)
     out = Path(args.out) if args.out else None
     _print_header(sim, exp.name)  # before the progress bar (which counts simulated seconds)
-    try:
-        result = sim.run()
-    except SimulationDiverged as exc:
-        if out is not None and exc.result is not None:
-            _save_run(exc.result, args, inputs)
-            print(f"partial result (flagged diverged) written to {out}", file=sys.stderr)
-        raise
-    summary = result.summary()
-    if out is not None:
-        _save_run(result, args, inputs)
+    if args.stream:
+        result, summary = _run_streamed(sim, args, inputs)
+    else:
+        try:
+            result = sim.run()
+        except SimulationDiverged as exc:
+            if out is not None and exc.result is not None:
+                _save_run(exc.result, args, inputs)
+                print(f"partial result (flagged diverged) written to {out}", file=sys.stderr)
+            raise
+        summary = result.summary()
+        if out is not None:
+            _save_run(result, args, inputs)
     _print_summary(summary, out)
     if view is not None:
         from mrms.cli.cmd_replay import finish_live_view
@@ -344,6 +375,10 @@ def register(sub: Any) -> None:
     run.add_argument("--overwrite", action="store_true",
                      help="replace an existing run folder --out (everything in it goes: the old "
                      "plots/, replay.html, ...)")
+    run.add_argument("--stream", action="store_true",
+                     help="write the recording into --out in bounded chunks as the run goes "
+                     "(MRMS_MAX_STREAM_CHUNK bytes in memory), for runs whose recording does "
+                     "not fit in memory")
     run.add_argument("--duration", type=float, help="simulated time [s]")
     run.add_argument("--dt", type=float, help="integration step [s]")
     run.add_argument("--set", action="append", metavar="KEY=VALUE",

@@ -64,11 +64,15 @@ def _cmd_config_check(args: argparse.Namespace) -> int:
     from mrms.scenarios.validate import validate_experiment
 
     exp = _experiment(args.target, args.set)
-    need = validate_experiment(exp).check_memory(where=f"{args.target}: sim")
+    need = validate_experiment(exp).check_memory(where=f"{args.target}: sim",
+                                                 streamed=args.stream)
     budget, source = budget_bytes()
+    how = (f"{need['samples']} recorded samples streamed to disk, "
+           f"{format_bytes(need['recording'])} of them in memory at a time"
+           if args.stream else f"{need['samples']} recorded samples")
     print(f"{args.target}: ok ({exp.name}: {len(exp.arms)} arm kind(s), controller "
           f"{exp.controller['name']}); memory: about {format_bytes(need['total'])} "
-          f"({need['samples']} recorded samples), {format_bytes(budget)} there ({source})")
+          f"({how}), {format_bytes(budget)} there ({source})")
     return 0
 
 
@@ -122,6 +126,8 @@ def register(sub: Any) -> None:
     check = csub.add_parser("check", help="validate a scenario or experiment file, run nothing")
     check.add_argument("target", help="built-in scenario name or .toml file")
     check.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a setting")
+    check.add_argument("--stream", action="store_true",
+                       help="estimate the memory of the run streamed to disk (mrms run --stream)")
     check.set_defaults(func=_cmd_config_check)
 
     sw = sub.add_parser(

@@ -27,7 +27,7 @@ __all__ = ["MAX_ABS_TIME_S", "check_declared", "check_metadata", "check_shapes",
 #: Largest |t| [s] a result may hold (about 31 700 years): spans and steps stay finite.
 MAX_ABS_TIME_S = 1e12
 #: Longest ``metadata_json`` and ``save_id`` strings read [bytes of the ``.npy`` data].
-_MAX_STRING_BYTES = {"metadata_json": 64 * 1024**2, "save_id": 4096}
+_MAX_STRING_BYTES = {"metadata_json": 64 * 1024**2, "save_id": 4096, "recording": 64}
 
 
 def check_shapes(shapes: dict[str, tuple[int, ...]]) -> tuple[int, int, int, int]:
@@ -81,7 +81,8 @@ def network_members(members: dict[str, Member], path: Path) -> tuple[str, ...]:
 
 
 def check_declared(members: dict[str, Member], keys: tuple[str, ...], path: Path, *,
-                   extra: tuple[str, ...] = ()) -> tuple[int, int, int, int]:
+                   extra: tuple[str, ...] = (), mapped: tuple[str, ...] = ()
+                   ) -> tuple[int, int, int, int]:
     """Kinds, shapes and total size of a ``result.npz``'s arrays, from their headers alone.
 
     Nothing beyond the headers has been decompressed when this runs, so a
@@ -93,6 +94,7 @@ def check_declared(members: dict[str, Member], keys: tuple[str, ...], path: Path
         keys: The arrays every result holds.
         path: The file, for messages.
         extra: The network arrays (:func:`network_members`), checked and counted too.
+        mapped: Arrays that will be mapped from the file, not read: not counted.
 
     Returns:
         ``(T, n, nq, nv)``.
@@ -128,7 +130,8 @@ def check_declared(members: dict[str, Member], keys: tuple[str, ...], path: Path
                 raise ResultFileError(f"{path}: result array {k!r} must have shape {shape}, "
                                       f"got {members[k].shape}")
     total = sum(members[k].nbytes
-                for k in (*keys, *extra, "metadata_json", "save_id") if k in members)
+                for k in (*keys, *extra, "metadata_json", "save_id")
+                if k in members and k not in mapped)
     check_fits(total, where=str(path), what="reading this result", error=ResultFileError,
                hint=f"its arrays declare {dims[0]} samples of {dims[1] + 1} arms")
     return dims

@@ -11,16 +11,18 @@ before a single array is read.
 
 from __future__ import annotations
 
+import struct
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
 import numpy as np
+from numpy.typing import NDArray
 
 from mrms.errors import ResultFileError
 
-__all__ = ["Member", "check_is_npz", "member_headers"]
+__all__ = ["Member", "check_is_npz", "map_members", "member_headers"]
 
 _ZIP_MAGIC = b"PK\x03\x04"
 _EMPTY_ZIP = b"PK\x05\x06"
@@ -143,3 +145,45 @@ def member_headers(fh: BinaryIO, path: Path, *, max_members: int = 64) -> dict[s
         raise ResultFileError(f"{path}: not a valid result file ({type(exc).__name__}: "
                               f"{exc})") from exc
     return members
+
+
+def map_members(path: Path, names: tuple[str, ...]) -> dict[str, NDArray[np.float64]]:
+    """Read-only memory maps of the uncompressed float64 members ``names`` of the ``.npz``
+    at ``path`` (a streamed run's ``result.npz``): nothing is read into memory.
+
+    Raises:
+        ResultFileError: A member is missing, compressed, not float64 or Fortran-ordered.
+    """
+    out: dict[str, NDArray[np.float64]] = {}
+    try:
+        with open(path, "rb") as fh, zipfile.ZipFile(fh) as zf:
+            for name in names:
+                info = zf.getinfo(f"{name}.npy")
+                if info.compress_type != zipfile.ZIP_STORED:
+                    raise ResultFileError(f"{path}: member {name!r} is compressed; only "
+                                          "stored members are mapped")
+                fh.seek(info.header_offset)
+                local = fh.read(30)
+                if local[:4] != _ZIP_MAGIC:
+                    raise ResultFileError(f"{path}: member {name!r} has no local zip header")
+                n_name, n_extra = struct.unpack("<HH", local[26:30])
+                fh.seek(info.header_offset + 30 + n_name + n_extra)
+                version = np.lib.format.read_magic(fh)
+                read = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                        else np.lib.format.read_array_header_2_0)
+                shape, fortran, dtype = read(fh, max_header_size=_MAX_HEADER)
+                if fortran or dtype != np.float64:
+                    raise ResultFileError(f"{path}: member {name!r} is not a C-ordered float64 "
+                                          "array")
+                count = 1
+                for d in shape:
+                    count *= int(d)
+                out[name] = (np.memmap(path, dtype=np.float64, mode="r", offset=fh.tell(),
+                                       shape=tuple(shape)) if count
+                             else np.zeros(shape))
+    except ResultFileError:
+        raise
+    except (KeyError, OSError, ValueError, zipfile.BadZipFile) as exc:
+        raise ResultFileError(f"{path}: cannot map the streamed arrays ({type(exc).__name__}: "
+                              f"{exc})") from exc
+    return out

@@ -24,6 +24,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms.results._blocks import blocks
+
 if TYPE_CHECKING:  # pragma: no cover
     from mrms.results.result import Result
 
@@ -46,15 +48,29 @@ def _limits(rows: Any, n: int, m: int) -> FloatArray:
 
 
 def _ratio_table(value: FloatArray, limit: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Peak ratio ``(n, m)`` (NaN where no limit) and fraction of samples at/over 1."""
+    """Peak ratio ``(n, m)`` (NaN where no limit) and fraction of samples at/over 1
+    (time block by time block for a mapped result, :mod:`mrms.results._blocks`)."""
     finite = np.isfinite(limit)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.abs(value) / np.where(finite, limit, 1.0)        # (T, n, m)
-    peak = np.where(finite, np.max(ratio, axis=0), np.nan) if value.shape[0] else \
-        np.full(limit.shape, np.nan)
-    over = np.where(finite, np.mean(ratio >= 1.0 - AT_LIMIT_RTOL, axis=0), np.nan) \
-        if value.shape[0] else np.full(limit.shape, np.nan)
-    return peak, over
+    T = value.shape[0]
+    if not T:
+        return np.full(limit.shape, np.nan), np.full(limit.shape, np.nan)
+    peak = np.full(limit.shape, -np.inf)
+    count = np.zeros(limit.shape)
+    for s in blocks(value):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.abs(value[s]) / np.where(finite, limit, 1.0)     # (T, n, m)
+        peak = np.maximum(peak, np.max(ratio, axis=0))
+        count += np.sum(ratio >= 1.0 - AT_LIMIT_RTOL, axis=0)
+    return np.where(finite, peak, np.nan), np.where(finite, count / T, np.nan)
+
+
+def _fraction_over(value: FloatArray, limit: FloatArray) -> FloatArray:
+    """Fraction of samples with ``|value| > limit``, ``(n, m)``."""
+    count = np.zeros(limit.shape)
+    for s in blocks(value):
+        with np.errstate(invalid="ignore"):
+            count += np.sum(np.abs(value[s]) > limit, axis=0)
+    return count / value.shape[0]
 
 
 def _nan_to_none(a: FloatArray) -> list[list[float | None]]:
@@ -88,17 +104,16 @@ def limit_report(result: Result) -> dict[str, Any] | None:
     vel = _limits(md.get("velocity", []), n, m)
     peak_e, frac_e = _ratio_table(tau, eff)
     peak_v, frac_v = _ratio_table(dq, vel)
-    with np.errstate(invalid="ignore"):
-        over_v = np.where(np.isfinite(vel), np.mean(np.abs(dq) > vel, axis=0), np.nan) \
-            if dq.shape[0] else frac_v
+    over_v = np.where(np.isfinite(vel), _fraction_over(dq, vel), np.nan) \
+        if dq.shape[0] else frac_v
     saturated = bool(md.get("saturated", False))
     if saturated:  # at the limit is saturated, not exceeded; a saturated run never exceeds
         exceeded_e = False
     else:
         with np.errstate(invalid="ignore"):
             exceeded_e = bool(np.any(np.nan_to_num(peak_e, nan=0.0) > 1.0 + AT_LIMIT_RTOL))
-        frac_e = np.where(np.isfinite(eff), np.mean(np.abs(tau) > eff * (1 + AT_LIMIT_RTOL),
-                                                    axis=0), np.nan) if tau.shape[0] else frac_e
+        frac_e = np.where(np.isfinite(eff), _fraction_over(tau, eff * (1 + AT_LIMIT_RTOL)),
+                          np.nan) if tau.shape[0] else frac_e
     lower = _limits(md.get("lower", []), n, m)
     upper = _limits(md.get("upper", []), n, m)
     lower = np.where(np.isfinite(lower), lower, -np.inf)
@@ -108,7 +123,7 @@ def limit_report(result: Result) -> dict[str, Any] | None:
     for j, qi in enumerate(idx[:m]):
         if qi is None:
             continue
-        s = result.q[:, 1:, int(qi)]                                  # (T, n)
+        s = np.array(result.q[:, 1:, int(qi)])                        # (T, n)
         below = np.maximum(lower[:, j][None, :] - s, 0.0)
         above = np.maximum(s - upper[:, j][None, :], 0.0)
         out = np.maximum(below, above)

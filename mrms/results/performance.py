@@ -30,6 +30,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms.results._blocks import rowwise
+
 __all__ = ["default_band", "performance", "settling_index"]
 
 
@@ -63,14 +65,15 @@ def _settle(t: NDArray[np.float64], norm: NDArray[np.float64],
     return float(t[k]), float(np.sqrt(np.mean(norm[k:] ** 2)))
 
 
-def _torque(t: NDArray[np.float64], tau: NDArray[np.float64]) -> dict[str, float]:
-    """Peak, RMS and energy of one or more followers' torques ``(T, k, nv)``."""
-    if not tau.size:
+def _torque(t: NDArray[np.float64], sq: NDArray[np.float64],
+            peak: NDArray[np.float64]) -> dict[str, float]:
+    """Peak, RMS and energy of one or more followers' torques from ``sq = ‖τ_i‖²`` and
+    ``peak = max_j |τ_ij|`` per sample, ``(T, k)`` each."""
+    if not sq.size:
         nan = float("nan")
         return {"torque_peak": nan, "torque_rms": nan, "control_energy": nan}
-    sq = np.sum(tau**2, axis=2)                                  # (T, k)
     energy = float(np.sum(np.trapezoid(sq, t, axis=0))) if t.size > 1 else 0.0
-    return {"torque_peak": float(np.max(np.abs(tau))),
+    return {"torque_peak": float(np.max(peak)),
             "torque_rms": float(np.sqrt(np.mean(sq))),
             "control_energy": energy}
 
@@ -92,10 +95,11 @@ def performance(result: Any, band: float | None = None) -> dict[str, Any]:
     t = result.t
     team_norm = result.sync_error_norm()
     ts, rms_after = _settle(t, team_norm, eps)
+    sq = result._torque_sq()                                                 # (T, n)
+    peak = rowwise(lambda tau: np.max(np.abs(tau[:, 1:, :]), axis=2), result.tau)
     team: dict[str, Any] = {"settled": ts is not None, "settling_time": ts,
-                            "rms_after_settling": rms_after,
-                            **_torque(t, result.tau[:, 1:, :])}
-    per = np.sqrt(np.sum(result.e_p**2, axis=2) + np.sum(result.e_v**2, axis=2))   # (T, n)
+                            "rms_after_settling": rms_after, **_torque(t, sq, peak)}
+    per = np.sqrt(result._follower_sq())                                    # (T, n)
     mask = result.window_mask()
     followers = []
     for i in range(result.n_followers):
@@ -106,6 +110,6 @@ def performance(result: Any, band: float | None = None) -> dict[str, Any]:
             "rms_window": float(np.sqrt(np.mean(win**2))) if win.size else float("nan"),
             "max_window": float(np.max(win)) if win.size else float("nan"),
             "settled": ts_i is not None, "settling_time": ts_i, "rms_after_settling": rms_i,
-            **_torque(t, result.tau[:, 1 + i: 2 + i, :]),
+            **_torque(t, sq[:, i:i + 1], peak[:, i:i + 1]),
         })
     return {"band": eps, "team": team, "followers": followers}

@@ -54,6 +54,7 @@ from numpy.typing import NDArray
 
 from mrms.errors import ResultFileError
 from mrms.results._atomic import atomic_write, atomic_write_text
+from mrms.results._blocks import rowwise
 from mrms.results._checks import (
     check_declared,
     check_metadata,
@@ -64,7 +65,7 @@ from mrms.results._checks import (
 )
 from mrms.results._npz import member_headers
 
-__all__ = ["ARRAY_KEYS", "Result"]
+__all__ = ["ARRAY_KEYS", "TIME_KEYS", "Result"]
 
 FloatArray = NDArray[np.float64]
 
@@ -73,6 +74,10 @@ ARRAY_KEYS: tuple[str, ...] = (
     "t", "q", "dq", "tau", "e_p", "e_v", "H", "b", "q_desired", "leader_acc",
     "leader_acc_est", "theta_f_norm", "theta_l_norm",
 )
+#: The arrays with a time axis (what a streamed run writes chunk by chunk).
+TIME_KEYS: tuple[str, ...] = tuple(k for k in ARRAY_KEYS if k not in ("H", "b"))
+#: The folder a streamed run writes its chunks into until it ends (mrms.sim._stream).
+PARTIAL = "result.npz.partial"
 _MAX_FILE_BYTES = 8 * 1024**3
 _MAX_SUMMARY_BYTES = 64 * 1024**2
 #: Why the window metrics are null when the window holds no sample.
@@ -99,6 +104,9 @@ class Result:
     metadata: dict[str, Any] = field(default_factory=dict)
     #: the network layer's arrays (``net_*`` keys, time first); empty without a network
     network: dict[str, FloatArray] = field(default_factory=dict)
+    #: ``(result.npz, save_id)`` of a streamed run's own file, which :meth:`save` into its
+    #: folder does not write again (None: the arrays are the result's own)
+    _file: tuple[Path, str] | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         T, n, _nq, nv = check_shapes({k: tuple(getattr(self, k).shape) for k in ARRAY_KEYS})
@@ -131,7 +139,21 @@ class Result:
     # ----------------------------------------------------------- metrics
     def sync_error_norm(self) -> FloatArray:
         """‖𝔼(t)‖ = sqrt(Σ_i ‖e_i^p‖² + ‖e_i^v‖²), shape ``(T,)``."""
-        return np.sqrt(np.sum(self.e_p**2, axis=(1, 2)) + np.sum(self.e_v**2, axis=(1, 2)))
+        return rowwise(lambda ep, ev: np.sqrt(np.sum(ep**2, axis=(1, 2))
+                                              + np.sum(ev**2, axis=(1, 2))), self.e_p, self.e_v)
+
+    def _follower_sq(self) -> FloatArray:
+        """``‖e_i^p‖² + ‖e_i^v‖²`` per sample and follower, ``(T, n)``."""
+        return rowwise(lambda ep, ev: np.sum(ep**2, axis=2) + np.sum(ev**2, axis=2),
+                       self.e_p, self.e_v)
+
+    def _position_sq(self) -> FloatArray:
+        """``‖e_i^p‖²`` per sample and follower, ``(T, n)``."""
+        return rowwise(lambda ep: np.sum(ep**2, axis=2), self.e_p)
+
+    def _torque_sq(self) -> FloatArray:
+        """``‖τ_i‖²`` of the followers per sample, ``(T, n)``."""
+        return rowwise(lambda tau: np.sum(tau[:, 1:, :] ** 2, axis=2), self.tau)
 
     def window_mask(self, window: tuple[float, float] | None = None) -> NDArray[np.bool_]:
         """Samples inside ``window`` = (t0, t1) [s]; default: the second half of the run."""
@@ -163,15 +185,15 @@ class Result:
                                      "position_error_rms_window", "control_effort_rms")}
         tw, ew = self.t[mask], norm[mask]
         l2 = math.sqrt(float(np.trapezoid(ew**2, tw))) if tw.size > 1 else 0.0
-        ep = np.sqrt(np.sum(self.e_p[mask] ** 2, axis=(1, 2)))
-        tau_f = self.tau[mask, 1:, :]
+        ep = np.sqrt(rowwise(lambda e: np.sum(e**2, axis=(1, 2)), self.e_p)[mask])
+        tau_sq = self._torque_sq()[mask]
         return {
             "sync_error_rms_window": float(np.sqrt(np.mean(ew**2))),
             "sync_error_max_window": float(np.max(ew)),
             "sync_error_l2_window": l2,
             "sync_error_final": float(norm[-1]),
             "position_error_rms_window": float(np.sqrt(np.mean(ep**2))),
-            "control_effort_rms": float(np.sqrt(np.mean(np.sum(tau_f**2, axis=2)))),
+            "control_effort_rms": float(np.sqrt(np.mean(tau_sq))),
         }
 
     def per_follower_rms(self, window: tuple[float, float] | None = None) -> FloatArray:
@@ -179,8 +201,7 @@ class Result:
         mask = self.window_mask(window)
         if not mask.any():
             return np.full(self.n_followers, np.nan)
-        e2 = np.sum(self.e_p[mask] ** 2, axis=2) + np.sum(self.e_v[mask] ** 2, axis=2)
-        return np.sqrt(np.mean(e2, axis=0))
+        return np.sqrt(np.mean(self._follower_sq()[mask], axis=0))
 
     def performance(self, band: float | None = None) -> dict[str, Any]:
         """Settling time in an ε band, RMS after it, peak / RMS torque and control energy,
@@ -205,9 +226,9 @@ class Result:
             return {k: nan.copy() for k in ("sync_error_rms_window", "sync_error_max_window",
                                             "sync_error_final", "position_error_rms_window",
                                             "control_effort_rms")}
-        e = np.sqrt(np.sum(self.e_p**2, axis=2) + np.sum(self.e_v**2, axis=2))  # (T, n)
-        ep = np.sqrt(np.sum(self.e_p[mask] ** 2, axis=2))
-        tau = np.sum(self.tau[mask, 1:, :] ** 2, axis=2)
+        e = np.sqrt(self._follower_sq())  # (T, n)
+        ep = np.sqrt(self._position_sq()[mask])
+        tau = self._torque_sq()[mask]
         return {
             "sync_error_rms_window": np.sqrt(np.mean(e[mask] ** 2, axis=0)),
             "sync_error_max_window": np.max(e[mask], axis=0),
@@ -328,6 +349,10 @@ class Result:
                 files, if any, are left intact).
         """
         directory = Path(directory)
+        source = self._file
+        if source is not None and source[0].is_file() and \
+                source[0] == (directory / "result.npz").resolve():
+            return self._save_summary(source[0], source[1])
         arrays: dict[str, Any] = {k: np.ascontiguousarray(getattr(self, k), dtype=np.float64)
                                   for k in ARRAY_KEYS}
         for k, a in self.network.items():
@@ -360,8 +385,25 @@ class Result:
             ) from exc
         return npz
 
+    def _save_summary(self, npz: Path, save_id: str) -> Path:
+        """``summary.json`` beside the streamed run's own ``result.npz`` (not rewritten)."""
+        summary = self.summary()
+        try:
+            digest = hashlib.sha256()
+            with open(npz, "rb") as fh:
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    digest.update(block)
+            summary["result_npz"] = {"save_id": save_id, "bytes": npz.stat().st_size,
+                                     "sha256": digest.hexdigest()}
+            text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
+            atomic_write_text(npz.parent / "summary.json", text)
+        except OSError as exc:
+            raise ResultFileError(f"cannot write the summary into {npz.parent}: "
+                                  f"{exc.strerror or exc}") from exc
+        return npz
+
     @classmethod
-    def load(cls, path: str | Path) -> Result:
+    def load(cls, path: str | Path, *, mmap: bool | None = None) -> Result:
         """Read a result from ``result.npz`` (or a folder holding one).
 
         A ``summary.json`` beside a ``result.npz`` must come from the same
@@ -374,6 +416,13 @@ class Result:
         Then ``t`` must be finite, within ±1e12 s and strictly increasing, and
         the metadata keys mrms reads back must have their types.
 
+        Args:
+            path: ``result.npz`` or its folder.
+            mmap: Map the arrays with a time axis read-only from the file instead of
+                reading them (None, default: for a streamed run's file, whose arrays are
+                stored uncompressed and may not fit in memory; it is then not counted
+                against the memory available).
+
         Raises:
             ResultFileError: Missing/corrupt file or not an ``.npz`` (saying what
                 it is), object arrays or pickles, missing keys, wrong shapes or
@@ -382,8 +431,15 @@ class Result:
         """
         path = Path(path)
         if path.is_dir():
-            path = path / "result.npz"
+            if path.name == PARTIAL:
+                path = path.parent / "result.npz"
+            elif not (path / "result.npz").exists() and (path / PARTIAL).is_dir():
+                raise ResultFileError(_partial_message(path))
+            else:
+                path = path / "result.npz"
         if not path.is_file():
+            if (path.parent / PARTIAL).is_dir():
+                raise ResultFileError(_partial_message(path.parent))
             raise ResultFileError(f"{path}: no such result file")
         if path.stat().st_size > _MAX_FILE_BYTES:
             raise ResultFileError(f"{path}: file larger than {_MAX_FILE_BYTES} bytes")
@@ -397,11 +453,15 @@ class Result:
         with fh:
             members = member_headers(fh, path)
             network_keys = network_members(members, path)
-            _T, n, nq, nv = check_declared(members, ARRAY_KEYS, path, extra=network_keys)
+            if mmap is None:
+                mmap = "recording" in members
+            mapped = TIME_KEYS if mmap else ()
+            _T, n, nq, nv = check_declared(members, ARRAY_KEYS, path, extra=network_keys,
+                                           mapped=mapped)
             try:
                 fh.seek(0)
                 with np.load(fh, allow_pickle=False) as npz:
-                    arrays = {k: npz[k] for k in ARRAY_KEYS}
+                    arrays = {k: npz[k] for k in ARRAY_KEYS if k not in mapped}
                     network = {k: npz[k] for k in network_keys}
                     meta_text = str(npz["metadata_json"])
                     save_id = str(npz["save_id"]) if "save_id" in npz.files else None
@@ -415,6 +475,10 @@ class Result:
             except Exception as exc:  # zipfile.BadZipFile, OSError, EOFError, zlib errors
                 raise ResultFileError(f"{path}: not a valid result file ({type(exc).__name__}: "
                                       f"{exc})") from exc
+        if mapped:
+            from mrms.results._npz import map_members
+
+            arrays.update(map_members(path, mapped))
         metadata = parse_json(meta_text, path, "metadata_json")
         if not isinstance(metadata, dict):
             raise ResultFileError(f"{path}: metadata must be a JSON object")
@@ -429,6 +493,18 @@ class Result:
             return cls(**arrays, metadata=metadata, network=network)
         except ResultFileError as exc:
             raise ResultFileError(f"{path}: {exc}") from None
+
+
+def _partial_message(folder: Path) -> str:
+    """What a folder holding only a streamed run's chunks is."""
+    chunks = folder / PARTIAL / "t.f64"
+    try:
+        samples = chunks.stat().st_size // 8
+    except OSError:
+        samples = 0
+    return (f"{folder}: holds the partial recording of a streamed run that did not finish "
+            f"({PARTIAL}/, {samples} samples written), not a result: the run was interrupted "
+            "before it ended; run it again (nothing in the folder is a result file)")
 
 
 def _check_unit(npz: Path, summary_path: Path, save_id: str | None) -> None:

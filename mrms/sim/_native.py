@@ -503,6 +503,8 @@ class NativeLoop:
                 if observer is not None:  # back to Python after every recorded sample
                     nxt = k if k % every == 0 else k + every - k % every
                     stop = min(end, min(nxt, n_steps) + 1)
+                stop = rec.fit(k, stop, every, n_steps)  # a streamed recorder flushes here
+                rec_k = rec.k
                 k, status, rec_k = engine.run(k, stop, n_steps, every, rec_k, k0)
                 rec.k = rec_k
                 if status == 0:

@@ -52,6 +52,14 @@ class Recorder:
         self.theta_f_norm = np.zeros((n_rec, n))
         self.theta_l_norm = np.zeros(n_rec)
 
+    #: True for a recorder that streams its samples to disk (:mod:`mrms.sim._stream`)
+    streamed = False
+
+    def fit(self, k: int, stop: int, every: int, n_steps: int) -> int:
+        """The end of a compiled loop's step range from ``k`` whose samples fit in the
+        buffers: ``stop`` (all of them fit; a streamed recorder may shorten it)."""
+        return stop
+
     def record(self, t, ql, vl, Q, V, tau_l, tau, st, qd, al, al_est, ad):  # type: ignore[no-untyped-def]
         k = self.k
         self.t[k] = t

@@ -93,6 +93,12 @@ class Simulator:
             between the arms and the law (``docs/network.md``). None, or a network
             that changes nothing (:attr:`NetworkConfig.is_ideal`): the law sees the
             live states, exactly as without the argument.
+        stream_to: A folder to stream the recording into while the run goes
+            (:mod:`mrms.sim._stream`): only ``MRMS_MAX_STREAM_CHUNK`` bytes of samples
+            are held in memory, the run ends with ``stream_to/result.npz`` and its
+            :class:`Result` maps the arrays from that file (``result.save(stream_to)``
+            then adds ``summary.json`` without writing the arrays again). The folder
+            must not hold a result; a run with a network layer cannot stream yet.
     """
 
     def __init__(
@@ -110,6 +116,7 @@ class Simulator:
         threads: int | None = None,
         compiled: bool | None = None,
         network: Any = None,
+        stream_to: str | os.PathLike[str] | None = None,
     ) -> None:
         _v.choice(mode, "Simulator mode", MODES)
         given: object = threads
@@ -148,6 +155,12 @@ class Simulator:
         #: when it changes nothing (the layer then does not run)
         self.network_config: Any = None
         self.network, self._net_report = self._network_setup(network)
+        #: the folder the recording streams into (None: held in memory)
+        self.stream_to = stream_to
+        if stream_to is not None and self.network is not None:
+            raise ConfigError("a run with a network layer cannot stream its recording to disk "
+                              "yet (its net_* arrays are held in memory): run it without "
+                              "streaming, or record fewer samples (sim.record_every)")
         controller.run_context = RunContext(
             trajectory=trajectory, dt=self.sim.dt, duration=self.sim.duration,
             initial_offset=self.initial.offset, initial_velocity=self.initial.velocity,
@@ -245,7 +258,7 @@ class Simulator:
         return ql, vl, Q, V
 
     # ------------------------------------------------------------ memory
-    def memory_needed(self) -> dict[str, int]:
+    def memory_needed(self, streamed: bool | None = None) -> dict[str, int]:
         """What a run will hold in memory [bytes], estimated before anything is allocated.
 
         ``recording``: the recorded samples (:func:`~mrms.sim._recorder.recorded_samples`
@@ -257,20 +270,34 @@ class Simulator:
         controller's own state (network weights) and the arms' models are not counted.
         With a communication network, ``network``: its recorded arrays (``net_*``, E
         edges), which are held twice (buffers, then the result's copies).
+        Streamed (``stream_to``): ``recording`` is the chunk held in memory
+        (:func:`~mrms.sim._stream.chunk_samples`) and ``summary`` what the summary's
+        per-sample reductions hold (:func:`mrms.results._blocks.summary_bytes`; the
+        arrays themselves are mapped from the file).
         """
         team = self.team
         n, m, nq = team.n_followers, team.nv, team.nq
         samples = recorded_samples(self.sim.n_steps, self.sim.record_every)
         recording = samples * sample_bytes(n, m, nq)
+        summary = 0
+        if streamed is None:
+            streamed = self.stream_to is not None
+        if streamed:
+            from mrms.results._blocks import summary_bytes
+            from mrms.sim._stream import chunk_samples
+
+            recording = chunk_samples(sample_bytes(n, m, nq), samples) * sample_bytes(n, m, nq)
+            summary = summary_bytes(samples, n, m, nq)
         topology = 6 * 8 * n * n
         network = 0
         if self.network is not None:
             E = len(team.topology.edges)
             network = samples * 8 * (2 * (6 * E + n + 1 + 2 * n * m) + E)
         return {"samples": samples, "recording": recording, "topology": topology,
-                "network": network, "total": recording + topology + network}
+                "network": network, "summary": summary,
+                "total": recording + topology + network + summary}
 
-    def check_memory(self, where: str = "run") -> dict[str, int]:
+    def check_memory(self, where: str = "run", streamed: bool | None = None) -> dict[str, int]:
         """Refuse a run whose :meth:`memory_needed` exceeds the memory available.
 
         Returns:
@@ -280,13 +307,21 @@ class Simulator:
             ConfigError: More than the memory available now (or than the budget
                 ``MRMS_MAX_MEMORY``), with both numbers and how to need less.
         """
-        need = self.memory_needed()
+        if streamed is None:
+            streamed = self.stream_to is not None
+        need = self.memory_needed(streamed)
         team = self.team
-        check_fits(need["total"], where=where,
-                   what=f"the run's recording ({need['samples']} samples of "
-                        f"{team.n_followers + 1} arms x {team.nv} joints)",
-                   hint="record fewer samples (a larger sim.record_every or a shorter "
-                        "sim.duration) or fewer followers")
+        arms = f"{need['samples']} samples of {team.n_followers + 1} arms x {team.nv} joints"
+        if streamed:
+            what = f"the streamed run (one chunk in memory, the summary's reductions of {arms})"
+            hint = ("record fewer samples (a larger sim.record_every or a shorter "
+                    "sim.duration), fewer followers or a smaller MRMS_MAX_STREAM_CHUNK")
+        else:
+            what = f"the run's recording ({arms})"
+            hint = ("record fewer samples (a larger sim.record_every or a shorter "
+                    "sim.duration) or fewer followers, or stream the recording to disk "
+                    "(mrms run --stream, Simulator(stream_to=...))")
+        check_fits(need["total"], where=where, what=what, hint=hint)
         return need
 
     # --------------------------------------------------------------- run
@@ -309,7 +344,15 @@ class Simulator:
         # divide the number of steps (so the record always ends at t = n_steps * dt)
         n_rec = recorded_samples(n_steps, every)
         team = self.team
-        rec = Recorder(n_rec, team.n_followers, team.nv, team.nq)
+        rec: Recorder
+        if self.stream_to is not None:
+            from mrms.sim._stream import StreamRecorder, check_target, chunk_samples
+
+            chunk = chunk_samples(sample_bytes(team.n_followers, team.nv, team.nq), n_rec)
+            rec = StreamRecorder(check_target(self.stream_to), n_rec, team.n_followers,
+                                 team.nv, team.nq, chunk)
+        else:
+            rec = Recorder(n_rec, team.n_followers, team.nv, team.nq)
         net = self._network_runtime()
         if net is not None:
             from mrms.sim._netrecord import NetworkRecorder
@@ -466,6 +509,7 @@ def simulate(
     threads: int | None = None,
     compiled: bool | None = None,
     metadata: Mapping[str, Any] | None = None,
+    stream_to: str | os.PathLike[str] | None = None,
 ) -> Result:
     """Simulate ``team`` under ``controller`` following ``trajectory``; returns the :class:`Result`.
 
@@ -491,6 +535,8 @@ def simulate(
         compiled: Fast mode: the compiled loop when it covers the run (None), never
             (False) or always (True).
         metadata: Extra entries for the result's metadata.
+        stream_to: Stream the recording into this folder while the run goes (see
+            :class:`Simulator`); the result maps its arrays from ``stream_to/result.npz``.
 
     Returns:
         The :class:`Result` (arrays of shape ``(T, n + 1, nq)`` etc., metadata).
@@ -515,7 +561,7 @@ def simulate(
     """
     return Simulator(team, controller, trajectory, sim=sim, leader=leader, initial=initial,
                      observer=observer, mode=mode, threads=threads, compiled=compiled,
-                     metadata=metadata).run()
+                     metadata=metadata, stream_to=stream_to).run()
 
 
 def _progress(cfg: SimConfig, total: int) -> Any:
