@@ -47,7 +47,7 @@ def test_every_package_has_an_explicit_sorted_all(module: Any) -> None:
 
 def test_simulate_spells_out_its_keywords() -> None:
     params = inspect.signature(mrms.simulate).parameters
-    for name in ("sim", "leader", "initial", "observer", "mode", "threads"):
+    for name in ("sim", "leader", "initial", "observer", "mode", "threads", "network"):
         assert params[name].kind is inspect.Parameter.KEYWORD_ONLY, name
         assert params[name].annotation is not inspect.Parameter.empty, name
     assert "Args:" in (mrms.simulate.__doc__ or "")

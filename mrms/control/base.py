@@ -147,6 +147,13 @@ class Controller(ABC):
     name: ClassVar[str] = ""
     #: Frozen dataclass of the law's parameters (None: the constructor's keywords).
     config_class: ClassVar[type[Any] | None] = None
+    #: True when :meth:`compute` reads :attr:`TeamState.leader_rx` (what a network layer
+    #: delivered of the leader's broadcast). Its :meth:`kernel` need not: whenever a
+    #: network layer runs, the Python fast loop (:mod:`mrms.sim._fast`) runs such a law's
+    #: :meth:`compute` (a :class:`~mrms.control.kernel.ComputeKernel`) on the
+    #: :meth:`initial_state` layout. Laws that read only the errors ``e_p``/``e_v`` (and
+    #: the neighbours' τ3 through their solver) keep their kernels under a network.
+    reads_received_leader: ClassVar[bool] = False
 
     def __init_subclass__(cls, register: bool = True, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)

@@ -189,6 +189,9 @@ class NeuroSyncController(Controller):
 
     name: ClassVar[str] = "neuro"
     config_class: ClassVar[type[Any] | None] = NeuroSyncConfig
+    #: the leader estimator and feed-forward read the leader state each follower received
+    #: (:meth:`compute`); :class:`~mrms.control._kernels.NeuroKernel` reads the live one
+    reads_received_leader: ClassVar[bool] = True
 
     def __init__(self, config: NeuroSyncConfig | Mapping[str, Any] | None = None,
                  **kwargs: Any) -> None:

@@ -28,6 +28,20 @@ One evaluation of the closed loop writes ``k`` for one stage buffer ``y``:
    true acceleration (friction and disturbances as whole-team array operations, ABA
    batched where plants share a model) through :class:`mrms.plant.batch.PlantBatch`.
 
+With a network layer (``setup.network``, :mod:`mrms.network.runtime`) the evaluations
+run through the general :meth:`FastLoop._evaluate`, which takes what arrived in the
+order of the simple loop (:mod:`mrms.sim._simple`): at the first evaluation of every
+step the senders broadcast the stage's arm rows, at every evaluation the arrivals of
+that instant are delivered, and the errors (11), the leader's broadcast as each
+follower holds it (:attr:`TeamState.leader_rx`) and, in distributed consensus, the
+neighbours' τ3 (through the law's solver) come from what the receivers hold. A law
+whose :meth:`~mrms.control.base.Controller.compute` reads the received leader
+(:attr:`~mrms.control.base.Controller.reads_received_leader`) then runs through its
+``compute`` on the :meth:`~mrms.control.base.Controller.initial_state` layout (its fast
+kernel reads the live leader). The recorded ``e_p``/``e_v`` are the true errors of the
+states, the law's go to the network recorder; :attr:`FastLoop.path` says
+``"network": "layer"``.
+
 Every buffer, view and bound Pinocchio call is built once per run, and every NumPy
 operand in the loop is contiguous (NumPy 2 runs ufuncs on strided or broadcast
 2-D operands through temporary buffers): the loop allocates no arrays
@@ -43,8 +57,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mrms.control.base import TeamState
+from mrms.control.base import ReceivedLeader, TeamState
 from mrms.control.kernel import ComputeKernel, Kernel
+from mrms.network.processes import PLAN_CHUNK
 from mrms.plant.batch import PlantBatch, RowDynamics
 from mrms.sim._divergence import bound_gate, diverged_error, first_violation
 from mrms.sim.loop import LoopSetup
@@ -83,10 +98,20 @@ class _Stage:
         s_l = self.Q[0] if not loop.manifold else np.zeros(m)
         self.state = TeamState(t=0.0, q=self.Q[1:], v=self.V[1:], s=s, q_leader=self.Q[0],
                                v_leader=self.V[0], s_leader=s_l, a_leader=self.Ka[0],
-                               e_p=e[:, :m], e_v=e[:, m:], e=e)
+                               e_p=e[:, :m], e_v=e[:, m:], e=e, leader_rx=loop.received)
         ctl = loop.controller
         kern: Kernel | None
-        if loop.merged:
+        if loop.compute_only and loop.merged:
+            raise _NotMerged  # compute() writes torques, with the leader's own calls
+        if loop.compute_only:
+            # a network layer and a law whose compute() reads the received leader
+            kern = ComputeKernel(ctl, self.state, self.adaptive, loop.tau, self.d_adaptive)
+            self.plants = loop.plants.bind(self.Q[1:], self.V[1:], loop.tau, self.Ka[1:])
+            self.leader_rnea = loop.leader_rnea.bind(self.Q[:1], self.V[:1],
+                                                     loop.a_cmd[None, :], loop.tau_l[None, :])
+            self.leader_plant = loop.leader_plant.bind(self.Q[:1], self.V[:1],
+                                                       loop.tau_l[None, :], self.Ka[:1])
+        elif loop.merged:
             # the law writes commanded accelerations; one RNEA for leader and followers
             kern = ctl.kernel(self.state, self.adaptive, loop.tau, self.d_adaptive,
                               threads=loop.threads, acceleration=loop.acc_all[1:])
@@ -190,6 +215,21 @@ class FastLoop:
         # a_cmd = q̈_d + kp (q_d − q) + kv (q̇_d − q̇) = c(t) − [q, q̇] @ [kp I; kv I]
         self._leader_gain = np.vstack([cfg.kp * np.eye(m), cfg.kv * np.eye(m)])
         self._layout: list[tuple[str, tuple[int, ...], int]] = []
+        #: the network layer (:class:`~mrms.network.runtime.NetworkRuntime`) or None
+        self.net = setup.network
+        #: what each follower holds of the leader (the network's arrays, refilled in place)
+        self.received: ReceivedLeader | None = None
+        #: the law runs through compute() (network layer and a law reading leader_rx)
+        self.compute_only = False
+        self._g = 0                                  # index of the evaluation (network)
+        if self.net is not None:
+            net = self.net
+            self.received = ReceivedLeader(net.leader_q, net.leader_v, net.leader_gain)
+            self.compute_only = bool(getattr(type(self.controller), "reads_received_leader",
+                                             False))
+            #: the true errors (11) of the recorded states (the law's are in ``e``)
+            self._e_true = np.zeros((n, 2 * m))
+            self._solver = getattr(self.controller, "solver", None)
 
     # ------------------------------------------------------------- layout
     def views(self, buf: FloatArray, start: int) -> dict[str, FloatArray]:
@@ -267,7 +307,7 @@ class FastLoop:
     # ---------------------------------------------------------- evaluation
     def evaluator(self, stage: _Stage) -> Callable[[float, int, int], None]:
         """``f(t, row, which)``: :meth:`_evaluate` for ``stage``, specialized when possible."""
-        if self.kinematic or self.manifold:
+        if self.kinematic or self.manifold or self.net is not None:
             return lambda t, row, which: self._evaluate(stage, t, row, which)
         tables, Y, e, Hb = self._tables, stage.Y, self.e, self._Hb
         y0, gain, a_cmd = stage.Y[0], self._leader_gain, self.a_cmd
@@ -348,16 +388,26 @@ class FastLoop:
                 stage.leader_plant(t)
         np.copyto(self.v, stage.V)
         e = self.e
-        if self.errors is not None:
+        net = self.net
+        first = False
+        if net is not None:
+            first = self._receive(Y)                               # (11) from what arrived
+        elif self.errors is not None:
             errors = self.errors
             m = self.m
             errors.position(stage.Q[1:], stage.Q[0], e[:, :m])
             errors.velocity(stage.V[1:], stage.V[0], e[:, m:])
-            stage.state.s[...] = self.arm.to_coordinates(stage.Q[1:])
-            stage.state.s_leader[...] = self.arm.to_coordinates(stage.Q[0])
         else:
             np.matmul(self._Hb, Y, out=e)                          # (11)
+        if self.manifold:
+            stage.state.s[...] = self.arm.to_coordinates(stage.Q[1:])
+            stage.state.s_leader[...] = self.arm.to_coordinates(stage.Q[0])
         stage.control(t)
+        if net is not None:
+            if first:                                              # what the next broadcast carries
+                solver = self._solver
+                net.after_first(solver.last if solver is not None else None)
+            self._g += 1
         if self.merged:
             stage.rnea_all()
             if self.saturate is not None:
@@ -370,6 +420,35 @@ class FastLoop:
         np.copyto(stage.Kv, stage.V)
         if not self.rk4 and self._shift_q is not None:  # see _make_stages
             np.copyto(self._shift_q, stage.Ka)
+
+    def _receive(self, Y: FloatArray) -> bool:
+        """The network's part of one evaluation of the state ``Y`` ``(n + 1, nq + nv)``:
+        send (first evaluation of a step), deliver, and the errors (11) into :attr:`e`,
+        the received leader and τ3 from what arrived (as :meth:`SimpleLoop._receive`).
+        Returns whether this was the first evaluation of its step."""
+        net, g = self.net, self._g
+        stages = net.stages
+        first = g % stages == 0
+        if first:
+            net.send(g // stages, Y)
+        net.deliver(g)
+        if first:
+            net.ages(g // stages)
+        net.errors(Y, self.e)
+        net.leader()
+        net.exchange()
+        return bool(first)
+
+    def _true_errors(self, s: _Stage) -> FloatArray:
+        """The errors (11) of the live states of ``s`` (recorded under a network layer)."""
+        out = self._e_true
+        if self.errors is not None:
+            m = self.m
+            self.errors.position(s.Q[1:], s.Q[0], out[:, :m])
+            self.errors.velocity(s.V[1:], s.V[0], out[:, m:])
+        else:
+            np.matmul(self._Hb, s.Y, out=out)
+        return out
 
     # ----------------------------------------------------------- stepping
     def _axpy(self, base: _Stage, c: float, k: FloatArray, out: _Stage) -> None:
@@ -454,7 +533,8 @@ class FastLoop:
         cfg = self.cfg
         dt, n_steps, every = cfg.dt, cfg.n_steps, cfg.record_every
         bound = cfg.divergence_bound
-        ad = self.controller.kernel_state(ad)
+        if not self.compute_only:
+            ad = self.controller.kernel_state(ad)
         self._allocate(ad)
         s1 = self.stages[0]
         s1.Q[0], s1.V[0], s1.Q[1:], s1.V[1:] = ql, vl, Q, V
@@ -501,10 +581,16 @@ class FastLoop:
                           + ("-stacked" if self._stack is not None else "-manifold"),
             "projection": "clip-on-entry" if s1.clips else "kernel",
         }
+        net = self.net
+        if net is not None:
+            self.path["network"] = "layer"
+        self._g = 0
         diverged = None
         t = 0.0
         k0_next = k0 = 0
         for k in range(n_steps + 1):
+            if net is not None and k % PLAN_CHUNK == 0:
+                net.begin_chunk(k, min(PLAN_CHUNK, n_steps + 1 - k))
             if k == k0_next:
                 self._table(k, min(CHUNK, n_steps + 1 - k))
                 k0, k0_next = k, k + CHUNK
@@ -516,7 +602,12 @@ class FastLoop:
                 st.t = t
                 al_est = (estimate if estimate is not None
                           else ctl.leader_acceleration_estimate(st, s1.adaptive))
-                rec.record_team(t, s1.Q, s1.V, self.tau_all, self.e, self._tables[0][0][row],
+                e_rec = self.e
+                if net is not None:
+                    # the true errors (11) of the states; the law's go to the network recorder
+                    rec.network.record(rec.k, net, self.e)
+                    e_rec = self._true_errors(s1)
+                rec.record_team(t, s1.Q, s1.V, self.tau_all, e_rec, self._tables[0][0][row],
                                 s1.Ka[0], al_est, s1.adaptive)
                 if observer is not None:
                     observer(t, rec.q[rec.k - 1])

@@ -16,7 +16,9 @@ A loop is built from a :class:`LoopSetup` (the team, the law, the trajectory
 and the settings of one run; never the simulator itself) and implements
 :class:`Loop`. A new loop (another compiled back end, a network layer that
 feeds delayed neighbour states, issue 18) is one more class with this
-interface; the simulator picks it in ``Simulator._fast_loop``.
+interface; the simulator picks it in ``Simulator._fast_loop``. Every loop runs the
+network layer of :attr:`LoopSetup.network` (the same :mod:`mrms.network.runtime`
+steps in the same order).
 
 The errors (11) a loop hands the law are computed by the loop from the
 neighbours' states; the law reads them through its
@@ -113,7 +115,8 @@ class Loop(Protocol):
             ``"leader"`` (``"merged"``: the leader's RNEA/ABA batched with the
             followers', or ``"separate"``), ``"integrator"`` (``"rk4-stacked"``,
             ``"rk4-manifold"``, ``"euler-stacked"``, ``"euler-manifold"``) and
-            ``"projection"`` (``"clip-on-entry"`` or ``"kernel"``).
+            ``"projection"`` (``"clip-on-entry"`` or ``"kernel"``), and
+            ``"network": "layer"`` when it ran a network layer.
     """
 
     path: dict[str, str]

@@ -31,7 +31,7 @@ import os
 import sys
 import time as _time
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,6 +49,9 @@ from mrms.sim.config import InitialConditions, LeaderConfig, SimConfig
 from mrms.sim.loop import Loop, LoopSetup
 from mrms.team.team import Team
 from mrms.trajectories.base import Trajectory
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mrms.network.config import NetworkConfig
 
 __all__ = ["MODES", "Simulator", "simulate"]
 
@@ -115,7 +118,7 @@ class Simulator:
         mode: str = "fast",
         threads: int | None = None,
         compiled: bool | None = None,
-        network: Any = None,
+        network: NetworkConfig | Mapping[str, Any] | None = None,
         stream_to: str | os.PathLike[str] | None = None,
     ) -> None:
         _v.choice(mode, "Simulator mode", MODES)
@@ -200,6 +203,10 @@ class Simulator:
         from mrms.network.processes import LinkTimeline
 
         if not isinstance(network, NetworkConfig):
+            if not isinstance(network, Mapping):
+                raise ConfigError(
+                    f"network must be a mrms.network.NetworkConfig, its [network] table (a "
+                    f"mapping, e.g. {{'delay': 0.05}}) or None, got {network!r}")
             network = NetworkConfig.from_dict(network)
         check_edges(network, self.team.topology)
         self.network_config = network
@@ -396,9 +403,9 @@ class Simulator:
             raise diverged
         return result
 
-    def _fast_loop(self, network: Any = None) -> Loop | None:
-        """The compiled loop when it covers this run (and is wanted), else the Python one;
-        None when neither runs the network layer (the simple loop then runs, the reason in
+    def _fast_loop(self, network: Any = None) -> Loop:
+        """The compiled loop when it covers this run (and is wanted), else the Python one
+        (both run the network layer; the reason the compiled one did not run is in
         :attr:`engine_reason`)."""
         from mrms.sim import _native
 
@@ -418,12 +425,6 @@ class Simulator:
                     return loop
         if self.compiled is True:
             raise ConfigError(f"Simulator(compiled=True) cannot run this compiled: {reason}")
-        if network is not None:
-            self.engine = "simple"
-            self.engine_reason = (f"{reason}; the Python fast loop does not run the network "
-                                  "layer, so the simple loop ran")
-            log.info("network layer: simple loop (%s)", self.engine_reason)
-            return None
         from mrms.sim._fast import FastLoop
 
         self.engine, self.engine_reason = "python", reason
@@ -510,6 +511,7 @@ def simulate(
     compiled: bool | None = None,
     metadata: Mapping[str, Any] | None = None,
     stream_to: str | os.PathLike[str] | None = None,
+    network: NetworkConfig | Mapping[str, Any] | None = None,
 ) -> Result:
     """Simulate ``team`` under ``controller`` following ``trajectory``; returns the :class:`Result`.
 
@@ -537,6 +539,11 @@ def simulate(
         metadata: Extra entries for the result's metadata.
         stream_to: Stream the recording into this folder while the run goes (see
             :class:`Simulator`); the result maps its arrays from ``stream_to/result.npz``.
+        network: A communication network between the arms and the law: a
+            :class:`mrms.network.NetworkConfig` or its ``[network]`` table as a mapping
+            (delays, losses, switching and failing links, event-triggered sending;
+            ``docs/network.md``). None (default): the law sees the live states. What
+            the network did is in ``result.network`` and ``result.metadata["network"]``.
 
     Returns:
         The :class:`Result` (arrays of shape ``(T, n + 1, nq)`` etc., metadata).
@@ -545,7 +552,8 @@ def simulate(
         SimulationDiverged: The state became non-finite or left ``sim.divergence_bound``;
             the partial result is ``exc.result``.
         DimensionError: The trajectory does not fit the arms.
-        ConfigError: A bad option.
+        ConfigError: A bad option (a network table with an unknown key or a bad
+            value, or an edge the team's topology lacks, is named by its key path).
 
     Example:
         >>> import mrms
@@ -561,7 +569,7 @@ def simulate(
     """
     return Simulator(team, controller, trajectory, sim=sim, leader=leader, initial=initial,
                      observer=observer, mode=mode, threads=threads, compiled=compiled,
-                     metadata=metadata, stream_to=stream_to).run()
+                     metadata=metadata, stream_to=stream_to, network=network).run()
 
 
 def _progress(cfg: SimConfig, total: int) -> Any:

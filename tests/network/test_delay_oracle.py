@@ -51,7 +51,11 @@ def _simulator(law: str, mode: str, network: NetworkConfig | None) -> Simulator:
         ctl: object = NeuroSyncController(**paper)
     else:
         ctl = PDController(kp=4.0, kv=6.0, mode="distributed")
+    # "python": the Python fast loop (compiled=False), which runs the layer itself
+    compiled = False if mode == "python" else None
+    mode = "fast" if mode == "python" else mode
     return Simulator(team, ctl, Sinusoid.paper(), mode=mode, network=network,  # type: ignore[arg-type]
+                     compiled=compiled,
                      sim=SimConfig(duration=STEPS * DT, dt=DT, integrator="rk4", record_every=1),
                      initial=InitialConditions(offset=0.3, velocity=0.2, seed=4))
 
@@ -163,11 +167,13 @@ def reference(sim: Simulator) -> dict[str, np.ndarray]:
 
 
 @pytest.mark.parametrize("law", ["neuro", "pd"])
-@pytest.mark.parametrize("mode", ["simple", "fast"])
+@pytest.mark.parametrize("mode", ["simple", "fast", "python"])
 def test_one_step_delay_equals_hand_written_delayed_simulation(law: str, mode: str) -> None:
     sim = _simulator(law, mode, NetworkConfig(delay=DT))
     ref = reference(sim)
     res = sim.run()
+    if mode == "python":
+        assert sim.engine == "python" and sim.path["network"] == "layer"
     assert res.q.shape == ref["q"].shape
     err = np.max(np.abs(res.q - ref["q"]))
     assert err <= NETWORK_ORACLE_ATOL, f"{law}/{mode} ({sim.engine}): max |Δq| = {err:.2e}"

@@ -1,5 +1,6 @@
 """Issue 18 acceptance in runs: the layer off is the old simulator bit for bit, the
-engines agree, event-triggered sending, switching schedules, the loss process' seeds."""
+engines (compiled, Python fast, simple) agree, event-triggered sending, switching
+schedules, the loss process' seeds."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from mrms.scenarios.builtin import get_scenario
 from mrms.scenarios.experiment import Experiment
 from mrms.sim import _native
 from mrms.team.topology import unreachable_followers
+from tests.perf.test_fast_equals_simple import TRAJ_ATOL, VALUE_RTOL
 
 COMPILED, WHY_NOT = _native.available()
 # the verdict's tolerance on the paper arm (0.01 of its smallest joint range, 2π)
@@ -276,3 +278,110 @@ def test_a_delay_longer_than_the_run_keeps_memory_bounded(mode: str) -> None:
     msg = res.metadata["network"]["messages"]
     assert msg["sent"] > 0 and msg["delivered"] == 0
     assert np.all(np.isnan(res.network["net_held_time"]))
+
+
+# --- the Python fast loop runs the layer too -------------------------------------------
+# Every network model, every law, both consensus modes, against the simple loop. Counts
+# and delivery times are integers and send times: the same exactly. The states agree to
+# rounding (the loops sum in other orders): TRAJ_ATOL, the bound
+# tests/perf/test_fast_equals_simple.py measures and uses for the loops without a network.
+
+LAWS = ("neuro", "pd", "oracle", "conventional")
+#: the law runs through compute() under a network when it reads the received leader
+KERNEL = {"neuro": "compute", "pd": "pd", "oracle": "compute", "conventional": "compute"}
+COUNTS = ("net_sent", "net_lost", "net_dropped", "net_delivered", "net_used", "net_up",
+          "net_broadcasts")
+
+
+def _pair(name: str, law: str, consensus: str, integrator: str = "rk4"
+          ) -> tuple[Result, Result, dict[str, str]]:
+    overrides = ["sim.duration=0.15", f"sim.integrator={integrator}"]
+    if law != "neuro":
+        overrides += [f"controller={law}"]
+    exp = _case1(*overrides, f"controller.mode={consensus}", network=NETWORKS[name])
+    ref = build_simulator(exp, progress=False)
+    ref.mode = "simple"
+    simple = ref.run()
+    sim = build_simulator(exp, progress=False)
+    sim.compiled = False
+    python = sim.run()
+    assert sim.engine == "python", sim.engine_reason
+    return python, simple, sim.path
+
+
+@pytest.mark.parametrize("name", sorted(NETWORKS))
+@pytest.mark.parametrize("law", LAWS)
+def test_python_loop_equals_simple_loop_under_every_network(law: str, name: str) -> None:
+    # both consensus modes over the laws: distributed runs its τ3 exchange through the layer
+    consensus = "distributed" if LAWS.index(law) % 2 else "centralized"
+    python, simple, path = _pair(name, law, consensus)
+    assert path["network"] == "layer" and path["kernel"] == KERNEL[law]
+    for key in COUNTS:
+        assert np.array_equal(python.network[key], simple.network[key]), key
+    assert np.array_equal(python.network["net_held_time"], simple.network["net_held_time"],
+                          equal_nan=True)
+    assert python.metadata["network"] == simple.metadata["network"]
+    for key in ("q", "dq", "e_p", "e_v"):
+        np.testing.assert_allclose(getattr(python, key), getattr(simple, key), rtol=0,
+                                   atol=TRAJ_ATOL, err_msg=key)
+    for key in ("net_e_p", "net_e_v"):
+        np.testing.assert_allclose(python.network[key], simple.network[key], rtol=0,
+                                   atol=TRAJ_ATOL, err_msg=key)
+    scale = max(float(np.abs(simple.tau).max()), 1.0)
+    np.testing.assert_allclose(python.tau, simple.tau, rtol=0, atol=VALUE_RTOL * scale)
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_python_loop_with_euler_under_a_schedule(law: str) -> None:
+    python, simple, _ = _pair("schedule", law, "distributed", "euler")
+    for key in COUNTS:
+        assert np.array_equal(python.network[key], simple.network[key]), key
+    np.testing.assert_allclose(python.q, simple.q, rtol=0, atol=TRAJ_ATOL)
+    np.testing.assert_allclose(python.dq, simple.dq, rtol=0, atol=TRAJ_ATOL)
+
+
+# --- mrms.simulate(network=...) ----------------------------------------------------------
+def _paper_team():  # type: ignore[no-untyped-def]
+    import mrms
+
+    return mrms.Team.build(mrms.load_arm("paper-2link"), mrms.Topology.preset("paper5"),
+                           uncertainty=[mrms.InertialScaling(0.8)])
+
+
+def test_simulate_takes_a_network_as_the_simulator_does() -> None:
+    import mrms
+    from mrms.network import NetworkConfig
+    from mrms.trajectories import Sinusoid
+
+    table = {"delay": 0.01, "loss": {"kind": "bernoulli", "p": 0.3}, "seed": 3}
+    kw = {"sim": mrms.SimConfig(duration=0.1, progress=False)}
+    a = mrms.simulate(_paper_team(), mrms.PDController(kp=4.0, kv=6.0), Sinusoid.paper(),
+                      network=table, **kw)
+    sim = mrms.Simulator(_paper_team(), mrms.PDController(kp=4.0, kv=6.0), Sinusoid.paper(),
+                         network=NetworkConfig.from_dict(table), **kw)
+    b = sim.run()
+    assert _same_arrays(a, b)
+    assert set(a.network) == set(b.network) and a.network
+    for key in a.network:
+        assert np.array_equal(a.network[key], b.network[key], equal_nan=True), key
+    assert a.metadata["network"] == b.metadata["network"]
+    assert a.metadata["network"]["messages"]["lost"] > 0
+    # and it acted: the same run without it is another run
+    c = mrms.simulate(_paper_team(), mrms.PDController(kp=4.0, kv=6.0), Sinusoid.paper(), **kw)
+    assert not np.array_equal(a.q, c.q) and c.network == {}
+
+
+@pytest.mark.parametrize(("network", "match"), [
+    (0.05, r"network must be a mrms\.network\.NetworkConfig, its \[network\] table"),
+    ({"dealy": 0.05}, r"network: unknown key 'dealy' \(did you mean 'delay'\?\)"),
+    ({"delay": -1.0}, r"network\.delay"),
+    ({"edges": [{"edge": [0, 2], "delay": 0.1}]}, r"network\.edges\[0\]\.edge: the team's "),
+])
+def test_simulate_refuses_a_bad_network(network: object, match: str) -> None:
+    import mrms
+    from mrms.trajectories import Sinusoid
+
+    with pytest.raises(ConfigError, match=match):
+        mrms.simulate(_paper_team(), mrms.PDController(), Sinusoid.paper(),
+                      sim=mrms.SimConfig(duration=0.01, progress=False),
+                      network=network)  # type: ignore[arg-type]

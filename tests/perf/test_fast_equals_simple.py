@@ -331,3 +331,78 @@ def test_saturation_changes_the_run_and_report_only_does_not() -> None:
     assert any("effort limit" in r for r in v_report.reasons)
     assert not any("effort limit" in r for r in v_none.reasons)        # "none": a warning only
     assert any("effort limit" in w for w in v_none.warnings)
+
+
+# --- the network layer (issue 18) in the Python fast loop ----------------------------
+#: Delays drawn per message within [1, 6] ms, 20 % Bernoulli loss and event-triggered
+#: sending (threshold 0.01: followers broadcast at 60-80 % of the steps of these runs):
+#: every receiver holds samples of other ages, some edges nothing for a while.
+_NETWORK = {"delay": {"kind": "uniform", "min": 0.001, "max": 0.006}, "loss": 0.2,
+            "trigger": {"threshold": 0.01}}
+_NET_COUNTS = ("net_sent", "net_lost", "net_dropped", "net_delivered", "net_used",
+               "net_up", "net_broadcasts")
+
+
+def _networked(name: str, law: str, consensus: str, integrator: str = "rk4") -> Experiment:
+    exp = get_scenario(name)
+    controller = (dict(exp.controller) if law == "neuro"
+                  else {"name": law, "kp": 400.0, "kv": 40.0})
+    return _experiment(name, duration=0.1, integrator=integrator,
+                       controller={**controller, "mode": consensus}, network=_NETWORK)
+
+
+def _assert_same_network(fast, simple) -> None:  # type: ignore[no-untyped-def]
+    """What the network did is the same integers and delivery times; the law's errors
+    (from the states) agree like the states' errors."""
+    assert set(fast.network) == set(simple.network)
+    for key in _NET_COUNTS:
+        np.testing.assert_array_equal(fast.network[key], simple.network[key], err_msg=key)
+    np.testing.assert_array_equal(fast.network["net_held_time"], simple.network["net_held_time"])
+    for key in ("net_e_p", "net_e_v"):
+        b = simple.network[key]
+        np.testing.assert_allclose(fast.network[key], b, rtol=0,
+                                   atol=TRAJ_ATOL * max(float(np.abs(b).max()), 1.0), err_msg=key)
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "euler"])
+@pytest.mark.parametrize("consensus", ["centralized", "distributed"])
+@pytest.mark.parametrize("law", ["neuro", "pd", "oracle", "conventional"])
+def test_every_law_runs_the_network_in_the_python_loop(law: str, consensus: str,
+                                                       integrator: str) -> None:
+    # mixed6: distinct UR3/UR10/UR5 plants, the neuro law with its per-joint networks
+    exp = _networked("mixed6", law, consensus, integrator)
+    simple = _run(exp, "simple", engine="simple")
+    sim = build_simulator(exp, progress=False)
+    sim.compiled = False
+    python = sim.run()
+    assert sim.engine == "python" and sim.path["network"] == "layer", sim.engine_reason
+    # laws that read the received leader (neuro) run compute(); pd keeps its kernel
+    assert sim.path["kernel"] == ("pd" if law == "pd" else "compute")
+    assert simple.metadata["network"]["messages"]["lost"] > 0
+    assert simple.metadata["network"]["broadcasts"]["total"] < 101 * 6   # the trigger held some
+    _assert_same(python, simple)
+    _assert_same_network(python, simple)
+    # sharpness: the law saw other errors than the states (by over 1e4 times the tolerance)
+    gap = np.abs(python.network["net_e_p"] - python.e_p).max()
+    assert gap > 1e4 * TRAJ_ATOL * max(float(np.abs(python.e_p).max()), 1.0)
+
+
+@pytest.mark.parametrize("law", ["neuro", "oracle"])
+def test_network_on_continuous_joints_in_the_python_loop(law: str) -> None:
+    # kinova5: configurations on the unit circle; the received samples go through ⊖
+    exp = _networked("kinova5", law, "centralized")
+    simple = _run(exp, "simple", engine="simple")
+    python = _run(exp, "fast", compiled=False, engine="python")
+    _assert_same(python, simple)
+    _assert_same_network(python, simple)
+
+
+def test_network_with_kinematic_leader_and_saturation_in_the_python_loop() -> None:
+    exp = _networked("panda9", "neuro", "centralized")
+    exp = dataclasses.replace(exp, leader={"mode": "kinematic"}, **_SATURATING)
+    exp = dataclasses.replace(exp, sim={**exp.sim, "torque_limits": "urdf"})
+    simple = _run(exp, "simple", engine="simple")
+    python = _run(exp, "fast", compiled=False, engine="python")
+    assert np.any(python.limit_report()["saturated"])                 # saturation did happen
+    _assert_same(python, simple)
+    _assert_same_network(python, simple)
