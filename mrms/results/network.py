@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["NETWORK_KEYS", "network_shapes", "network_summary"]
+__all__ = ["NETWORK_KEYS", "network_columns", "network_shapes", "network_summary"]
 
 FloatArray = NDArray[np.float64]
 
@@ -72,6 +72,19 @@ def network_summary(stats: dict[str, Any]) -> dict[str, Any]:
         "connected_time_fraction": conn.get("connected_time_fraction"),
         "warnings": warnings,
     }
+
+
+def network_columns(summary: dict[str, Any] | None = None) -> dict[str, Any]:
+    """A run's network as table cells: ``net_<key>`` for every key of
+    :func:`network_summary` except ``warnings`` (in its order), e.g. ``net_messages_per_s``,
+    ``net_lost_fraction``, ``net_delay_max_s``, ``net_jointly_connected``.
+
+    ``summary``: the run's ``summary()["network"]``; None (no network, or an ideal one
+    that did not run): the same keys, every value None. ``network_columns().keys()`` are
+    the sweep table's network columns (:mod:`mrms.sweep.table`).
+    """
+    names = [k for k in network_summary({}) if k != "warnings"]
+    return {f"net_{k}": (summary or {}).get(k) for k in names}
 
 
 def network_shapes(T: int, n: int, m: int, arrays: dict[str, FloatArray]) -> dict[str, tuple]:

@@ -404,7 +404,7 @@ class FastLoop:
             stage.state.s_leader[...] = self.arm.to_coordinates(stage.Q[0])
         stage.control(t)
         if net is not None:
-            if first:                                              # what the next broadcast carries
+            if first:                                  # what the next broadcast carries
                 solver = self._solver
                 net.after_first(solver.last if solver is not None else None)
             self._g += 1

@@ -61,11 +61,13 @@ def run_point(payload: dict[str, Any]) -> dict[str, Any]:
             (or partial result, if it diverged) is saved there.
 
     Returns:
-        ``{"point", "status", "synchronized", "metrics", "error", "wall_time_s"}``:
-        status ``ok`` (metrics of :meth:`mrms.Result.metrics`), ``diverged`` or
-        ``error`` (``error`` says why; metrics empty); ``synchronized`` the run's
-        verdict (:func:`mrms.results.verdict.verdict`; False when diverged, None
-        on error). Never raises for a failed run.
+        ``{"point", "status", "synchronized", "metrics", "network", "error",
+        "wall_time_s"}``: status ``ok`` (metrics of :meth:`mrms.Result.metrics`),
+        ``diverged`` or ``error`` (``error`` says why; metrics empty); ``synchronized``
+        the run's verdict (:func:`mrms.results.verdict.verdict`; False when diverged,
+        None on error); ``network`` the ``net_*`` cells of what the network did
+        (:func:`mrms.results.network.network_columns`; of the partial result when
+        diverged, empty without a network or on error). Never raises for a failed run.
     """
     from mrms.errors import SimulationDiverged
     from mrms.scenarios.build import run_experiment
@@ -76,21 +78,34 @@ def run_point(payload: dict[str, Any]) -> dict[str, Any]:
     _maybe_fault(point)
     save_dir = payload.get("save_dir")
     status, metrics, error = "ok", {}, ""
+    network: dict[str, Any] = {}
     synchronized: bool | None = None
     try:
         result = run_experiment(Experiment.from_dict(payload["experiment"]), progress=False)
         metrics = result.metrics()
         synchronized = result.synchronized
+        network = _network_cells(result)
         if save_dir:
             _save(result, save_dir)
     except SimulationDiverged as exc:
         status, error, synchronized = "diverged", one_line(exc), False
+        if exc.result is not None:
+            network = _network_cells(exc.result)
         if save_dir and exc.result is not None:
             _save(exc.result, save_dir)
     except Exception as exc:  # recorded in the table; the sweep goes on
         status, error = "error", one_line(exc)
     return {"point": point, "status": status, "synchronized": synchronized, "metrics": metrics,
-            "error": error, "wall_time_s": time.perf_counter() - t0}
+            "network": network, "error": error, "wall_time_s": time.perf_counter() - t0}
+
+
+def _network_cells(result: Any) -> dict[str, Any]:
+    """The run's ``net_*`` table cells (empty without a ``[network]`` table; every cell
+    empty for an ideal network, which does not run)."""
+    from mrms.results.network import network_columns, network_summary
+
+    stats = result.metadata.get("network")
+    return network_columns(network_summary(stats)) if isinstance(stats, dict) else {}
 
 
 def _save(result: Any, folder: str) -> None:

@@ -13,7 +13,7 @@ from mrms.sweep.executors import Executor, LocalExecutor
 from mrms.sweep.grid import Sweep
 from mrms.sweep.table import SweepTable, metric_names
 
-__all__ = ["SweepSummary", "run_sweep", "sweep_columns", "sweep_plan"]
+__all__ = ["SweepSummary", "has_network", "run_sweep", "sweep_columns", "sweep_plan"]
 
 log = logging.getLogger(__name__)
 
@@ -46,10 +46,22 @@ class SweepSummary:
         return self.counts.get("error", 0)
 
 
+def has_network(sweep: Sweep) -> bool:
+    """True when the sweep's runs may have a network: the base experiment has a
+    ``[network]`` table or a grid axis sets a ``network`` key."""
+    return bool(sweep.base.network) or any(k == "network" or k.startswith("network.")
+                                           for k in sweep.keys)
+
+
 def sweep_columns(sweep: Sweep) -> list[str]:
-    """The table's columns (see :mod:`mrms.sweep.table`)."""
+    """The table's columns (see :mod:`mrms.sweep.table`); with a network
+    (:func:`has_network`) the ``net_*`` summary columns follow the metrics
+    (:func:`mrms.results.network.network_columns`)."""
+    from mrms.results.network import network_columns
+
+    net = list(network_columns()) if has_network(sweep) else []
     return ["point", "replica", *sweep.keys, "seed", "initial_seed", "status", "synchronized",
-            *metric_names(), "error", "wall_time_s"]
+            *metric_names(), *net, "error", "wall_time_s"]
 
 
 def sweep_plan(sweep: Sweep) -> dict[str, Any]:
@@ -146,6 +158,7 @@ def run_sweep(
                                    "status": outcome["status"],
                                    "synchronized": outcome.get("synchronized"),
                                    **outcome["metrics"],
+                                   **outcome.get("network", {}),
                                    "error": outcome["error"],
                                    "wall_time_s": outcome["wall_time_s"]}
             table.append(row)

@@ -4,7 +4,9 @@ Columns: ``point``, ``replica``, the swept keys, ``seed``,
 ``initial_seed``, ``status`` (``ok`` / ``diverged`` / ``error``),
 ``synchronized`` (the verdict of :func:`mrms.results.verdict.verdict`:
 ``true``/``false``, empty for an error), the metrics of
-:meth:`mrms.Result.metrics`, ``error`` (one line) and
+:meth:`mrms.Result.metrics`, with a network (:func:`mrms.sweep.sweep.has_network`) the
+``net_*`` columns of :func:`mrms.results.network.network_columns` (what the run's
+network did: messages per second, lost fraction, realized delays, ...), ``error`` (one line) and
 ``wall_time_s``. Floats are written with ``repr`` (they read back
 bit-identical). Every row is one physical line, written with a single
 ``write`` then flushed and fsynced, so a process killed at any moment

@@ -334,3 +334,41 @@ def test_dask_worker_lost_mid_sweep_loses_no_completed_point(tmp_path: Path, ref
                      "--executor", "dask", "--scheduler", cluster.scheduler_address]) == 0
     assert (tmp_path / "killed-2").exists()  # the fault really fired
     assert _rows(out) == reference
+
+
+def test_network_columns_hold_what_each_run_s_network_did(tmp_path: Path, reference) -> None:
+    from mrms.results.network import network_columns, network_summary
+    from mrms.scenarios.build import run_experiment
+    from mrms.sweep.table import parse_cell
+
+    base = get_scenario("paper-case1").with_overrides(
+        ["sim.duration=0.2", "sim.dt=0.005", "network.seed=7"])
+    sweep = Sweep(base, (parse_grid("network.delay=0,0.01"), parse_grid("network.loss=0,0.3")))
+    out = tmp_path / "net.csv"
+    run_sweep(sweep, out, executor=LocalExecutor(1), progress=False)
+    cols, rows = read_table(out)
+    names = list(network_columns())
+    assert names[:3] == ["net_messages_per_s", "net_broadcasts_per_s", "net_sent"]
+    assert "net_lost_fraction" in names and "net_delay_max_s" in names
+    assert cols[cols.index("control_effort_rms") + 1:cols.index("error")] == names
+    by_point = {int(r["point"]): r for r in rows}
+    for run in sweep.points():
+        row = by_point[run.point]
+        # an independent run of the same point gives the same summary, cell for cell
+        summary = network_summary(run_experiment(sweep.experiment(run),
+                                                 progress=False).metadata["network"])
+        for key, want in network_columns(summary).items():
+            got = row[key]
+            if want is None:
+                assert got == "", key
+            elif isinstance(want, bool):
+                assert got == ("true" if want else "false"), key
+            else:
+                assert parse_cell(got) == want, key
+    ideal = by_point[0]                        # delay 0, loss 0: the layer does not run
+    assert (ideal["network.delay"], ideal["network.loss"]) == ("0", "0")
+    assert all(ideal[k] == "" for k in names)
+    lossy = by_point[3]
+    assert float(lossy["net_lost_fraction"]) > 0.2 and float(lossy["net_delay_max_s"]) == 0.01
+    # a sweep without a network has no network columns (its table is as before)
+    assert not any(k.startswith("net_") for k in reference[0])
