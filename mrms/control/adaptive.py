@@ -73,6 +73,7 @@ __all__ = [
     "learning_rate",
     "paper_literal_projection",
     "projected_update",
+    "squared_norm",
     "weight_derivative",
 ]
 
@@ -85,6 +86,19 @@ BOUNDARY_RTOL: float = 1e-9
 #: :func:`clip_to_ball` (which rescales when ``‖θ‖² > M²``) can be skipped without
 #: computing its norms again; the margin covers the rounding of the two sums.
 CLIP_GATE: float = 1.0 - 1e-9
+
+
+def squared_norm(x: NDArray[np.float64]) -> float:
+    """``‖x‖²`` (sum of squares of every entry) without BLAS.
+
+    ``np.vdot``/``np.dot`` call OpenBLAS, which runs a dot product of more than 10,000
+    entries on all its threads: on a loaded 2-core machine that took 4 ms against 4 µs
+    at 10,000 entries (the full-layout weights of panda9's team have 11,025). NumPy's
+    ``einsum`` sums in its own loops, on the calling thread. For contiguous ``x`` (views
+    of the simulator's state) nothing is allocated.
+    """
+    flat = x.reshape(-1)
+    return float(np.einsum("i,i->", flat, flat))
 
 
 def learning_rate(gamma: float, convention: RateConvention) -> float:

@@ -405,10 +405,11 @@ class NeuroSyncController(Controller):
             both = joined(theta_f, theta_l) if rf == rl else None
             self._project_cache = cache = (theta_f, theta_l, both)
         both = cache[2]
-        if both is not None and np.vdot(both, both) <= rf * rf * _ad.CLIP_GATE:
+        # (squared_norm: vdot runs more than 10,000 entries on every BLAS thread)
+        if both is not None and _ad.squared_norm(both) <= rf * rf * _ad.CLIP_GATE:
             return
         for theta, radius in ((theta_f, rf), (theta_l, rl)):
-            if np.vdot(theta, theta) > radius * radius * _ad.CLIP_GATE:
+            if _ad.squared_norm(theta) > radius * radius * _ad.CLIP_GATE:
                 _ad.clip_to_ball(theta, radius)
 
     def leader_acceleration_estimate(

@@ -1,0 +1,120 @@
+"""The network layer in the Python fast loop against the simple loop, for runs the
+compiled loop does not cover.
+
+Run ``python benchmarks/bench_network_python.py [--quick] [--reps N] [--duration S]``.
+
+Laws without a compiled kernel (``oracle``, ``conventional``) and every run with
+``compiled=False`` run a network in the Python fast loop (``mrms.sim._fast``); before
+it ran the layer they fell back to the simple loop. For each case the script runs,
+interleaved in one process and repeated, the simple loop and the Python fast loop on
+the same experiment with the same network (a constant delay of 10 ms and 10 %
+Bernoulli loss on every edge), and prints the median CPU time (``process_time``) of
+each, the median of the speed-ups taken within each repetition (simple / Python: a
+load change between repetitions cancels out), the loop that ran and its kernel, and
+the largest difference of the two runs' positions (the loops must agree to 1e-12).
+
+Cases: ``paper-case1`` with the ``oracle`` and ``conventional`` laws (the studies'
+oracle runs), ``mixed6`` (six UR arms) with ``oracle``, and ``panda9`` with its own
+neuro law (per-joint networks, through ``compute`` under a network) and ``compiled=False``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from mrms.scenarios.build import build_simulator  # noqa: E402
+from mrms.scenarios.builtin import get_scenario  # noqa: E402
+
+NETWORK: dict[str, Any] = {"delay": 0.01, "loss": 0.1}
+#: (scenario, law or None for the scenario's own)
+CASES: tuple[tuple[str, str | None], ...] = (
+    ("paper-case1", "oracle"), ("paper-case1", "conventional"), ("mixed6", "oracle"),
+    ("panda9", None),
+)
+
+
+def _run(scenario: str, law: str | None, duration: float, mode: str) -> tuple[float, Any, Any]:
+    overrides = [f"sim.duration={duration}", f"network={json.dumps(NETWORK)}"]
+    if law is not None:
+        overrides.append(f"controller={law}")
+    exp = get_scenario(scenario).with_overrides(overrides)
+    sim = build_simulator(exp, progress=False)
+    sim.mode = mode
+    sim.compiled = False
+    t0 = time.process_time()
+    res = sim.run()
+    return time.process_time() - t0, sim, res
+
+
+def measure(scenario: str, law: str | None, duration: float, reps: int) -> dict[str, Any]:
+    """Interleaved repetitions of the simple and the Python fast loop."""
+    _run(scenario, law, min(duration, 0.05), "fast")        # warm-up (imports, caches)
+    _run(scenario, law, min(duration, 0.05), "simple")
+    simple, python, speedups = [], [], []
+    sim_p = res_p = res_s = None
+    for _ in range(reps):
+        ts, _sim, res_s = _run(scenario, law, duration, "simple")
+        tp, sim_p, res_p = _run(scenario, law, duration, "fast")
+        simple.append(ts)
+        python.append(tp)
+        speedups.append(ts / tp)
+    assert sim_p is not None and res_p is not None and res_s is not None
+    msg = res_p.metadata["network"]["messages"]
+    return {"case": scenario, "law": law or sim_p.controller.name,
+            "loop": f"{sim_p.engine} ({sim_p.path.get('kernel')}, "
+                    f"network: {sim_p.path.get('network')})",
+            "simple_s": statistics.median(simple), "python_s": statistics.median(python),
+            "speedup": statistics.median(speedups), "speedup_min": min(speedups),
+            "speedup_max": max(speedups), "dq_max": float(np.max(np.abs(res_p.q - res_s.q))),
+            "sent": msg["sent"], "lost": msg["lost"]}
+
+
+def _load() -> str:
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:  # pragma: no cover - not on every platform
+        return "?"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="0.2 s runs, 2 repetitions")
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--duration", type=float, default=2.0)
+    args = ap.parse_args(argv)
+    reps, duration = (2, 0.2) if args.quick else (args.reps, args.duration)
+    print(f"# bench_network_python.py: {reps} repetitions of {duration:g} s runs, CPU time, "
+          f"medians; network {json.dumps(NETWORK)}; python {platform.python_version()} on "
+          f"{platform.machine()}")
+    print(f"# load average at start: {_load()}")
+    print("| case | law | loop (kernel) | simple s | Python s | speed-up (min-max) | "
+          "max abs dq [rad] | messages sent | lost |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    worst = 0.0
+    for scenario, law in CASES:
+        r = measure(scenario, law, duration, reps)
+        worst = max(worst, r["dq_max"])
+        print(f"| {r['case']} | {r['law']} | {r['loop']} | {r['simple_s']:.2f} | "
+              f"{r['python_s']:.2f} | {r['speedup']:.2f} ({r['speedup_min']:.2f}-"
+              f"{r['speedup_max']:.2f}) | {r['dq_max']:.1e} | {r['sent']} | {r['lost']} |",
+              flush=True)
+    print(f"# load average at end: {_load()}")
+    print(f"# largest position difference between the loops: {worst:.1e} rad "
+          f"(bound 1e-12: {'met' if worst <= 1e-12 else 'NOT met'})")
+    return 0 if worst <= 1e-12 else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
