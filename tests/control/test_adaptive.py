@@ -247,3 +247,16 @@ def test_error_paths() -> None:
         weight_derivative(np.zeros((2, 3)), np.zeros((2, 4)), 1.0, mask=np.ones((4, 3), bool))
     with pytest.raises(DimensionError, match=r"out must be a float64 array of shape \(2, 3, 4\)"):
         weight_derivative(np.zeros((2, 3)), np.zeros((2, 4)), 1.0, out=np.zeros((2, 3, 5)))
+
+
+@pytest.mark.parametrize("shape", [(7,), (8, 7, 175), (10_001,)])
+def test_squared_norm_is_the_sum_of_squares_of_every_entry(shape: tuple[int, ...]) -> None:
+    from mrms.control.adaptive import squared_norm
+
+    x = np.random.default_rng(3).standard_normal(shape)
+    want = float(np.sum(x.astype(np.longdouble) ** 2))        # extended precision reference
+    assert squared_norm(x) == pytest.approx(want, rel=1e-13)
+    assert squared_norm(np.zeros(shape)) == 0.0
+    view = np.zeros(2 * x.size)[x.size:].reshape(shape)           # a view of a bigger buffer
+    view[...] = x
+    assert squared_norm(view) == squared_norm(x)
