@@ -247,14 +247,17 @@ def network_cases(study: str, settings: NetworkStudySettings) -> list[NetworkCas
                                          _experiment("paper-case1", d, net,
                                                      f"dwell-{dw:g}-{on_down}")))
     else:
+        own = get_scenario("paper-case1").controller.get("name")
         for law in TRIGGER_LAWS:
+            # the scenario's own law keeps its settings (``controller=neuro`` would reset
+            # them to the law's defaults, which derive other gains from the arm)
+            law_set = [] if law == own else [f"controller={law}"]
             for thr in THRESHOLDS:
                 cases.append(NetworkCase("trigger", "paper-case1", law, thr,
                                          _experiment("paper-case1", d,
                                                      {"trigger": {"threshold": thr}},
                                                      f"trigger-{thr:g}-{law}",
-                                                     ["sim.integrator=euler",
-                                                      f"controller={law}"]),
+                                                     ["sim.integrator=euler", *law_set]),
                                          _trigger_theory(thr)))
     return cases
 

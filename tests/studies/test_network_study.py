@@ -92,9 +92,13 @@ def test_trigger_grid_runs_both_laws_with_euler() -> None:
     cases = network_cases("trigger", TINY)
     assert [(c.variant, c.x) for c in cases] == [(law, t) for law in TRIGGER_LAWS
                                                  for t in THRESHOLDS]
+    own = get_scenario("paper-case1").controller
     for c in cases:
         assert c.experiment.sim["integrator"] == "euler"
         assert c.experiment.controller["name"] == c.variant
+        if c.variant == own["name"]:
+            # the scenario's own law with all its settings (not the law's defaults)
+            assert c.experiment.controller == own
     bounds = {c.x: c.theory for c in cases if c.variant == "oracle"}
     assert bounds[0.0] == 0.0
     assert bounds[0.01] == pytest.approx(10 * bounds[0.001], rel=1e-12)   # linear in δ
