@@ -225,8 +225,7 @@ class FastLoop:
         if self.net is not None:
             net = self.net
             self.received = ReceivedLeader(net.leader_q, net.leader_v, net.leader_gain)
-            self.compute_only = bool(getattr(type(self.controller), "reads_received_leader",
-                                             False))
+            self.compute_only = bool(self.controller.reads_received_leader)
             #: the true errors (11) of the recorded states (the law's are in ``e``)
             self._e_true = np.zeros((n, 2 * m))
             self._solver = getattr(self.controller, "solver", None)
