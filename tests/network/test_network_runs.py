@@ -31,9 +31,10 @@ def _case1(*overrides: str, network: dict | None = None) -> Experiment:
     return exp
 
 
-def _run(exp: Experiment, mode: str = "fast") -> tuple[Result, object]:
+def _run(exp: Experiment, mode: str = "fast", compiled: bool | None = None
+         ) -> tuple[Result, object]:
     sim = build_simulator(exp, progress=False)
-    sim.mode = mode
+    sim.mode, sim.compiled = mode, compiled
     return sim.run(), sim
 
 
@@ -123,10 +124,17 @@ def test_uniform_delays_overtake_and_the_newest_sample_wins() -> None:
     assert np.all(np.diff(h, axis=0) >= 0)
 
 
-def test_trigger_threshold_zero_is_continuous_communication() -> None:
+@pytest.mark.parametrize("engine", ["fast", "python", "simple"])
+def test_trigger_threshold_zero_is_continuous_communication(engine: str) -> None:
+    # "fast": the compiled loop where built; "python": the Python fast loop
+    mode, compiled = {"fast": ("fast", None), "python": ("fast", False),
+                      "simple": ("simple", None)}[engine]
     table = {"delay": 0.003, "loss": 0.1}
-    cont, _ = _run(_case1("sim.duration=0.5", network=table))
-    zero, _ = _run(_case1("sim.duration=0.5", network={**table, "trigger": {"threshold": 0.0}}))
+    cont, sim = _run(_case1("sim.duration=0.5", network=table), mode, compiled)
+    zero, _ = _run(_case1("sim.duration=0.5", network={**table, "trigger": {"threshold": 0.0}}),
+                   mode, compiled)
+    if engine == "python":
+        assert sim.engine == "python"                                      # type: ignore[attr-defined]
     assert _same_arrays(cont, zero)
     for key in ("net_sent", "net_lost", "net_delivered", "net_broadcasts"):
         assert np.array_equal(cont.network[key], zero.network[key])
