@@ -168,6 +168,9 @@ class Controller(ABC):
         self.team: Team | None = None
         #: The run this law is bound for (set by the simulator before :meth:`bind`).
         self.run_context: RunContext | None = None
+        # (settings, team, run_context) objects the last derivation was made for, and its
+        # outcome (see :meth:`_derived_settings`)
+        self._derived: tuple[tuple[Any, Any, Any], Any] | None = None
 
     @classmethod
     def parameters(cls) -> dict[str, Any]:
@@ -199,6 +202,24 @@ class Controller(ABC):
     def bind(self, team: Team) -> None:
         """Attach to a team: check dimensions and allocate workspaces."""
         self.team = team
+
+    def _derived_settings(self, settings: Any, team: Team) -> Any:
+        """``tuning.resolve_config(settings, team, self.run_context)``, once per run.
+
+        The simulator binds a law when it is built and again at every ``run()`` (fresh
+        workspaces); the derivation depends only on the settings, the team and the run
+        context, all three frozen, so a re-bind with the *same three objects* reuses
+        the outcome instead of deriving it again (about 0.2 s for ``panda9``, more than
+        its whole 2 s Euler loop; issue 20). A different object, even an equal one,
+        derives afresh.
+        """
+        from mrms.control.tuning import resolve_config
+
+        key = (settings, team, self.run_context)
+        cached = self._derived
+        if cached is None or any(a is not b for a, b in zip(cached[0], key, strict=True)):
+            cached = self._derived = (key, resolve_config(settings, team, self.run_context))
+        return cached[1]
 
     def initial_state(self) -> dict[str, FloatArray]:
         """Initial adaptive state (arrays integrated with the arms); empty by default."""

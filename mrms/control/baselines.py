@@ -118,6 +118,7 @@ class _Consensus(Controller):
             config = replace(config, **changes)
         self.config = config
         self.kp_value, self.kv_value = config.kp, config.kv
+        self._pd_settings: tuple[Any, Any, Any] | None = None
         self.mode, self.sweeps = config.mode, config.sweeps
 
     def bind(self, team: Team) -> None:
@@ -128,9 +129,12 @@ class _Consensus(Controller):
             # the neuro law's derived gains for this run (docs/tuning.md), so that
             # `--set controller=pd` compares like with like
             from mrms.control.neuro import NeuroSyncConfig
-            from mrms.control.tuning import resolve_config
 
-            derived, _ = resolve_config(NeuroSyncConfig(kp=kp, kv=kv), team, self.run_context)
+            # one settings object per (kp, kv) given, so that a re-bind reuses the derivation
+            if (self._pd_settings is None or self._pd_settings[0] is not kp
+                    or self._pd_settings[1] is not kv):
+                self._pd_settings = (kp, kv, NeuroSyncConfig(kp=kp, kv=kv))
+            derived, _ = self._derived_settings(self._pd_settings[2], team)
             kp, kv = derived.kp, derived.kv
         self._kp_used, self._kv_used = kp, kv
         self.kp = gain_array("kp", kp, n, m)

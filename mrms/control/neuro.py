@@ -215,9 +215,7 @@ class NeuroSyncController(Controller):
     def bind(self, team: Team) -> None:
         """Derive unset settings, allocate networks, P blocks and workspaces for ``team``."""
         super().bind(team)
-        from mrms.control.tuning import resolve_config
-
-        self.config, self.derivation = resolve_config(self.settings, team, self.run_context)
+        self.config, self.derivation = self._derived_settings(self.settings, team)
         c = self.config
         n, m = team.n_followers, team.nv
         self.kp = gain_array("kp", c.kp, n, m)

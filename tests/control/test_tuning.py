@@ -198,3 +198,44 @@ def test_tuning_targets_are_checked():
     with pytest.raises(ConfigError, match=r"tuning\.bandwidth has 3 values for an arm with 7"):
         derive_settings(load_arm("panda"), _traj(load_arm("panda")),
                         targets=TuningTargets(bandwidth=(1.0, 2.0, 3.0)))
+
+
+@pytest.mark.parametrize("law", ["neuro", "pd"])
+def test_a_rebind_for_the_same_run_reuses_the_derivation(monkeypatch, law):
+    """Simulator.run re-binds its law; the derivation (settings, team, run context all
+    the same objects) is not repeated, a new run context derives afresh, and the runs
+    are identical either way."""
+    import dataclasses
+
+    import mrms.control.tuning as tuning
+
+    calls = []
+    real = tuning.resolve_config
+
+    def counting(*args, **kwargs):
+        calls.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(tuning, "resolve_config", counting)
+    exp = get_scenario("paper-case1")
+    exp = dataclasses.replace(exp, controller={"name": law},
+                              sim={**exp.sim, "duration": 0.05})
+    sim = build_simulator(exp, progress=False)
+    assert len(calls) == 1  # the build binds
+    first = sim.run()
+    second = sim.run()
+    assert len(calls) == 1
+    np.testing.assert_array_equal(first.q, second.q)
+    np.testing.assert_array_equal(first.tau, second.tau)
+    gains = np.array(sim.controller.kp)
+    # a new run context (equal or not) is a new run: derived again, the same gains
+    sim.controller.run_context = dataclasses.replace(sim.controller.run_context)
+    third = sim.run()
+    assert len(calls) == 2
+    np.testing.assert_array_equal(np.array(sim.controller.kp), gains)
+    np.testing.assert_array_equal(third.q, first.q)
+    # a run of another duration derives for it (the context says so)
+    sim.controller.run_context = dataclasses.replace(sim.controller.run_context,
+                                                     duration=10.0)
+    sim.controller.bind(sim.team)
+    assert len(calls) == 3
