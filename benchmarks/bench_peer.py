@@ -34,12 +34,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
+import os
 import platform
 import statistics
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -236,12 +239,51 @@ class Peer:
 
 
 # --------------------------------------------------------------- the timing
-def _experiment(law: str, integrator: str, duration: float):  # type: ignore[no-untyped-def]
+def _panda9(integrator: str, duration: float):  # type: ignore[no-untyped-def]
     exp = get_scenario("panda9")
-    controller = exp.controller if law == "neuro" else {
-        "name": "pd", "kp": exp.controller["kp"], "kv": exp.controller["kv"]}
-    return dataclasses.replace(exp, controller=controller,
-                               sim={**exp.sim, "duration": duration, "integrator": integrator})
+    return dataclasses.replace(exp, sim={**exp.sim, "duration": duration,
+                                         "integrator": integrator})
+
+
+@functools.cache
+def neuro_settings(integrator: str, duration: float) -> tuple[dict[str, Any], list[float],
+                                                               list[float]]:
+    """The neuro law ``panda9`` runs (every setting it derives) and its gains kp, kv.
+
+    ``panda9``'s controller leaves the gains to the derivation (issue 14), so the PD
+    runs take the ones the neuro law derives for the same run: the same PD part.
+    """
+    sim = build_simulator(_panda9(integrator, duration), progress=False)
+    ctl = sim.controller
+    kp, kv = np.asarray(ctl.kp), np.asarray(ctl.kv)
+    if not (np.all(kp == kp[0]) and np.all(kv == kv[0])):
+        raise SystemExit("the peer assumes one set of PD gains for every follower")
+    return ctl.describe(), kp[0].tolist(), kv[0].tolist()
+
+
+def _experiment(law: str, integrator: str, duration: float):  # type: ignore[no-untyped-def]
+    exp = _panda9(integrator, duration)
+    if law == "neuro":
+        return exp
+    _, kp, kv = neuro_settings(integrator, duration)
+    return dataclasses.replace(exp, controller={"name": "pd", "kp": kp, "kv": kv})
+
+
+def describe_neuro(integrator: str, duration: float) -> str:
+    """One line: the neuro law's networks and gains as ``panda9`` derives them."""
+    d, kp, kv = neuro_settings(integrator, duration)
+
+    def net(spec: dict[str, Any]) -> str:
+        grid = spec.get("n_nodes")
+        layout = spec.get("layout")
+        if spec.get("joint_layout") is not None and layout == "per-joint":
+            layout = f"per-joint {spec['joint_layout']}"
+        return (f"{layout}, {spec.get('n_features')} features"
+                + (f" (n_nodes {grid})" if grid is not None else ""))
+
+    return (f"neuro law as panda9 derives it: compensator {net(d['rbf_f'])}; leader "
+            f"estimator {net(d['rbf_l'])}; kp {min(kp):.0f}–{max(kp):.0f}, "
+            f"kv {min(kv):.1f}–{max(kv):.1f} (the PD runs use these gains)")
 
 
 def dynamics_floor(sim, reps: int = 2000) -> dict[str, float]:  # type: ignore[no-untyped-def]
@@ -324,6 +366,9 @@ def main(argv: list[str] | None = None) -> int:
         print("bench_peer needs MuJoCo: pip install -e '.[bench]'", file=sys.stderr)
         return 2
     rng = np.random.default_rng(0)
+    print("load average at the start: " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
+    for integrator in ("euler", "rk4"):
+        print(f"{integrator}: {describe_neuro(integrator, args.duration)}")
     sim = build_simulator(_experiment("pd", "rk4", args.duration), progress=False)
     peer = Peer(sim)
     worst = check_model(sim, peer.true, peer.nom, rng)
@@ -382,10 +427,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{i}: neuro/peer {s['neuro/peer'][0]:.2f}–{s['neuro/peer'][1]:.2f}, "
               f"PD/peer {s['pd/peer'][0]:.2f}–{s['pd/peer'][1]:.2f} over the repetitions")
     print(f"Python {platform.python_version()}, NumPy {np.__version__}, MuJoCo "
-          f"{mujoco.__version__}")
+          f"{mujoco.__version__}; load average at the end: "
+          + " ".join(f"{x:.2f}" for x in os.getloadavg()))
     if args.json:
         Path(args.json).write_text(json.dumps({"medians": med, "model_check": worst,
                                                "dynamics_floor_us": floor,
+                                               "neuro": describe_neuro("rk4", args.duration),
                                                "reps": args.reps}, indent=2))
     return 0
 
