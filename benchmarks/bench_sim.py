@@ -235,63 +235,119 @@ def bench_case(label: str, exp: Experiment, integrator: str, refs: bool, reps: i
 
 
 # ---------------------------------------------------- interleaved team scaling
-def _loop_us(exp: Experiment, one_step: Experiment, n: int) -> float:
-    """µs per arm-step of ``exp``'s loop: its run minus a one-step run (the set-up)."""
+#: Team sizes every --scaling repetition also runs: the leader's share is measured from them.
+LEADER_SIZES = (1, 2)
+
+
+def _loop_step_us(exp: Experiment, one_step: Experiment) -> tuple[float, int]:
+    """µs per step of ``exp``'s loop (its run minus a one-step run: the set-up), steps."""
     _, c1, _ = _timed(build_simulator(one_step, progress=False).run)
     sim = build_simulator(exp, progress=False)
     _, c, _ = _timed(sim.run)
-    return (c - c1) / (sim.sim.n_steps * (n + 1)) * 1e6
+    return (c - c1) / sim.sim.n_steps * 1e6, sim.sim.n_steps
+
+
+def scaling_measures(step_us: dict[int, float]) -> dict[str, Any]:
+    """The per-arm and per-follower figures of one repetition's µs per step ``T(n)``.
+
+    * ``arm``: ``T(n) / (n + 1)``, µs per arm-step (the leader counts as an arm);
+    * ``follower``: ``T(n) / n``, µs per follower-step (the leader's cost charged to
+      the followers);
+    * ``leader``: ``C0 = 2 T(1) − T(2)``, the cost per step of a team of no followers
+      (the leader's RNEA/ABA and estimator, the step's fixed work), extrapolated from
+      the 1- and 2-follower teams of the same repetition;
+    * ``net``: ``(T(n) − C0) / n``, µs per follower-step with the leader's share
+      subtracted: what one more follower costs on average in a team of n.
+    """
+    c0 = 2.0 * step_us[1] - step_us[2]
+    return {"leader": c0,
+            "arm": {n: t / (n + 1) for n, t in step_us.items()},
+            "follower": {n: t / n for n, t in step_us.items()},
+            "net": {n: (t - c0) / n for n, t in step_us.items()}}
 
 
 def scaling(sizes: tuple[int, ...], integrators: list[str], reps: int, duration: float
             ) -> list[dict[str, Any]]:
     """Team-size scaling with every team size *interleaved* in each repetition.
 
-    Every repetition runs each ``panda xN`` team once (the same ``duration`` for all
-    sizes, loop only: run minus a one-step run, CPU time), in an order that alternates
-    between repetitions, and takes the ratio of the largest team to the smallest
-    within the repetition; the medians and the spread are over the repetitions.
+    Every repetition runs each ``panda xN`` team once, and the 1- and 2-follower
+    teams that measure the leader's share (the same ``duration`` for all sizes, loop
+    only: run minus a one-step run, CPU time), in an order that alternates between
+    repetitions, and takes the ratios of the largest team to the smallest within the
+    repetition for each measure of :func:`scaling_measures`; the medians and the
+    spread are over the repetitions.
     """
     out = []
+    every = tuple(sorted(set(sizes) | set(LEADER_SIZES)))
+    big, small = sizes[-1], sizes[0]
     for integ in integrators:
-        exps = {n: _with_sim(panda_team(n), duration, integ) for n in sizes}
+        exps = {n: _with_sim(panda_team(n), duration, integ) for n in every}
         ones = {n: dataclasses.replace(e, sim={**e.sim, "duration": 1e-3}) for n, e in exps.items()}
         engines = set()
-        for n in sizes:  # warm-up, and the engine that runs
+        for n in every:  # warm-up, and the engine that runs
             sim = build_simulator(ones[n], progress=False)
             sim.run()
             engines.add(sim.engine)
-        per: dict[int, list[float]] = {n: [] for n in sizes}
-        ratios: list[float] = []
+        steps: dict[int, list[float]] = {n: [] for n in every}
+        meas: list[dict[str, Any]] = []
         for r in range(reps):
-            order = sizes if r % 2 == 0 else tuple(reversed(sizes))
-            row = {n: _loop_us(exps[n], ones[n], n) for n in order}
-            for n in sizes:
-                per[n].append(row[n])
-            ratios.append(row[sizes[-1]] / row[sizes[0]])
-            print(f"  scaling {integ:5s} rep {r + 1}: "
-                  + ", ".join(f"n={n} {row[n]:.2f}" for n in sizes)
-                  + f" µs/arm-step, ratio {ratios[-1]:.3f}", flush=True)
-        out.append({"integrator": integ, "sizes": list(sizes), "reps": reps,
-                    "duration_s": duration, "engine": "/".join(sorted(engines)),
-                    "median": {n: statistics.median(v) for n, v in per.items()},
-                    "ratio": statistics.median(ratios), "ratio_min": min(ratios),
-                    "ratio_max": max(ratios), "ratios": ratios})
+            order = every if r % 2 == 0 else tuple(reversed(every))
+            row = {n: _loop_step_us(exps[n], ones[n])[0] for n in order}
+            for n in every:
+                steps[n].append(row[n])
+            m = scaling_measures(row)
+            meas.append(m)
+            print(f"  scaling {integ:5s} rep {r + 1}: µs/step "
+                  + ", ".join(f"n={n} {row[n]:.1f}" for n in every)
+                  + f"; leader C0 {m['leader']:.1f}; ratio n={big}/n={small}: per arm "
+                  f"{m['arm'][big] / m['arm'][small]:.3f}, per follower "
+                  f"{m['follower'][big] / m['follower'][small]:.3f}, net "
+                  f"{m['net'][big] / m['net'][small]:.3f}", flush=True)
+        res: dict[str, Any] = {"integrator": integ, "sizes": list(sizes), "reps": reps,
+                               "duration_s": duration, "engine": "/".join(sorted(engines)),
+                               "step_us": {n: statistics.median(v) for n, v in steps.items()},
+                               "leader_us": statistics.median(m["leader"] for m in meas)}
+        for key in ("arm", "follower", "net"):
+            ratios = [m[key][big] / m[key][small] for m in meas]
+            res[key] = {"median": {n: statistics.median(m[key][n] for m in meas) for n in sizes},
+                        "ratio": statistics.median(ratios), "ratio_min": min(ratios),
+                        "ratio_max": max(ratios), "ratios": ratios}
+        # the first round's keys (per arm-step)
+        res.update(median=res["arm"]["median"], ratio=res["arm"]["ratio"],
+                   ratio_min=res["arm"]["ratio_min"], ratio_max=res["arm"]["ratio_max"],
+                   ratios=res["arm"]["ratios"])
+        out.append(res)
     return out
 
 
+SCALING_MEASURES = (
+    ("arm", "per arm-step", "T(n) / (n + 1): the leader counts as an arm"),
+    ("follower", "per follower-step", "T(n) / n: the leader's cost charged to the followers"),
+    ("net", "per follower-step, leader subtracted",
+     "(T(n) − C0) / n, C0 = 2 T(1) − T(2) of the same repetition"),
+)
+
+
 def scaling_report(rows: list[dict[str, Any]]) -> str:
-    """Markdown table of :func:`scaling`."""
+    """Markdown table of :func:`scaling`: one row per integrator and measure."""
     sizes = rows[0]["sizes"]
+    big, small = sizes[-1], sizes[0]
     lines = [f"Team-size scaling, interleaved ({rows[0]['reps']} repetitions of "
-             f"{rows[0]['duration_s']:g} s, loop only, CPU time), µs per arm-step:", "",
-             "| integrator | engine | " + " | ".join(f"n={n}" for n in sizes)
-             + f" | ratio n={sizes[-1]} / n={sizes[0]} (median) | min–max |",
-             "|" + "---|" * (4 + len(sizes))]
+             f"{rows[0]['duration_s']:g} s, loop only, CPU time); T(n) = µs per step of "
+             f"an n-follower team, medians:", "",
+             "| integrator | engine | measure | " + " | ".join(f"n={n}" for n in sizes)
+             + f" | ratio n={big} / n={small} (median) | min–max |",
+             "|" + "---|" * (5 + len(sizes))]
     for r in rows:
-        lines.append(f"| {r['integrator']} | {r['engine']} | "
-                     + " | ".join(f"{r['median'][n]:.2f}" for n in sizes)
-                     + f" | {r['ratio']:.3f} | {r['ratio_min']:.3f}–{r['ratio_max']:.3f} |")
+        for key, name, _ in SCALING_MEASURES:
+            m = r[key]
+            lines.append(f"| {r['integrator']} | {r['engine']} | {name} | "
+                         + " | ".join(f"{m['median'][n]:.2f}" for n in sizes)
+                         + f" | {m['ratio']:.3f} | {m['ratio_min']:.3f}–{m['ratio_max']:.3f} |")
+    lines += ["", "Measures: " + "; ".join(f"{name}: {d}" for _, name, d in SCALING_MEASURES)
+              + ". T(1), T(2) and C0 (medians, µs per step): "
+              + "; ".join(f"{r['integrator']} {r['step_us'][1]:.1f}, {r['step_us'][2]:.1f}, "
+                          f"{r['leader_us']:.1f}" for r in rows) + "."]
     return "\n".join(lines)
 
 
@@ -368,7 +424,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scaling", action="store_true",
                    help="only the team-size scaling, every size interleaved in each repetition "
                         "(default 9 repetitions)")
-    p.add_argument("--sizes", default="4,64", help="team sizes of --scaling")
+    p.add_argument("--sizes", default="4,16,64",
+                   help="team sizes of --scaling (the ratios: largest / smallest); the 1- and "
+                        "2-follower teams that measure the leader's share always run too")
     p.add_argument("--duration", type=float, default=0.5, help="simulated s per --scaling run")
     args = p.parse_args(argv)
     info = machine()

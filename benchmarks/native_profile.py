@@ -14,6 +14,10 @@ cache of the machine's L2 size, and prints per arm-step (steps x (followers + le
 * **L2 miss** -- misses of the simulated last level (``--l2`` bytes, 8-way, 64 B lines,
   default 512 KiB: this machine's L2 per core); a team whose working set per step
   overflows it pays these as L3 accesses;
+* **per step** (when ``--sizes`` holds 1 and 2) -- instructions per step ``I(n)``, the
+  leader's and the step's fixed share ``C0 = 2 I(1) − I(2)`` and the per-follower
+  figure with it subtracted, ``(I(n) − C0) / n`` (the measures of
+  ``bench_sim.py --scaling``, here counted);
 * **heap calls** -- calls to ``malloc``/``calloc``/``realloc``/``memalign``/
   ``posix_memalign``/``aligned_alloc``/``free``/``operator new``/``delete`` made inside
   the loop, over the whole run (0: the loop allocates nothing per step).
@@ -100,7 +104,7 @@ def profile(n: int, integ: str, duration: float, l2: int, workdir: Path) -> dict
                          "(build the extension: pip install -e .)")
     tot, heap = parse(out)
     arm_steps = int(m.group(1)) * (n + 1)
-    return {"n": n, "instr": tot["Ir"] / arm_steps,
+    return {"n": n, "instr": tot["Ir"] / arm_steps, "step_instr": tot["Ir"] / int(m.group(1)),
             "d1": (tot.get("D1mr", 0) + tot.get("D1mw", 0)) / arm_steps,
             "l2": (tot.get("DLmr", 0) + tot.get("DLmw", 0) + tot.get("ILmr", 0)) / arm_steps,
             "heap": heap, "arm_steps": arm_steps}
@@ -139,6 +143,25 @@ def main(argv: list[str] | None = None) -> int:
     print(f"n={b['n']} / n={a['n']}: instructions {b['instr'] / a['instr']:.3f}, "
           f"D1 misses {b['d1'] / max(a['d1'], 1e-9):.2f}, L2 misses "
           f"{b['l2'] / max(a['l2'], 1e-9):.1f}")
+    by_n = {r["n"]: r["step_instr"] for r in rows}
+    if 1 in by_n and 2 in by_n:
+        # the leader's share, as bench_sim.py --scaling measures it in time: C0 = 2 I(1) − I(2)
+        c0 = 2 * by_n[1] - by_n[2]
+        net = {k: (i - c0) / k for k, i in by_n.items()}
+        print()
+        print(f"Instructions per step I(n); leader and fixed per-step work C0 = 2 I(1) − I(2) "
+              f"= {c0:.0f}; per follower-step (I(n) − C0) / n:")
+        print()
+        print("| followers | I(n) per step | per arm-step I/(n+1) | per follower-step I/n "
+              "| per follower-step, leader subtracted |")
+        print("|---|---|---|---|---|")
+        for k in sorted(by_n):
+            print(f"| {k} | {by_n[k]:.0f} | {by_n[k] / (k + 1):.0f} | {by_n[k] / k:.0f} "
+                  f"| {net[k]:.0f} |")
+        lo, hi = min(k for k in by_n if k > 2) if any(k > 2 for k in by_n) else 1, max(by_n)
+        print()
+        print(f"n={hi} / n={lo}: per follower-step, leader subtracted "
+              f"{net[hi] / net[lo]:.4f}")
     return 0
 
 
