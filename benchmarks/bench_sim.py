@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import gc
 import json
 import platform
 import resource
@@ -237,29 +238,41 @@ def bench_case(label: str, exp: Experiment, integrator: str, refs: bool, reps: i
 # ---------------------------------------------------- interleaved team scaling
 #: Team sizes every --scaling repetition also runs: the leader's share is measured from them.
 LEADER_SIZES = (1, 2)
+#: Their runs are this many times longer than the others' (their loops are short: the
+#: set-up subtracted from them would otherwise be a large part of what is left).
+LEADER_STRETCH = 4
 
 
 def _loop_step_us(exp: Experiment, one_step: Experiment) -> tuple[float, int]:
-    """µs per step of ``exp``'s loop (its run minus a one-step run: the set-up), steps."""
-    _, c1, _ = _timed(build_simulator(one_step, progress=False).run)
-    sim = build_simulator(exp, progress=False)
-    _, c, _ = _timed(sim.run)
+    """µs per step of ``exp``'s loop (its run minus a one-step run: the set-up), steps.
+
+    Both runs are timed with the garbage collector off (collected before), as
+    ``timeit`` does: a collection inside the short one-step run would otherwise be
+    subtracted from the loop.
+    """
+    gc.collect()
+    gc.disable()
+    try:
+        _, c1, _ = _timed(build_simulator(one_step, progress=False).run)
+        sim = build_simulator(exp, progress=False)
+        gc.collect()
+        _, c, _ = _timed(sim.run)
+    finally:
+        gc.enable()
     return (c - c1) / sim.sim.n_steps * 1e6, sim.sim.n_steps
 
 
-def scaling_measures(step_us: dict[int, float]) -> dict[str, Any]:
+def scaling_measures(step_us: dict[int, float], c0: float) -> dict[str, Any]:
     """The per-arm and per-follower figures of one repetition's µs per step ``T(n)``.
 
     * ``arm``: ``T(n) / (n + 1)``, µs per arm-step (the leader counts as an arm);
     * ``follower``: ``T(n) / n``, µs per follower-step (the leader's cost charged to
       the followers);
-    * ``leader``: ``C0 = 2 T(1) − T(2)``, the cost per step of a team of no followers
-      (the leader's RNEA/ABA and estimator, the step's fixed work), extrapolated from
-      the 1- and 2-follower teams of the same repetition;
     * ``net``: ``(T(n) − C0) / n``, µs per follower-step with the leader's share
-      subtracted: what one more follower costs on average in a team of n.
+      subtracted: what one more follower costs on average in a team of n; ``c0`` is
+      the cost per step of a team of no followers (the leader's RNEA/ABA and
+      estimator, the step's fixed work), ``2 T(1) − T(2)`` (see :func:`scaling`).
     """
-    c0 = 2.0 * step_us[1] - step_us[2]
     return {"leader": c0,
             "arm": {n: t / (n + 1) for n, t in step_us.items()},
             "follower": {n: t / n for n, t in step_us.items()},
@@ -271,17 +284,21 @@ def scaling(sizes: tuple[int, ...], integrators: list[str], reps: int, duration:
     """Team-size scaling with every team size *interleaved* in each repetition.
 
     Every repetition runs each ``panda xN`` team once, and the 1- and 2-follower
-    teams that measure the leader's share (the same ``duration`` for all sizes, loop
-    only: run minus a one-step run, CPU time), in an order that alternates between
-    repetitions, and takes the ratios of the largest team to the smallest within the
-    repetition for each measure of :func:`scaling_measures`; the medians and the
-    spread are over the repetitions.
+    teams that measure the leader's share (``duration`` for the sizes asked for,
+    :data:`LEADER_STRETCH` times that for the other two; loop only: run minus a
+    one-step run, CPU time), in an order that alternates between repetitions, and
+    takes the ratios of the largest team to the smallest within the repetition for
+    each measure of :func:`scaling_measures` (the leader's share ``C0`` is one
+    number, from the medians of T(1) and T(2)); the medians and the spread are over
+    the repetitions.
     """
     out = []
     every = tuple(sorted(set(sizes) | set(LEADER_SIZES)))
     big, small = sizes[-1], sizes[0]
     for integ in integrators:
-        exps = {n: _with_sim(panda_team(n), duration, integ) for n in every}
+        exps = {n: _with_sim(panda_team(n), duration * (LEADER_STRETCH if n in LEADER_SIZES
+                                                        and n not in sizes else 1), integ)
+                for n in every}
         ones = {n: dataclasses.replace(e, sim={**e.sim, "duration": 1e-3}) for n, e in exps.items()}
         engines = set()
         for n in every:  # warm-up, and the engine that runs
@@ -289,24 +306,27 @@ def scaling(sizes: tuple[int, ...], integrators: list[str], reps: int, duration:
             sim.run()
             engines.add(sim.engine)
         steps: dict[int, list[float]] = {n: [] for n in every}
-        meas: list[dict[str, Any]] = []
+        rows: list[dict[int, float]] = []
         for r in range(reps):
             order = every if r % 2 == 0 else tuple(reversed(every))
             row = {n: _loop_step_us(exps[n], ones[n])[0] for n in order}
+            rows.append(row)
             for n in every:
                 steps[n].append(row[n])
-            m = scaling_measures(row)
-            meas.append(m)
             print(f"  scaling {integ:5s} rep {r + 1}: µs/step "
                   + ", ".join(f"n={n} {row[n]:.1f}" for n in every)
-                  + f"; leader C0 {m['leader']:.1f}; ratio n={big}/n={small}: per arm "
-                  f"{m['arm'][big] / m['arm'][small]:.3f}, per follower "
-                  f"{m['follower'][big] / m['follower'][small]:.3f}, net "
-                  f"{m['net'][big] / m['net'][small]:.3f}", flush=True)
+                  + f"; 2 T(1) − T(2) = {2 * row[1] - row[2]:.1f}", flush=True)
+        # C0 from the medians of T(1) and T(2) over the repetitions: within one
+        # repetition 2 T(1) − T(2) triples the noise of two short runs
+        c0s = [2.0 * row[1] - row[2] for row in rows]
+        c0 = 2.0 * statistics.median(steps[1]) - statistics.median(steps[2])
+        meas = [scaling_measures(row, c0) for row in rows]
         res: dict[str, Any] = {"integrator": integ, "sizes": list(sizes), "reps": reps,
                                "duration_s": duration, "engine": "/".join(sorted(engines)),
+                               "leader_stretch": LEADER_STRETCH,
                                "step_us": {n: statistics.median(v) for n, v in steps.items()},
-                               "leader_us": statistics.median(m["leader"] for m in meas)}
+                               "leader_us": c0, "leader_us_min": min(c0s),
+                               "leader_us_max": max(c0s)}
         for key in ("arm", "follower", "net"):
             ratios = [m[key][big] / m[key][small] for m in meas]
             res[key] = {"median": {n: statistics.median(m[key][n] for m in meas) for n in sizes},
@@ -324,7 +344,7 @@ SCALING_MEASURES = (
     ("arm", "per arm-step", "T(n) / (n + 1): the leader counts as an arm"),
     ("follower", "per follower-step", "T(n) / n: the leader's cost charged to the followers"),
     ("net", "per follower-step, leader subtracted",
-     "(T(n) − C0) / n, C0 = 2 T(1) − T(2) of the same repetition"),
+     "(T(n) − C0) / n, C0 = 2 T(1) − T(2) from the medians of T(1) and T(2)"),
 )
 
 
@@ -345,9 +365,12 @@ def scaling_report(rows: list[dict[str, Any]]) -> str:
                          + " | ".join(f"{m['median'][n]:.2f}" for n in sizes)
                          + f" | {m['ratio']:.3f} | {m['ratio_min']:.3f}–{m['ratio_max']:.3f} |")
     lines += ["", "Measures: " + "; ".join(f"{name}: {d}" for _, name, d in SCALING_MEASURES)
-              + ". T(1), T(2) and C0 (medians, µs per step): "
+              + f". The 1- and 2-follower runs are {rows[0]['leader_stretch']}× longer. "
+              "T(1), T(2), C0 (µs per step; in brackets 2 T(1) − T(2) within single "
+              "repetitions, min–max): "
               + "; ".join(f"{r['integrator']} {r['step_us'][1]:.1f}, {r['step_us'][2]:.1f}, "
-                          f"{r['leader_us']:.1f}" for r in rows) + "."]
+                          f"{r['leader_us']:.1f} ({r['leader_us_min']:.1f}–"
+                          f"{r['leader_us_max']:.1f})" for r in rows) + "."]
     return "\n".join(lines)
 
 
