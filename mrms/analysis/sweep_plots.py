@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mrms import _validate as _v
 from mrms.analysis._style import (
     DEFAULT_DPI,
     add_legend,
@@ -184,8 +185,7 @@ def _choose_axes(data: SweepData, axes: Sequence[str] | None) -> list[str]:
 
 
 def _check_metric(data: SweepData, metric: str) -> None:
-    if metric not in data.metrics:
-        raise ConfigError(f"metric {metric!r} is not in {data.path}; valid: {data.metrics}")
+    _v.choice(metric, f"{data.path}: metric", data.metrics)
 
 
 def _numeric(values: Sequence[Any]) -> bool:

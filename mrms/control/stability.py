@@ -197,19 +197,13 @@ def linear_stability(kp: ArrayLike, kv: ArrayLike, p12: ArrayLike, p22: ArrayLik
     n = H.shape[0]
     arrays = {}
     for name, value in (("kp", kp), ("kv", kv), ("p12", p12), ("p22", p22)):
-        a = np.atleast_1d(np.asarray(value, dtype=float))
-        if a.ndim == 2:
-            a = _uniform(name, a)
-        if not np.all(np.isfinite(a)) or np.any(a <= 0):
-            raise ConfigError(f"{name} must be finite and > 0, got {a.tolist()}")
-        arrays[name] = a
+        a = np.atleast_1d(_v.reals(value, name, 0, low_open=True, ndim=2))
+        arrays[name] = _uniform(name, a) if a.ndim == 2 else a
     m = max(a.shape[0] for a in arrays.values())
-    cf = np.broadcast_to(np.atleast_1d(np.asarray(c_f, dtype=float)), (m,))
-    cl = np.broadcast_to(np.atleast_1d(np.asarray(c_l, dtype=float)), (m,))
+    cf = np.broadcast_to(np.atleast_1d(_v.reals(c_f, "c_f", 0, ndim=1)), (m,))
+    cl = np.broadcast_to(np.atleast_1d(_v.reals(c_l, "c_l", 0, ndim=1)), (m,))
     for name, value in (("rate_f", rate_f), ("rate_l", rate_l)):
         _v.real(value, name, 0)
-    if np.any(cf < 0) or np.any(cl < 0) or not np.all(np.isfinite(np.r_[cf, cl])):
-        raise ConfigError("c_f and c_l (feature energies ‖φ‖²) must be finite and >= 0")
     kp_, kv_, p12_, p22_ = (np.broadcast_to(arrays[k], (m,))
                             for k in ("kp", "kv", "p12", "p22"))
     g = np.stack([np.linalg.eigvalsh(_mode_matrix(H, b, rate_f, cf[j], rate_l, cl[j]))

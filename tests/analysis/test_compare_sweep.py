@@ -153,8 +153,12 @@ def test_mrms_plot_sweep_csv_draws_a_heatmap_and_a_line(sweep_csv, tmp_path):
 
 
 def test_sweep_refusals_name_the_choices(sweep_csv, tmp_path, capsys):
-    with pytest.raises(ConfigError, match=r"metric 'rms' is not in .*valid: \['sync_error_rms"):
+    with pytest.raises(ConfigError, match=r"kp\.csv: metric must be one of \['sync_error_rms_"
+                                          r"window', .*'wall_time_s'\], got 'rms'$"):
         plot_sweep(sweep_csv, tmp_path, metric="rms")
+    with pytest.raises(ConfigError, match=r"got 'sync_eror_rms_window' \(did you mean "
+                                          r"'sync_error_rms_window'\?\)"):
+        plot_sweep(sweep_csv, tmp_path, metric="sync_eror_rms_window")
     with pytest.raises(ConfigError, match=r"axes must be one or two of the swept keys "
                                           r"\['controller.kp', 'controller.kv'\]"):
         plot_sweep(sweep_csv, tmp_path, axes=["seed"])

@@ -133,6 +133,22 @@ def test_errors() -> None:
     with pytest.raises(ConfigError, match="beta"):
         linear_stability(2.0, 10.0, p12, p22, beta=-1.0, H=H5, b=B5, rate_f=1.0, c_f=1.0,
                          rate_l=1.0, c_l=1.0)
+    # gains and feature energies in the catalogue's wording, naming the bad entry
+    with pytest.raises(ConfigError, match=r"^kv must be finite numbers > 0, got kv\[1\] = -1\.0$"):
+        linear_stability(2.0, [10.0, -1.0], p12, p22, beta=1.0, H=H5, b=B5, rate_f=1.0,
+                         c_f=1.0, rate_l=1.0, c_l=1.0)
+    with pytest.raises(ConfigError, match=r"^p12 must be a finite number > 0, got nan$"):
+        linear_stability(2.0, 10.0, np.nan, p22, beta=1.0, H=H5, b=B5, rate_f=1.0,
+                         c_f=1.0, rate_l=1.0, c_l=1.0)
+    with pytest.raises(ConfigError, match=r"^kp must be a number or a list of numbers, got 'x'$"):
+        linear_stability("x", 10.0, p12, p22, beta=1.0, H=H5, b=B5, rate_f=1.0,
+                         c_f=1.0, rate_l=1.0, c_l=1.0)
+    with pytest.raises(ConfigError, match=r"^c_l must be a finite number >= 0, got -0\.5$"):
+        linear_stability(2.0, 10.0, p12, p22, beta=1.0, H=H5, b=B5, rate_f=1.0,
+                         c_f=1.0, rate_l=1.0, c_l=-0.5)
+    with pytest.raises(ConfigError, match=r"^c_f must be finite numbers >= 0, got c_f\[0\] = inf$"):
+        linear_stability(2.0, 10.0, p12, p22, beta=1.0, H=H5, b=B5, rate_f=1.0,
+                         c_f=[np.inf, 1.0], c_l=1.0, rate_l=1.0)
     with pytest.raises(ConfigError, match="after bind"):
         linear_stability_of(mrms.NeuroSyncController(), beta=1.0)
     with pytest.raises(mrms.MrmsError, match="H must be"):
