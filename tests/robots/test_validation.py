@@ -274,7 +274,15 @@ def test_structure_errors(name: str, match: str) -> None:
         (
             '<joint name="elbow" type="ball"><parent link="link1"/><child link="link2"/></joint>',
             "joint-type-unknown",
-            r"joint 'elbow': unknown joint type 'ball'",
+            r"joint 'elbow': unknown joint type 'ball'; expected one of \['continuous', 'fixed', "
+            r"'prismatic', 'revolute'\]$",
+        ),
+        (
+            '<joint name="elbow" type="revolut"><parent link="link1"/><child link="link2"/>'
+            '</joint>',
+            "joint-type-unknown",
+            r"joint 'elbow': unknown joint type 'revolut'; expected one of \[.*\] \(did you mean "
+            r"'revolute'\?\)$",
         ),
         (
             '<joint name="elbow" type="revolute"><parent link="link1"/><child link="link2"/>'

@@ -6,6 +6,7 @@ import xml.etree.ElementTree as ET
 from collections import Counter
 from dataclasses import dataclass
 
+from mrms import _validate as _v
 from mrms.errors import URDFError, URDFStructureError
 from mrms.robots.validation._findings import _joint, _link, _names, _q, _Report
 from mrms.robots.validation._numbers import (
@@ -70,7 +71,8 @@ def _check_joints(root: ET.Element, links: list[str], report: _Report) -> list[_
                              f"serial chain of joints of type {_SERIAL_TYPES}")
         elif jtype not in _MOVABLE and jtype != "fixed":
             report.structure("joint-type-unknown", element,
-                             f"unknown joint type {_q(jtype)}; expected one of {_SERIAL_TYPES}")
+                             f"unknown joint type {_q(jtype)}; expected one of {_SERIAL_TYPES}"
+                             f"{_v.suggest(jtype, _SERIAL_TYPES)}")
         ends: list[str | None] = []
         for role in ("parent", "child"):
             end_el = joint_el.find(role)
