@@ -24,7 +24,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from mrms.results.result import Result
 
 __all__ = ["DEFAULT_DPI", "FORMATS", "MAX_LEGEND", "add_legend", "check_formats", "check_dpi",
-           "follower_line_colors", "honor_umask", "joint_units", "leader_style", "new_figure",
+           "follower_line_colors", "joint_units", "leader_style", "new_figure",
            "positive", "save_figure", "save_text", "stride", "title"]
 
 #: Image formats figures are written in.
@@ -147,7 +147,6 @@ def save_figure(fig: Figure, out_dir: Path, stem: str, formats: Sequence[str],
         fig.savefig(buf, format=fmt, dpi=dpi, metadata=_metadata(fmt))
         path = out_dir / f"{stem}.{fmt}"
         atomic_write_bytes(path, buf.getvalue())
-        honor_umask(path)
         written.append(path)
     return written
 
@@ -155,19 +154,7 @@ def save_figure(fig: Figure, out_dir: Path, stem: str, formats: Sequence[str],
 def save_text(path: Path, text: str) -> Path:
     """Write a table atomically, with the usual permissions."""
     atomic_write_text(path, text)
-    honor_umask(path)
     return path
-
-
-def honor_umask(path: Path) -> None:
-    """Atomic writes create mode 0600 files; outputs get the usual 0666 & ~umask."""
-    import contextlib
-    import os
-
-    mask = os.umask(0)
-    os.umask(mask)
-    with contextlib.suppress(OSError):
-        os.chmod(path, 0o666 & ~mask)
 
 
 def positive(y: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO
 
-__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "naming"]
+__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "naming", "usual_mode"]
 
 
 def naming(exc: OSError, path: str | os.PathLike[str]) -> OSError:
@@ -40,10 +40,7 @@ def atomic_write(path: str | Path, mode: str = "wb") -> Iterator[IO]:  # type: i
     except OSError as exc:
         raise naming(exc, path) from exc
     try:
-        # mkstemp creates 0600 files; give the result the usual permissions.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)
+        os.fchmod(fd, usual_mode())  # mkstemp creates 0600 files
         with os.fdopen(fd, mode) as fh:
             yield fh
             fh.flush()
@@ -56,6 +53,14 @@ def atomic_write(path: str | Path, mode: str = "wb") -> Iterator[IO]:  # type: i
         if isinstance(exc, OSError) and (exc.filename in (None, tmp)):
             raise naming(exc, path) from exc
         raise
+
+
+def usual_mode() -> int:
+    """The mode a new file gets from ``open()``: 0666 & ~umask (read without changing it
+    for long: ``os.umask`` can only be read by setting it)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
 
 
 def _fsync_dir(folder: Path) -> None:

@@ -32,7 +32,7 @@ from typing import IO, Any
 from mrms.errors import ConfigError
 from mrms.results._atomic import atomic_write_text
 
-__all__ = ["STATUSES", "SweepTable", "honor_umask", "metric_names", "read_table", "sidecar_path"]
+__all__ = ["STATUSES", "SweepTable", "metric_names", "read_table", "sidecar_path"]
 
 log = logging.getLogger(__name__)
 
@@ -53,16 +53,6 @@ def metric_names() -> tuple[str, ...]:
                    leader_acc=z((2, 1)), leader_acc_est=z((2, 1)), theta_f_norm=z((2, 1)),
                    theta_l_norm=z(2))
     return tuple(dummy.metrics())
-
-
-def honor_umask(path: str | Path) -> None:
-    """Give a file made by an atomic write (mode 0600) the usual mode 0666 & ~umask."""
-    mask = os.umask(0)
-    os.umask(mask)
-    try:
-        os.chmod(path, 0o666 & ~mask)
-    except OSError:  # pragma: no cover - not ours to change
-        pass
 
 
 def sidecar_path(path: str | Path) -> Path:
@@ -109,7 +99,6 @@ def _write_all(path: Path, columns: Sequence[str], rows: Iterable[Mapping[str, A
     """Header plus rows, atomically."""
     header = _line(columns, {c: c for c in columns})
     atomic_write_text(path, header + "".join(_line(columns, r) for r in rows))
-    honor_umask(path)
 
 
 def read_table(path: str | Path) -> tuple[list[str], list[dict[str, str]]]:
@@ -223,7 +212,6 @@ class SweepTable:
             path.parent.mkdir(parents=True, exist_ok=True)
             _write_all(path, columns, ())
         atomic_write_text(side, json.dumps(plan_json, indent=1, sort_keys=True) + "\n")
-        honor_umask(side)
         fh = open(path, "a", encoding="utf-8", newline="")  # noqa: SIM115 - closed in finish
         return cls(path, columns, done, fh)
 
@@ -243,4 +231,3 @@ class SweepTable:
         """Close and rewrite the table sorted by ``point`` (atomically)."""
         self.close()
         _write_all(self.path, self.columns, [self.done[p] for p in sorted(self.done)])
-

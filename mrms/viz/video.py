@@ -111,7 +111,6 @@ def render_video(result: Any, path: str | os.PathLike[str], *, width: int = 1280
                     _write_gif(fh, frames, fps)
     if bar is not None:
         bar.close()
-    _honor_umask(out)
     log.info("wrote %s: %d frames at %g fps, %dx%d", out, n_frames, fps, width, height)
     return out
 
@@ -147,6 +146,8 @@ def _write_mp4(out: Path, frames: Any, width: int, height: int, fps: float) -> N
     except ImportError as exc:  # pragma: no cover - a dependency of mrms
         raise ViewerError("writing MP4 needs the imageio-ffmpeg package (pip install "
                           "imageio-ffmpeg)") from exc
+    from mrms.results._atomic import usual_mode
+
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=".mp4", dir=out.parent)
     os.close(fd)
@@ -164,6 +165,7 @@ def _write_mp4(out: Path, frames: Any, width: int, height: int, fps: float) -> N
                 writer.send(np.ascontiguousarray(frame))
         finally:
             writer.close()
+        os.chmod(tmp, usual_mode())  # mkstemp made it 0600
         os.replace(tmp, out)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -179,12 +181,3 @@ def _write_gif(fh: Any, frames: Any, fps: float) -> None:
         raise ViewerError("no frames to write")
     images[0].save(fh, format="GIF", save_all=True, append_images=images[1:], loop=0,
                    duration=int(round(1000.0 / fps)), optimize=False, disposal=1)
-
-
-def _honor_umask(path: Path) -> None:
-    import contextlib
-
-    mask = os.umask(0)
-    os.umask(mask)
-    with contextlib.suppress(OSError):
-        os.chmod(path, 0o666 & ~mask)

@@ -71,6 +71,16 @@ def test_plot_result_writes_every_standard_figure(tmp_path: Path) -> None:
         assert img[..., :3].std() > 0.05  # not blank
 
 
+def test_figures_and_tables_get_the_umasks_mode(tmp_path: Path) -> None:
+    # written through results._atomic, which sets 0666 & ~umask (mkstemp alone gives 0600)
+    old = os.umask(0o027)
+    try:
+        paths = plot_result(synthetic(), tmp_path / "plots")
+    finally:
+        os.umask(old)
+    assert {p.stat().st_mode & 0o777 for p in paths} == {0o640}
+
+
 def test_pdf_and_svg_on_request_and_pdf_is_reproducible(tmp_path: Path) -> None:
     res = synthetic()
     paths = plot_result(res, tmp_path / "a", formats=("pdf", "svg"))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import colorsys
 import io
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -223,6 +224,9 @@ def test_mp4_of_a_short_clip_has_every_frame_and_they_differ(paper_run, tmp_path
     assert main(["replay", str(paper_run), "--mp4", str(out), "--speed", "2", "--video-fps",
                  "4", "--video-size", "320x240", "--quiet"]) == 0
     assert "wrote" in capsys.readouterr().out
+    from mrms.results._atomic import usual_mode
+
+    assert stat.S_IMODE(out.stat().st_mode) == usual_mode()  # not mkstemp's 0600
     frames = _mp4_frames(out)
     assert len(frames) == int(3.5 * 4 / 2) + 1  # floor(duration * fps / speed) + 1
     assert all(f.shape == (240, 320, 3) for f in frames)
