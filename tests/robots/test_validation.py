@@ -699,6 +699,32 @@ def test_valid_file_has_no_findings_and_matches_pinocchio() -> None:
     assert check_model_masses(model, root, source="valid_2link.urdf") == []
 
 
+@pytest.mark.parametrize(("module", "function", "check"), [
+    ("_tree", "_check_links", "validator"), ("_masses", "_compare_masses", "mass check")])
+def test_a_crash_in_a_check_is_an_error_finding_never_a_pass(monkeypatch, caplog, module,
+                                                              function, check) -> None:
+    import importlib
+
+    def crash(*args: object, **kwargs: object) -> None:
+        raise KeyError("boom")
+
+    monkeypatch.setattr(importlib.import_module(f"mrms.robots.validation.{module}"), function,
+                        crash)
+    root = parse_urdf(read_urdf_bytes(DATA / "valid_2link.urdf"), source="valid_2link.urdf")
+    if module == "_tree":
+        findings = validate_urdf_tree(root, source="valid_2link.urdf", base_dir=DATA,
+                                      package_dirs=[DATA], check_meshes=False)
+    else:
+        model = pin.buildModelFromXML((DATA / "valid_2link.urdf").read_text())
+        findings = check_model_masses(model, root, source="valid_2link.urdf")
+    assert _codes(findings) == {"internal-error"}
+    with pytest.raises(URDFError, match=rf"^valid_2link\.urdf: file: the {check} failed "
+                                        r"\(KeyError\); this is a bug in mrms$"):
+        raise_for_errors(findings)
+    assert f"internal error in the {check} of valid_2link.urdf" in caplog.text
+    assert caplog.records[-1].name == "mrms.robots.validation"
+
+
 def test_check_model_masses_flags_a_mass_pinocchio_dropped() -> None:
     # Pinocchio 4.1 cannot parse mass="nan": it prints to stderr and makes the link massless.
     text = (DATA / "nan_mass.urdf").read_text()

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import contextlib
+import logging
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
 from mrms.errors import URDFError, URDFPhysicsError, URDFStructureError
 
 __all__ = ["Finding", "raise_for_errors"]
+
+_log = logging.getLogger(__package__)  # "mrms.robots.validation", as before the split
 
 _MAX_LISTED = 12  # at most this many names are listed in one message
 
@@ -127,6 +131,17 @@ class _Report:
         self.findings.append(
             Finding("info", code, element, f"{self.source}: {element}: {what}", None)
         )
+
+    @contextlib.contextmanager
+    def guarded(self, check: str) -> Iterator[None]:
+        """Run a check whose crash is a bug in mrms: reported as an ``internal-error``
+        finding ("the {check} failed"), so the file never passes unchecked."""
+        try:
+            yield
+        except Exception as exc:
+            _log.exception("internal error in the %s of %s", check, self.source)
+            self.error(URDFError, "internal-error", "file",
+                       f"the {check} failed ({type(exc).__name__}); this is a bug in mrms")
 
     def has(self, *codes: str) -> bool:
         return any(f.code in codes for f in self.findings)

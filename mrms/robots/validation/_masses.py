@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import logging
 import math
 import xml.etree.ElementTree as ET
 from collections import defaultdict
 from typing import TYPE_CHECKING
 
-from mrms.errors import URDFError
 from mrms.robots.validation._findings import Finding, _link, _names, _q, _Report
 from mrms.robots.validation._numbers import _parse_float
 
@@ -17,7 +15,6 @@ if TYPE_CHECKING:
 
 __all__ = ["check_model_masses"]
 
-_log = logging.getLogger(__package__)  # "mrms.robots.validation", as before the split
 
 _MASS_RTOL = 1e-9  # relative tolerance comparing Pinocchio body masses with XML masses
 
@@ -63,12 +60,8 @@ def check_model_masses(model: pin.Model, root: ET.Element, *, source: str) -> li
         warnings for links with mass but no body frame in the model.
     """
     report = _Report(source)
-    try:
+    with report.guarded("mass check"):
         _compare_masses(model, root, report)
-    except Exception as exc:  # a crash here is a bug: report it as an error, never pass the URDF
-        _log.exception("internal error while checking the masses of %s", source)
-        report.error(URDFError, "internal-error", "file",
-                     f"the mass check failed ({type(exc).__name__}); this is a bug in mrms")
     return report.findings
 
 

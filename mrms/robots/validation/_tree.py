@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import logging
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
-from mrms.errors import URDFError, URDFSyntaxError
+from mrms.errors import URDFSyntaxError
 from mrms.robots.validation._findings import Finding, _Report
 from mrms.robots.validation._graph import _check_graph, _check_subtrees
 from mrms.robots.validation._meshes import _check_meshes
@@ -15,8 +14,6 @@ from mrms.robots.validation._physics import _check_inertial
 from mrms.robots.validation._structure import _check_joints, _check_links, _check_shapes
 
 __all__ = ["validate_urdf_tree"]
-
-_log = logging.getLogger(__package__)  # "mrms.robots.validation", as before the split
 
 
 def validate_urdf_tree(
@@ -44,7 +41,7 @@ def validate_urdf_tree(
         A list without errors means the URDF may be given to Pinocchio.
     """
     report = _Report(source)
-    try:
+    with report.guarded("validator"):
         if root.tag != "robot":
             report.error(URDFSyntaxError, "root-not-robot", "file",
                          f"the root element is <{str(root.tag)[:80]}>, expected <robot>")
@@ -64,8 +61,4 @@ def validate_urdf_tree(
             _check_inertial(link_el, report, parent_type.get(link_el.get("name") or "", None))
         _check_subtrees(root, links, joints, report)
         _check_meshes(root, base_dir, package_dirs, check_meshes, report)
-    except Exception as exc:  # a crash here is a bug: report it as an error, never pass the URDF
-        _log.exception("internal error while validating %s", source)
-        report.error(URDFError, "internal-error", "file",
-                     f"the validator failed ({type(exc).__name__}); this is a bug in mrms")
     return report.findings
