@@ -287,8 +287,13 @@ class Result:
 
         Strict JSON values: a metric that is not finite is ``None`` (``null``)
         and ``null_reasons`` maps its key path (e.g. ``sync_error_rms_window``
-        or ``per_follower_rms_window[2]``) to the reason.
+        or ``per_follower_rms_window[2]``) to the reason; numpy's own warnings about
+        such values (a result whose times are not finite) are not printed.
         """
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            return self._summary()
+
+    def _summary(self) -> dict[str, Any]:
         md = self.metadata
         out: dict[str, Any] = {
             "scenario": md.get("scenario", ""),
