@@ -293,6 +293,12 @@ class Controller(ABC):
         """The law's estimate of the leader's acceleration, ``(m,)`` (NaN if none)."""
         return np.full(state.v_leader.shape, np.nan)
 
+    def derives_settings(self) -> bool:
+        """True when binding derives settings from the team and trajectory
+        (:func:`mrms.control.tuning.resolve_config`), which holds memory of its own while
+        it runs (:func:`mrms.sim.simulator.setup_bytes`); False by default."""
+        return False
+
     def friction_cancelled(self) -> float:
         """The fraction of the plants' joint-friction torque the law cancels exactly (0: none,
         the default; the oracle, which computes with the true plant: 1). The step check of

@@ -121,6 +121,10 @@ class _Consensus(Controller):
         self._pd_settings: tuple[Any, Any, Any] | None = None
         self.mode, self.sweeps = config.mode, config.sweeps
 
+    def derives_settings(self) -> bool:
+        """True when kp or kv is left to the neuro law's derivation."""
+        return self.kp_value is None or self.kv_value is None
+
     def bind(self, team: Team) -> None:
         super().bind(team)
         n, m = team.n_followers, team.nv

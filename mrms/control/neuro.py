@@ -259,6 +259,10 @@ class NeuroSyncController(Controller):
         self._S = np.zeros((n, m))
         self._g = np.zeros((n, m))
 
+    def derives_settings(self) -> bool:
+        """True when some settings were left to the derivation (after :meth:`bind`)."""
+        return self.derivation is not None
+
     def initial_state(self) -> dict[str, FloatArray]:
         """Zero weights: ``theta_f`` (n, m, N_f) and ``theta_l`` (1, m, N_l)."""
         assert self.team is not None

@@ -273,10 +273,16 @@ class Simulator:
         :func:`~mrms.sim._recorder.sample_bytes`), held once from the run to the saved
         ``result.npz`` (:meth:`~mrms.results.Result.save` streams it to the file);
         ``topology``: the n x n matrices the team and the laws keep (adjacency,
-        Laplacian, H and its factors; six of them); ``total``: their sum. The
-        controller's own state (network weights) and the arms' models are not counted.
-        With a communication network, ``network``: its recorded arrays (``net_*``, E
-        edges), which are held twice (buffers, then the result's copies).
+        Laplacian, H and its factors; six of them); ``controller``: the law's adaptive
+        state (:meth:`~mrms.control.Controller.initial_state`, e.g. the network weights)
+        twelve times (the loops' RK4 stages, their derivatives and workspaces);
+        ``setup``: what binding the law holds at once while it derives its settings
+        (:func:`setup_bytes`, if it does; the run binds it again); ``arms``: two
+        Pinocchio ``Data`` per arm (the plant's and the nominal model's), sized from the
+        arm's model (:func:`data_bytes`); ``total``: their sum. With a communication
+        network, ``network``: its recorded arrays (``net_*``, E edges), which are held
+        twice (buffers, then the result's copies), and the network runtime's history
+        rings and incidence matrix.
         Streamed (``stream_to``): ``recording`` is the chunk held in memory
         (:func:`~mrms.sim._stream.chunk_samples`) and ``summary`` what the summary's
         per-sample reductions hold (:func:`mrms.results._blocks.summary_bytes`; the
@@ -299,10 +305,17 @@ class Simulator:
         network = 0
         if self.network is not None:
             E = len(team.topology.edges)
-            network = samples * 8 * (2 * (6 * E + n + 1 + 2 * n * m) + E)
-        return {"samples": samples, "recording": recording, "topology": topology,
-                "network": network, "summary": summary,
-                "total": recording + topology + network + summary}
+            # recorded arrays, held twice; the runtime's history rings (as many steps as the
+            # longest delay, at most the run's, plus 3) and its (n, E) incidence
+            ring = min(int(np.ceil(self.network.max_delay / self.sim.dt)), self.sim.n_steps) + 3
+            network = (samples * 8 * (2 * (6 * E + n + 1 + 2 * n * m) + E)
+                       + ring * (n + 1) * (8 * (nq + 2 * m) + 1) + 8 * n * E)
+        controller = 12 * sum(int(a.nbytes) for a in self.controller.initial_state().values())
+        setup = setup_bytes(n, m) if self.controller.derives_settings() else 0
+        arms = 2 * sum(data_bytes(a) for a in (team.leader, *team.followers))
+        parts = {"recording": recording, "topology": topology, "network": network,
+                 "summary": summary, "controller": controller, "setup": setup, "arms": arms}
+        return {"samples": samples, **parts, "total": sum(parts.values())}
 
     def check_memory(self, where: str = "run", streamed: bool | None = None) -> dict[str, int]:
         """Refuse a run whose :meth:`memory_needed` exceeds the memory available.
@@ -491,6 +504,38 @@ class Simulator:
                                 "joint": diverged.joint, "message": str(diverged)}
         md.update(self.extra_metadata)
         return md
+
+
+def setup_bytes(n: int, m: int) -> int:
+    """Memory [bytes] a law's settings derivation (:func:`mrms.control.tuning.resolve_config`,
+    run when the law is bound) holds at once for ``n`` followers of ``m`` joints: three
+    ``(n, m, T)`` arrays of the start transient on its time grid (``T`` at most ``600 m``
+    samples), its ``(m, n, 600)`` unit responses (four), the ``(3n + 1)²`` matrix
+    exponential (eight such matrices in scipy's ``expm``) and, whatever ``n``, the
+    features of its 2001 trajectory samples (about ``24 m`` floats each; measured: 2.7 MiB
+    for the Panda)."""
+    grid = 600 * m
+    return 8 * (3 * n * m * grid + 4 * m * n * 600 + 8 * (3 * n + 1) ** 2 + 2001 * 24 * m)
+
+
+_DATA_BYTES: dict[tuple[Any, ...], int] = {}
+
+
+def data_bytes(arm: Any) -> int:
+    """Bytes of one Pinocchio ``Data`` of ``arm``'s model: half its pickled size (measured
+    RSS per ``createData()``: paper-2link 34 kB, pickle 65 kB; Panda 108 kB, 231 kB;
+    Kinova 63 kB, 190 kB), computed once per kind of model."""
+    model = arm.model
+    key = (model.name, model.njoints, model.nframes, model.nq, model.nv)
+    if key not in _DATA_BYTES:
+        import pickle
+
+        try:
+            size = len(pickle.dumps(model.createData())) // 2
+        except Exception:  # pragma: no cover - a Pinocchio without Data pickling
+            size = 16_000 * int(model.njoints)
+        _DATA_BYTES[key] = size
+    return _DATA_BYTES[key]
 
 
 def _finite_or_none(values: Any) -> list[float | None]:

@@ -177,3 +177,82 @@ def test_saving_does_not_copy_the_recording(tmp_path: Path) -> None:
     assert np.load(tmp_path / "run" / "result.npz")["t"][-1] == 879_999.0
     buffered = _save_in_2_gib(tmp_path / "other", "buffer")
     assert buffered.returncode != 0 and "MemoryError" in buffered.stderr
+
+
+# ------------------------------------------- the estimate against what a run takes
+GROWTH = """
+import gc, sys
+from mrms._memory import _status_kib
+from mrms.scenarios import get_scenario
+from mrms.scenarios.build import build_simulator
+from mrms.scenarios.experiment import Experiment
+
+def reset_peak():
+    with open("/proc/self/clear_refs", "w") as fh:
+        fh.write("5")
+
+build_simulator(get_scenario("paper-case1").with_overrides(["sim.duration=0.01"]),
+                progress=False).run()   # imports and first-use caches out of the way
+exp = get_scenario(sys.argv[1]).with_overrides(["sim.duration=0.2"])
+if int(sys.argv[2]):
+    d = exp.to_dict()
+    d["topology"] = {"generator": "chain", "n": int(sys.argv[2])}
+    exp = Experiment.from_dict(d)
+sim = build_simulator(exp, progress=False)
+need = sim.memory_needed()
+gc.collect()
+reset_peak()
+before = _status_kib("VmRSS")
+sim.run()
+print(_status_kib("VmHWM") - before, " ".join(f"{k}={v}" for k, v in need.items()))
+"""
+
+
+@pytest.mark.parametrize(("scenario", "n"), [("panda9", 0), ("panda9", 64), ("kinova5", 0)])
+def test_the_estimate_follows_the_memory_a_run_takes(scenario: str, n: int) -> None:
+    """The estimate is within a factor 3 of the peak RSS growth of the run, and the
+    controller, its settings derivation and the arms' Pinocchio data carry it.
+
+    Measured (MALLOC_MMAP_THRESHOLD_ fixed, so freed arrays leave RSS and the run's own
+    allocations count; the dynamic threshold made the same run grow 28 or 52 MiB):
+    panda9 9.8 MiB (estimate 12.1), 64 Pandas 51.5 MiB (78.3), kinova5 7.9 MiB (6.0).
+    """
+    proc = subprocess.run([sys.executable, "-c", GROWTH, scenario, str(n)], capture_output=True,
+                          text=True, timeout=600,
+                          env={**os.environ, "MALLOC_MMAP_THRESHOLD_": "131072",
+                               "MRMS_THREADS": "1", "MPLBACKEND": "Agg"})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    growth, *parts = proc.stdout.split()
+    need = {k: int(v) for k, v in (p.split("=") for p in parts)}
+    assert 0.5 <= need["total"] / int(growth) <= 3, (growth, need)
+    # what the estimate counted before (recording, topology) is a small part of it
+    assert need["recording"] + need["topology"] < 0.1 * int(growth)
+    assert need["controller"] > 0 and need["setup"] > 0 and need["arms"] > 0
+
+
+def test_network_estimate_counts_buffers_results_and_rings() -> None:
+    """The network part of the estimate is the bytes of the recorder's buffers, the
+    result's ``net_*`` copies, the runtime's history rings and its incidence matrix."""
+    from mrms.sim._netrecord import NetworkRecorder
+
+    exp = load_experiment_text(_toml("{preset = \"paper5\"}", duration=0.1, record_every=3)
+                               + "[network]\nloss = 0.1\n[network.delay]\nkind = \"constant\"\n"
+                               "value = 0.01\n")
+    sim = build_simulator(exp, progress=False)
+    need = sim.memory_needed()
+    result = sim.run()
+    team = sim.team
+    net = sim._network_runtime()
+    rec = NetworkRecorder(result.t.size, net.E, team.n_followers, team.nv)
+    measured = (sum(a.nbytes for a in (rec.held_time, rec.counters, rec.broadcasts, rec.e))
+                + sum(a.nbytes for a in result.network.values())
+                + sum(a.nbytes for a in (net.ring, net.ring_t3, net.ring_sent, net._inc)))
+    assert net.R == 10 + 3                       # 0.01 s of delay at dt = 1 ms, plus 3
+    assert need["network"] == measured
+    # the rings are capped at the run's steps (issue-18, d1edf2a): a 1 s delay in 0.1 s
+    long = load_experiment_text(_toml("{preset = \"paper5\"}", duration=0.1, record_every=3)
+                                + "[network.delay]\nkind = \"constant\"\nvalue = 1.0\n")
+    sim = build_simulator(long, progress=False)
+    assert sim._network_runtime().R == 100 + 3
+    ring = 103 * 5 * (8 * (2 + 4) + 1)
+    assert sim.memory_needed()["network"] - ring == need["network"] - 13 * 5 * (8 * 6 + 1)

@@ -236,15 +236,17 @@ def _child(tmp_path, stream: str, cap: int, duration: float, env: dict | None = 
 
 
 def test_a_run_beyond_the_cap_completes_streamed_and_is_refused_in_memory(tmp_path):
-    """16 Pandas, 45 001 samples: 213 MiB of recording under a 128 MiB cap (RLIMIT_DATA,
+    """16 Pandas, 45 001 samples: 213 MiB of recording (232 MiB in all) under a 128 MiB cap
+    (RLIMIT_DATA,
     the memory the process allocates; RLIMIT_AS would also count the mapping of the
     finished file, which is page cache, not memory the run holds). Streamed with 16 MiB
-    chunks it needs about 78 MiB (the chunk, the summary's reductions)."""
+    chunks it needs about 95 MiB (the chunk, the summary's reductions, the law's settings
+    derivation and the arms' data)."""
     cap, duration = 128 * MiB, 45.0
     refused = _child(tmp_path, "", cap, duration)
     assert refused.returncode != 0
     assert re.search(r"the run's recording \(45001 samples of 17 arms x 7 joints\) needs about "
-                     r"21\d MiB of memory, more than the 12\d MiB there is", refused.stderr), \
+                     r"2\d\d MiB of memory, more than the 12\d MiB there is", refused.stderr), \
         refused.stderr
     assert "MRMS_MAX_STREAM_CHUNK" not in refused.stderr and "--stream" in refused.stderr
     streamed = _child(tmp_path, str(tmp_path / "s"), cap, duration,
