@@ -260,8 +260,9 @@ class NeuroSyncController(Controller):
         self._g = np.zeros((n, m))
 
     def derives_settings(self) -> bool:
-        """True when some settings were left to the derivation (after :meth:`bind`)."""
-        return self.derivation is not None
+        """True when some settings are left to the derivation (the settings as given,
+        so also before :meth:`bind`)."""
+        return bool(self.settings.unset)
 
     def initial_state(self) -> dict[str, FloatArray]:
         """Zero weights: ``theta_f`` (n, m, N_f) and ``theta_l`` (1, m, N_l)."""

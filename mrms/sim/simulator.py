@@ -168,6 +168,17 @@ class Simulator:
             trajectory=trajectory, dt=self.sim.dt, duration=self.sim.duration,
             initial_offset=self.initial.offset, initial_velocity=self.initial.velocity,
             initial_seed=self.initial.seed)
+        if controller.derives_settings():
+            # the derivation's transient ((3n+1)^2 matrices: 1.2 GB each at n = 4096) is
+            # refused before it is allocated, not met as an out-of-memory error inside it
+            n_f, m_j = team.n_followers, team.nv
+            check_fits(setup_bytes(n_f, m_j), where="controller",
+                       what=(f"the settings derivation of {type(controller).__name__} for "
+                             f"{n_f} followers x {m_j} joints (its (3n+1)^2 = "
+                             f"{3 * n_f + 1}^2 matrix exponential)"),
+                       hint=("set the law's settings instead of deriving them (for the "
+                             "neuro law every field of docs/tuning.md; for pd and "
+                             "conventional kp and kv), or fewer followers"))
         controller.bind(team)
         #: what the last :meth:`run`'s loop did (:attr:`mrms.sim.loop.Loop.path`)
         self.path: dict[str, str] = {}
@@ -277,7 +288,9 @@ class Simulator:
         state (:meth:`~mrms.control.Controller.initial_state`, e.g. the network weights)
         twelve times (the loops' RK4 stages, their derivatives and workspaces);
         ``setup``: what binding the law holds at once while it derives its settings
-        (:func:`setup_bytes`, if it does; the run binds it again); ``arms``: two
+        (:func:`setup_bytes`, if it does; it runs when the simulator is built, which checks it
+        alone first, and a run's re-bind reuses it: counted here too, so that the estimate
+        of build plus run does not fall below their peak); ``arms``: two
         Pinocchio ``Data`` per arm (the plant's and the nominal model's), sized from the
         arm's model (:func:`data_bytes`); ``total``: their sum. With a communication
         network, ``network``: its recorded arrays (``net_*``, E edges), which are held
@@ -511,11 +524,13 @@ def setup_bytes(n: int, m: int) -> int:
     run when the law is bound) holds at once for ``n`` followers of ``m`` joints: three
     ``(n, m, T)`` arrays of the start transient on its time grid (``T`` at most ``600 m``
     samples), its ``(m, n, 600)`` unit responses (four), the ``(3n + 1)²`` matrix
-    exponential (eight such matrices in scipy's ``expm``) and, whatever ``n``, the
+    exponential (counted twelve times: scipy's ``expm`` holds about eight such matrices,
+    the system matrix, its step and the identity the output map is sliced from the
+    rest) and, whatever ``n``, the
     features of its 2001 trajectory samples (about ``24 m`` floats each; measured: 2.7 MiB
     for the Panda)."""
     grid = 600 * m
-    return 8 * (3 * n * m * grid + 4 * m * n * 600 + 8 * (3 * n + 1) ** 2 + 2001 * 24 * m)
+    return 8 * (3 * n * m * grid + 4 * m * n * 600 + 12 * (3 * n + 1) ** 2 + 2001 * 24 * m)
 
 
 _DATA_BYTES: dict[tuple[Any, ...], int] = {}

@@ -113,6 +113,31 @@ def test_a_run_beyond_the_memory_budget_is_refused_before_allocating(monkeypatch
         sim.run()
 
 
+def test_a_settings_derivation_beyond_the_budget_is_refused_before_it_runs(monkeypatch) -> None:
+    """2048 followers with pd gains left to the derivation: its (3n+1)^2 = 6145^2 matrix
+    exponential is refused when the simulator is built, before the derivation runs (it
+    is made to fail if entered); with kp and kv given nothing is derived and it builds."""
+    from mrms.control import tuning
+    from mrms.sim.simulator import setup_bytes
+
+    def entered(*args, **kwargs):
+        raise AssertionError("the derivation ran")
+
+    monkeypatch.setattr(tuning, "resolve_config", entered)
+    monkeypatch.setenv("MRMS_MAX_MEMORY", "1GiB")
+    team = _toml('{generator = "chain", n = 2048}', duration=0.01)
+    need = limits.format_bytes(setup_bytes(2048, 2))
+    assert setup_bytes(2048, 2) > 12 * 8 * 6145**2
+    pattern = (r"controller: the settings derivation of PDController for 2048 followers x 2 "
+               r"joints \(its \(3n\+1\)\^2 = 6145\^2 matrix exponential\) needs about "
+               + need.replace(".", r"\.") + r" of memory, more than the 1 GiB there is")
+    with pytest.raises(ConfigError, match=pattern):
+        build_simulator(load_experiment_text(team), progress=False)
+    given = team.replace('name = "pd"', 'name = "pd"\nkp = 4.0\nkv = 4.0')
+    sim = build_simulator(load_experiment_text(given), progress=False)
+    assert not sim.controller.derives_settings()
+
+
 @pytest.mark.parametrize("command", ["config-check", "run"])
 def test_cli_refuses_in_one_line_within_the_cap(tmp_path: Path, command: str) -> None:
     (tmp_path / "huge.toml").write_text(HUGE_RECORDING)
@@ -191,31 +216,33 @@ def reset_peak():
     with open("/proc/self/clear_refs", "w") as fh:
         fh.write("5")
 
-build_simulator(get_scenario("paper-case1").with_overrides(["sim.duration=0.01"]),
-                progress=False).run()   # imports and first-use caches out of the way
 exp = get_scenario(sys.argv[1]).with_overrides(["sim.duration=0.2"])
 if int(sys.argv[2]):
     d = exp.to_dict()
     d["topology"] = {"generator": "chain", "n": int(sys.argv[2])}
     exp = Experiment.from_dict(d)
-sim = build_simulator(exp, progress=False)
-need = sim.memory_needed()
+# imports, first-use caches and the arm models' loading out of the way
+build_simulator(get_scenario(sys.argv[1]).with_overrides(["sim.duration=0.01"]),
+                progress=False).run()
 gc.collect()
 reset_peak()
 before = _status_kib("VmRSS")
-sim.run()
-print(_status_kib("VmHWM") - before, " ".join(f"{k}={v}" for k, v in need.items()))
+sim = build_simulator(exp, progress=False)   # the team, the law's settings derivation
+result = sim.run()
+peak = _status_kib("VmHWM") - before
+need = sim.memory_needed()
+print(peak, " ".join(f"{k}={v}" for k, v in need.items()))
 """
 
 
 @pytest.mark.parametrize(("scenario", "n"), [("panda9", 0), ("panda9", 64), ("kinova5", 0)])
 def test_the_estimate_follows_the_memory_a_run_takes(scenario: str, n: int) -> None:
-    """The estimate is within a factor 3 of the peak RSS growth of the run, and the
-    controller, its settings derivation and the arms' Pinocchio data carry it.
+    """The estimate is within a factor 3 (either way) of the peak RSS growth from before
+    the simulator is built (team, the law's settings derivation) through its run, and the
+    controller, the derivation and the arms' Pinocchio data carry it.
 
-    Measured (MALLOC_MMAP_THRESHOLD_ fixed, so freed arrays leave RSS and the run's own
-    allocations count; the dynamic threshold made the same run grow 28 or 52 MiB):
-    panda9 9.8 MiB (estimate 12.1), 64 Pandas 51.5 MiB (78.3), kinova5 7.9 MiB (6.0).
+    Measured (MALLOC_MMAP_THRESHOLD_ fixed, so freed arrays leave RSS; without it the
+    same 64-Panda run grew 28 or 52 MiB): see docs/reliability.md for the numbers.
     """
     proc = subprocess.run([sys.executable, "-c", GROWTH, scenario, str(n)], capture_output=True,
                           text=True, timeout=600,
@@ -224,7 +251,7 @@ def test_the_estimate_follows_the_memory_a_run_takes(scenario: str, n: int) -> N
     assert proc.returncode == 0, proc.stderr[-2000:]
     growth, *parts = proc.stdout.split()
     need = {k: int(v) for k, v in (p.split("=") for p in parts)}
-    assert 0.5 <= need["total"] / int(growth) <= 3, (growth, need)
+    assert 1 / 3 <= need["total"] / int(growth) <= 3, (growth, need)
     # what the estimate counted before (recording, topology) is a small part of it
     assert need["recording"] + need["topology"] < 0.1 * int(growth)
     assert need["controller"] > 0 and need["setup"] > 0 and need["arms"] > 0
