@@ -103,15 +103,7 @@ class _Stage:
         kern: Kernel | None
         if loop.compute_only and loop.merged:
             raise _NotMerged  # compute() writes torques, with the leader's own calls
-        if loop.compute_only:
-            # a network layer and a law whose compute() reads the received leader
-            kern = ComputeKernel(ctl, self.state, self.adaptive, loop.tau, self.d_adaptive)
-            self.plants = loop.plants.bind(self.Q[1:], self.V[1:], loop.tau, self.Ka[1:])
-            self.leader_rnea = loop.leader_rnea.bind(self.Q[:1], self.V[:1],
-                                                     loop.a_cmd[None, :], loop.tau_l[None, :])
-            self.leader_plant = loop.leader_plant.bind(self.Q[:1], self.V[:1],
-                                                       loop.tau_l[None, :], self.Ka[:1])
-        elif loop.merged:
+        if loop.merged:
             # the law writes commanded accelerations; one RNEA for leader and followers
             kern = ctl.kernel(self.state, self.adaptive, loop.tau, self.d_adaptive,
                               threads=loop.threads, acceleration=loop.acc_all[1:])
@@ -121,9 +113,10 @@ class _Stage:
             self.rnea_all = loop.rnea_all.bind(self.Q, loop.v, loop.acc_all, loop.tau_all)
             self.plants_all = loop.plants_all.bind(self.Q, loop.v, loop.tau_all, self.Ka)
         else:
-            kern = ctl.kernel(self.state, self.adaptive, loop.tau, self.d_adaptive,
-                              threads=loop.threads)
-            if kern is None:  # a law written against the old interface (None: no fast path)
+            # a network layer and a law whose compute() reads the received leader: compute()
+            kern = None if loop.compute_only else ctl.kernel(
+                self.state, self.adaptive, loop.tau, self.d_adaptive, threads=loop.threads)
+            if kern is None:  # or a law written against the old interface (no fast path)
                 kern = ComputeKernel(ctl, self.state, self.adaptive, loop.tau, self.d_adaptive)
             self.plants = loop.plants.bind(self.Q[1:], self.V[1:], loop.tau, self.Ka[1:])
             self.leader_rnea = loop.leader_rnea.bind(self.Q[:1], self.V[:1],
