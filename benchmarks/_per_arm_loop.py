@@ -14,7 +14,7 @@ gains, networks, initial state, integrator), so its final state must agree
 with the simulator's to rounding; ``bench_sim.py`` checks that.
 
 Supported: the neuro law with error inputs (dense or per-joint follower
-networks, dense leader estimator), centralized consensus, computed-torque
+networks, dense or per-joint leader estimator), centralized consensus, computed-torque
 leader, arms without continuous joints, ``rk4`` and ``euler``.
 """
 
@@ -34,8 +34,6 @@ class PerArmLoop:
         if c.nn_input != "error" or c.mode != "centralized" or team.nq != team.nv:
             raise ValueError("the per-arm baseline covers error inputs, centralized mode and "
                              "arms without continuous joints")
-        if ctl.net_l.mask is not None:
-            raise ValueError("the per-arm baseline needs a dense leader estimator")
         self.sim, self.team, self.ctl = sim, team, ctl
         self.n, self.m = team.n_followers, team.nv
         topo = team.topology
@@ -61,7 +59,12 @@ class PerArmLoop:
         else:
             self.zc_f = (nf.centers - nf.input_center) / nf.widths
         self.c_l, self.w_l = nl.input_center, nl.widths
-        self.zc_l = (nl.centers - nl.input_center) / nl.widths
+        self.mask_l = nl.mask
+        if self.mask_l is not None:  # one 2-D network per joint over (q_j, q̇_j)
+            self.ca_l = (nl.centers[:, :, 0] - nl.input_center[:m, None]) / nl.widths[:m, None]
+            self.cb_l = (nl.centers[:, :, 1] - nl.input_center[m:, None]) / nl.widths[m:, None]
+        else:
+            self.zc_l = (nl.centers - nl.input_center) / nl.widths
 
     # ----------------------------------------------------------- networks
     def _features(self, x):  # type: ignore[no-untyped-def]
@@ -71,6 +74,14 @@ class PerArmLoop:
             d2 = (z[:m, None] - self.ca) ** 2 + (z[m:, None] - self.cb) ** 2
             return np.exp(-d2).ravel()
         return np.exp(-np.sum((z - self.zc_f) ** 2, axis=1))
+
+    def _leader_features(self, x):  # type: ignore[no-untyped-def]
+        z = (x - self.c_l) / self.w_l
+        if self.mask_l is not None:
+            m = self.m
+            d2 = (z[:m, None] - self.ca_l) ** 2 + (z[m:, None] - self.cb_l) ** 2
+            return np.exp(-d2).ravel()
+        return np.exp(-np.sum((z - self.zc_l) ** 2, axis=1))
 
     @staticmethod
     def _project(theta, grad, radius):  # type: ignore[no-untyped-def]
@@ -93,8 +104,7 @@ class PerArmLoop:
         al = team.leader_plant.forward_dynamics(t, ql, vl, tau_l)
         Ep = self.H @ Q - self.b[:, None] * ql
         Ev = self.H @ V - self.b[:, None] * vl
-        zl = (np.concatenate([ql, vl]) - self.c_l) / self.w_l
-        phil = np.exp(-np.sum((zl - self.zc_l) ** 2, axis=1))
+        phil = self._leader_features(np.concatenate([ql, vl]))
         al_hat = thl @ phil
         T3 = self.H_inv @ (self.b[:, None] * al_hat - self.kp * Ep - self.kv * Ev)
         S = self.p12 * Ep + self.p22 * Ev
@@ -111,6 +121,8 @@ class PerArmLoop:
                 d = d * self.mask
             dthf[i] = self._project(thf[i], d, self.r_f)
         dl = -self.rate_l * np.outer(self.b @ S, phil)
+        if self.mask_l is not None:
+            dl = dl * self.mask_l
         return al, A, dthf, self._project(thl, dl, self.r_l)
 
     # ---------------------------------------------------------------- run
