@@ -63,3 +63,18 @@ def test_digests_repeat_and_a_change_is_reported(tool, tmp_path: Path, capsys) -
     out = capsys.readouterr().out
     assert "DIFFERENT paper-case1/euler/fast: tau" in out
     assert "NOT bit-identical: 1 of 2 cases differ (1 identical)" in out
+
+
+def test_the_case_counts_benchmarks_readme_states(tool) -> None:  # type: ignore[no-untyped-def]
+    """benchmarks/README.md says how many cases ``digest --list`` prints, and how many of
+    them run the compiled loop: the numbers are the tool's own."""
+    import re
+
+    readme = (SCRIPT.parent / "README.md").read_text(encoding="utf-8")
+    m = re.search(r"`python benchmarks/bit_identity.py digest --list` prints \((\d+): (\d+) in "
+                  r"the Python\s+modes and (\d+) on the compiled loop", readme)
+    assert m, "benchmarks/README.md no longer states the case counts"
+    labels = [c.label for c in tool.cases()]
+    compiled = [label for label in labels if label.endswith("/compiled")]
+    assert [int(g) for g in m.groups()] == [len(labels), len(labels) - len(compiled),
+                                            len(compiled)]
