@@ -222,7 +222,7 @@ def test_tuning_quotes_the_sync_table() -> None:
     ran, secs, synced, unrun = m.groups()
     prose = " ".join(page.split())
     assert f"found that {ran} arms ran ({secs} s each). Of these, {synced} synchronized" in prose
-    assert f"none was left unrun" in prose if unrun == "0" else f"{unrun} not run" in prose
+    assert ("none was left unrun" if unrun == "0" else f"{unrun} not run") in prose
     rows = [line.split("|") for line in table.splitlines() if line.startswith("| ")][1:]
     peak = max(float(r[5]) for r in rows if r[5].strip() not in ("", "—", "-"))
     assert f"The largest peak `|τ|/τ_max` of any arm was {peak:.2f}" in prose

@@ -7,7 +7,7 @@ that was then the default: 7 centres on a line over the leader's home ± 0.5 rad
 prints its windowed RMS and maximum of ‖𝔼‖ and its verdict, like ``mrms run``::
 
     python docs/high-dof/first_round.py panda9 ur5x5 kinova5 xarm7-ring mixed6
-    python docs/high-dof/first_round.py kinova5 --duration 10 --set 'controller.rbf_f={"layout":"line"}'
+    python docs/high-dof/first_round.py kinova5 panda9 --duration 10
 
 ``--set KEY=VALUE`` applies to the experiment after the law is replaced (as in ``mrms run``),
 so ``controller.*`` keys change the first-round law and ``uncertainty=[...]`` the plants.
