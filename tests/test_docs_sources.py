@@ -226,6 +226,14 @@ def test_tuning_quotes_the_sync_table() -> None:
     rows = [line.split("|") for line in table.splitlines() if line.startswith("| ")][1:]
     peak = max(float(r[5]) for r in rows if r[5].strip() not in ("", "—", "-"))
     assert f"The largest peak `|τ|/τ_max` of any arm was {peak:.2f}" in prose
-    not_synced = [r[1].strip() for r in rows if r[7].strip() != "yes"]
-    for arm in not_synced:
-        assert f"`{arm}`" in prose, arm
+    not_synced = [r for r in rows if r[7].strip() != "yes"]
+    for r in not_synced:
+        assert f"`{r[1].strip()}`" in prose, r[1]
+    # the bandwidths their velocity limits allow, and what the trajectory asks for
+    caps = [re.findall(r"([\d.]+) rad/s \(velocity limit\) instead of ([\d.]+)", r[-2])
+            for r in not_synced]
+    got = sorted(float(a) for c in caps for a, _ in c)
+    asked = {b for c in caps for _, b in c}
+    if got:
+        assert f"bandwidth at {got[0]:.1f}–{got[-1]:.1f} rad/s" in prose, got
+        assert all(f"ask for {b} rad/s" in prose for b in asked), asked
