@@ -20,6 +20,7 @@ benchmarks/README.md states) and ``test_tuning_quotes_the_sync_table`` below.
 from __future__ import annotations
 
 import io
+import math
 import re
 import shlex
 from contextlib import redirect_stderr
@@ -237,3 +238,53 @@ def test_tuning_quotes_the_sync_table() -> None:
     if got:
         assert f"bandwidth at {got[0]:.1f}–{got[-1]:.1f} rad/s" in prose, got
         assert all(f"ask for {b} rad/s" in prose for b in asked), asked
+
+
+# ------------------------------------------------------------ numbers re-run (slow)
+def _five_scenario_rows() -> dict[str, list[str]]:
+    page = (ROOT / "docs" / "high-dof.md").read_text(encoding="utf-8")
+    lines = page.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("| scenario | team |"))
+    rows = {}
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip().strip("*`") for c in line.strip("|").split("|")]
+        rows[cells[0].replace(" (reference)", "").strip("`")] = cells
+    return rows
+
+
+def _close(doc: str, value: float) -> bool:
+    """``doc`` (as printed, 3 significant digits) is ``value`` to its last digit."""
+    x = float(doc.strip("*"))
+    return abs(x - value) <= 0.51 * 10 ** (math.floor(math.log10(abs(x))) - 2)
+
+
+@pytest.mark.slow
+def test_high_dof_five_scenarios_table_is_what_the_runs_give() -> None:
+    """docs/high-dof.md's five scenarios: the neuro RMS and max of `mrms run NAME` and the
+    "first round" RMS of docs/high-dof/first_round.py are the table's, to its digits."""
+    import importlib.util
+
+    from mrms.scenarios import get_scenario
+    from mrms.scenarios.build import build_simulator
+
+    spec = importlib.util.spec_from_file_location(
+        "first_round", ROOT / "docs" / "high-dof" / "first_round.py")
+    assert spec is not None and spec.loader is not None
+    first_round = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(first_round)
+    rows = _five_scenario_rows()
+    assert {"panda9", "ur5x5", "kinova5", "xarm7-ring", "mixed6"} <= set(rows)
+    bad = []
+    for name in ("panda9", "ur5x5", "kinova5", "xarm7-ring", "mixed6"):
+        cells = rows[name]
+        m = build_simulator(get_scenario(name), progress=False).run().metrics()
+        fr = build_simulator(first_round.first_round_experiment(name, [], None),
+                             progress=False).run().metrics()
+        for doc, value, what in ((cells[3], m["sync_error_rms_window"], "neuro RMS"),
+                                 (cells[4], m["sync_error_max_window"], "neuro max"),
+                                 (cells[5], fr["sync_error_rms_window"], "first round")):
+            if not _close(doc, value):
+                bad.append(f"{name} {what}: the page says {doc}, the run gives {value:.4g}")
+    assert not bad, "\n".join(bad)
