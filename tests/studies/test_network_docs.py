@@ -30,3 +30,42 @@ def test_the_page_quotes_the_table(study: str) -> None:
     assert len(table) > 3
     assert "\n".join(table) in page
     assert f"![{study} study](network/network-{study}.png)" in page
+
+
+#: The page's section of each study (its heading starts so).
+SECTIONS = {"delay": "Constant delay", "loss": "Packet loss", "dwell": "Switching",
+            "trigger": "Event-triggered sending"}
+
+
+def _significant(text: str) -> int:
+    return len(text.replace(".", "").lstrip("0"))
+
+
+@pytest.mark.parametrize("study", NETWORK_STUDIES)
+def test_the_prose_numbers_are_the_tables(study: str) -> None:
+    """Every measured number the page's prose quotes in a study's section (two or more
+    significant digits; ``ms`` read as 1e-3 s; ratios, marked ``×`` or ``times``, and code
+    left out) is a value of that study's table at the prose's precision, so that a
+    regenerated study cannot leave a stale sentence behind."""
+    import re
+
+    page = (DOCS / "network.md").read_text(encoding="utf-8")
+    sections = [s for s in re.split(r"^### ", page, flags=re.M)
+                if s.startswith(SECTIONS[study]) and "Regenerate:" in s]
+    assert len(sections) == 1, f"no single section {SECTIONS[study]!r} in docs/network.md"
+    md = (DOCS / "network" / f"network-{study}.md").read_text(encoding="utf-8")
+    values = [float(v) for v in re.findall(r"(?<![\w.])\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w.])", md)]
+    prose = "\n".join(line for line in sections[0].splitlines() if not line.startswith("|"))
+    prose = re.sub(r"`[^`]*`", "", prose)
+    quoted, missing = 0, []
+    for m in re.finditer(r"(?<![\w.\-–])(\d+\.\d+)(?![\w.])( ?ms| ?×| times)?", prose):
+        unit = (m.group(2) or "").strip()
+        digits = _significant(m.group(1))
+        if unit in ("×", "times") or digits < 2:
+            continue
+        x = float(m.group(1)) / (1000.0 if unit == "ms" else 1.0)
+        quoted += 1
+        if not any(v and float(f"{v:.{digits}g}") == float(f"{x:.{digits}g}") for v in values):
+            missing.append(m.group(0))
+    assert quoted >= 3
+    assert not missing, f"docs/network.md ({study}) quotes numbers not in its table: {missing}"
