@@ -47,6 +47,22 @@ struct Sparse {  // nonzero entries (row, col, value) of an (n, n) matrix
     std::vector<double> v;
 };
 
+// An RK4 stage's adaptive weights, not materialized (issue 20): the stage reads its
+// weights as θ0 + c · src (what axpy would have written into Y[stage]) block by block,
+// and folds its weight derivative into the running combination acc += w · dθ (acc
+// starts as K0's weight block, so it ends as K0 + 2K1 + 2K2 + K3 summed left to right,
+// as the materialized step summed it) and, for the next stage, into next. Without
+// this the nine whole-state buffers of a 64-follower team (175 weights per follower)
+// overflow the L2 cache; with it the weights touched per step are θ0, acc, one stage
+// derivative and the features.
+struct StageWeights {
+    const double* th0 = nullptr;  // Y[0]'s weights
+    const double* src = nullptr;  // the previous stage's weight derivative
+    double* acc = nullptr;        // running combination (K[0]'s weight block)
+    double* next = nullptr;       // this stage's weight derivative (null: not needed)
+    double c = 0, w = 0;
+};
+
 struct Engine {
     // sizes and settings
     int n = 0, m = 0, nq = 0, integrator = 0, kinematic = 0, law = 0, threads = 1;
@@ -98,13 +114,21 @@ struct Engine {
     int n_rec = 0;
     // work arrays
     std::vector<double> xf, phi_f, phi_l, xl, h, rhs, t3buf, S, grad, extra, qd_tmp, diff;
+    // one follower's (m · nf) and the leader estimator's (m · nl) stage weights and
+    // derivatives when a stage's weights are not materialized (StageWeights)
+    std::vector<double> th_blk, d_blk, tl_blk, dl_blk;
 
     void setup();
-    void evaluate(int stage, double t, int which, int row, bool base);
+    // K[stage] = f(Y[stage]); with sw, the weights are read and their derivative folded
+    // as sw says (RK4 stages 1-3 of step()) and only the arm rows of Y, K are used
+    void evaluate(int stage, double t, int which, int row, bool base,
+                  const StageWeights* sw = nullptr);
     // follower i's RNEA on its nominal model and ABA on its plant, in thread tid's scratch
     void follower_dynamics(int i, int tid, double t, const double* y, double* k);
     void errors(const double* y);
-    void law_eval(const double* y, double* k, bool base);
+    void law_eval(const double* y, double* k, bool base, const StageWeights* sw);
+    // sw's weights of one block [off, off + size) into out
+    void stage_block(const StageWeights& sw, int off, int size, double* out) const;
     // leader estimator (32) at x = [s_l, q̇_l] (2m): features ph (nl dense, m * nl per
     // joint) and estimate a = θ̂_l φ_l (m); the same arithmetic for the live leader state
     // and for what each follower holds of it (network)
@@ -118,6 +142,7 @@ struct Engine {
     void difference(const double* q0, const double* q1, double* out) const;  // q1 ⊖ q0
     void integrate(const double* q, const double* v, double c, double* out) const;
     void axpy(const double* y, double c, const double* k, double* out) const;
+    void axpy_arms(const double* y, double c, const double* k, double* out) const;
     void coords(const double* q, double* s) const;  // s_home + (q ⊖ q_home) or q
     // the Python callable that fills recv_buf (issue 18's network layer), may be null
     void* received_callback = nullptr;
@@ -173,6 +198,11 @@ inline void Engine::setup() {
     extra.assign((n + 1) * m, 0.0);
     qd_tmp.assign((n + 1) * m, 0.0);
     diff.assign(m, 0.0);
+    const int per = n > 0 ? th_f / n : 0;
+    th_blk.assign(static_cast<size_t>(per) + 1, 0.0);
+    d_blk.assign(static_cast<size_t>(per) + 1, 0.0);
+    tl_blk.assign(static_cast<size_t>(th_l) + 1, 0.0);
+    dl_blk.assign(static_cast<size_t>(th_l) + 1, 0.0);
 }
 
 inline void Engine::difference(const double* q0, const double* q1, double* out) const {
@@ -233,6 +263,19 @@ inline void Engine::coords(const double* q, double* s) const {
 
 inline void Engine::axpy(const double* y, double c, const double* k, double* out) const {
     // out = y ⊕ c k over the whole state (arm configurations on the manifold)
+    axpy_arms(y, c, k, out);
+    for (int j = 0; j < n_ad; ++j) out[arm_y + j] = y[arm_y + j] + c * k[arm_k + j];
+}
+
+inline void Engine::stage_block(const StageWeights& sw, int off, int size, double* out) const {
+    const double* a = sw.th0 + off;
+    const double* b = sw.src + off;
+    const double c = sw.c;
+    for (int q = 0; q < size; ++q) out[q] = a[q] + c * b[q];  // as axpy's weight part
+}
+
+inline void Engine::axpy_arms(const double* y, double c, const double* k, double* out) const {
+    // out = y ⊕ c k over the arm rows
     const int rq = nq + m, rk = 2 * m;
     if (cont_q.empty()) {
         for (int i = 0; i <= n; ++i) {
@@ -250,7 +293,6 @@ inline void Engine::axpy(const double* y, double c, const double* k, double* out
             for (int j = 0; j < m; ++j) oi[nq + j] = yi[nq + j] + c * ki[m + j];
         }
     }
-    for (int j = 0; j < n_ad; ++j) out[arm_y + j] = y[arm_y + j] + c * k[arm_k + j];
 }
 
 inline void Engine::extra_torque(const ArmRow& a, double t, const double* v, double* out) const {
@@ -358,6 +400,18 @@ inline void project_block(const double* th, double* d, int size, double radius) 
     for (int k = 0; k < size; ++k) d[k] -= f * th[k];
 }
 
+inline void fold(const StageWeights& sw, int off, int size, const double* d) {
+    // a stage's projected weight derivative d of block [off, off + size): acc += w d and,
+    // when a later stage reads it, next = d (after this block's last read of src)
+    double* a = sw.acc + off;
+    const double w = sw.w;
+    for (int q = 0; q < size; ++q) a[q] = a[q] + w * d[q];
+    if (sw.next != nullptr) {
+        double* o = sw.next + off;
+        for (int q = 0; q < size; ++q) o[q] = d[q];
+    }
+}
+
 inline void Engine::leader_estimate(const double* tl, const double* x, double* ph,
                                     double* a) const {
     const int w2 = 2 * m;
@@ -395,13 +449,17 @@ inline void Engine::leader_estimate(const double* tl, const double* x, double* p
     }
 }
 
-inline void Engine::law_eval(const double* y, double* k, bool base) {
+inline void Engine::law_eval(const double* y, double* k, bool base, const StageWeights* sw) {
     // commanded accelerations a_cmd (n, m) and, for the neuro law, the weight derivatives
     const int w2 = 2 * m, rq = nq + m;
     double* r = rhs.data();
     if (law == LAW_NEURO) {
         const double* th = y + arm_y;
         const double* tl = th + th_f;
+        if (sw != nullptr) {
+            stage_block(*sw, th_f, th_l, tl_blk.data());
+            tl = tl_blk.data();
+        }
         // leader estimator (32): x_l = [s_l, q̇_l]
         const double* yl = y;
         coords(yl, xl.data());
@@ -424,6 +482,10 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
             }
             double* ph = &phi_f[i * pf];
             const double* ti = th + i * m * nf;
+            if (sw != nullptr) {
+                stage_block(*sw, i * m * nf, m * nf, th_blk.data());
+                ti = th_blk.data();
+            }
             double* hi = &h[i * m];
             if (per_joint) {
                 const double* zca = f_zc.data();
@@ -527,9 +589,9 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
     for (int i = 0; i < n * m; ++i) a_cmd[i] -= h[i];  // (29): τ3 − ĥ
     // adaptive laws (42), (44): S = P21 E_p + P22 E_v; rates r_f Hᵀ S and −r_l bᵀ S
     const double* th = y + arm_y;
-    const double* tl = th + th_f;
+    const double* tl = sw != nullptr ? tl_blk.data() : th + th_f;
     double* dth = k + arm_k;
-    double* dtl = dth + th_f;
+    double* dtl = sw != nullptr ? dl_blk.data() : dth + th_f;
     for (int i = 0; i < n; ++i) {
         const double* Ei = E + i * w2;
         for (int j = 0; j < m; ++j) S[i * m + j] = p12[i * m + j] * Ei[j] + p22[i * m + j] * Ei[m + j];
@@ -554,11 +616,17 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
     const int per = m * nf;
     for (int i = 0; i < n; ++i) {
         const double* ph = &phi_f[i * pf];
-        double* d = dth + i * per;
+        double* d = sw != nullptr ? d_blk.data() : dth + i * per;
         for (int j = 0; j < m; ++j) {
             const double gij = g[i * m + j];
             const double* pj = per_joint ? ph + j * nf : ph;
             for (int f = 0; f < nf; ++f) d[j * nf + f] = gij * pj[f];
+        }
+        if (sw != nullptr) {  // (43) on this block, then folded (StageWeights)
+            double* tb = th_blk.data();
+            stage_block(*sw, i * per, per, tb);
+            project_block(tb, d, per, rad_f);
+            fold(*sw, i * per, per, d);
         }
     }
     if (!net.on) {
@@ -582,12 +650,16 @@ inline void Engine::law_eval(const double* y, double* k, bool base) {
             }
         }
     }
-    for (int i = 0; i < n; ++i) project_block(th + i * per, dth + i * per, per, rad_f);  // (43)
-    project_block(tl, dtl, th_l, rad_l);                                                // (45)
+    if (sw == nullptr)
+        for (int i = 0; i < n; ++i) project_block(th + i * per, dth + i * per, per, rad_f);  // (43)
+    project_block(tl, dtl, th_l, rad_l);                                                  // (45)
+    if (sw != nullptr) fold(*sw, th_f, th_l, dtl);
     (void)base;
 }
 
-inline void Engine::evaluate(int stage, double t, int which, int row, bool base) {
+
+inline void Engine::evaluate(int stage, double t, int which, int row, bool base,
+                             const StageWeights* sw) {
     double* y = Y[stage];
     double* k = K[stage];
     if (base) clip(y);
@@ -630,7 +702,7 @@ inline void Engine::evaluate(int stage, double t, int which, int row, bool base)
         net_leader();
     }
     errors(y);
-    law_eval(y, k, base);
+    law_eval(y, k, base, sw);
     if (net.on && base && net.distributed)
         for (int i = 0; i < n * m; ++i) net.tau3_last[i] = t3[i];
     // every follower: τ = RNEA0(q, q̇, a_cmd) (29), q̈ = ABA_true(q, q̇, τ + τ_extra).
@@ -745,14 +817,27 @@ inline void Engine::step(double t, int row) {
         return;
     }
     const double hh = 0.5 * dt;
-    axpy(y, hh, K[0], Y[1]);
-    evaluate(1, t + hh, 1, row, false);
-    axpy(y, hh, K[1], Y[2]);
-    evaluate(2, t + hh, 1, row, false);
-    axpy(y, dt, K[2], Y[3]);
-    evaluate(3, t + dt, 2, row, false);
-    for (int j = 0; j < lk; ++j) acc[j] = K[0][j] + 2.0 * K[1][j] + 2.0 * K[2][j] + K[3][j];
-    axpy(y, dt / 6.0, acc, y);
+    // the weights of stages 1-3 are not materialized (StageWeights): stage 1 reads
+    // θ0 + hh K0 from K[0]'s weight block, which then becomes the running combination;
+    // stages 2 and 3 read θ0 + c K_{s-1} from K[1]'s, which stage 2 overwrites in place
+    double* acc_w = K[0] + arm_k;
+    double* k1_w = K[1] + arm_k;
+    StageWeights sw;
+    sw.th0 = y + arm_y;
+    sw.acc = acc_w;
+    sw.src = acc_w; sw.next = k1_w; sw.c = hh; sw.w = 2.0;
+    axpy_arms(y, hh, K[0], Y[1]);
+    evaluate(1, t + hh, 1, row, false, &sw);
+    sw.src = k1_w; sw.next = k1_w; sw.c = hh; sw.w = 2.0;
+    axpy_arms(y, hh, K[1], Y[2]);
+    evaluate(2, t + hh, 1, row, false, &sw);
+    sw.src = k1_w; sw.next = nullptr; sw.c = dt; sw.w = 1.0;
+    axpy_arms(y, dt, K[2], Y[3]);
+    evaluate(3, t + dt, 2, row, false, &sw);
+    for (int j = 0; j < arm_k; ++j) acc[j] = K[0][j] + 2.0 * K[1][j] + 2.0 * K[2][j] + K[3][j];
+    axpy_arms(y, dt / 6.0, acc, y);
+    const double c6 = dt / 6.0;
+    for (int j = 0; j < n_ad; ++j) y[arm_y + j] = y[arm_y + j] + c6 * acc_w[j];
 }
 
 inline void Engine::net_setup() {
