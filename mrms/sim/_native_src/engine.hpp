@@ -127,6 +127,7 @@ struct Engine {
     void follower_dynamics(int i, int tid, double t, const double* y, double* k);
     void errors(const double* y);
     void law_eval(const double* y, double* k, bool base, const StageWeights* sw);
+    void adaptive_rates();
     // sw's weights of one block [off, off + size) into out
     void stage_block(const StageWeights& sw, int off, int size, double* out) const;
     // leader estimator (32) at x = [s_l, q̇_l] (2m): features ph (nl dense, m * nl per
@@ -186,7 +187,7 @@ inline void Engine::setup() {
         kin[s].resize(nj);
     }
     xf.assign(static_cast<size_t>(n) * (df > 0 ? df : 1), 0.0);
-    phi_f.assign(static_cast<size_t>(n) * (per_joint ? m * nf : nf) + 1, 0.0);
+    phi_f.assign(static_cast<size_t>(per_joint ? m * nf : nf) + 1, 0.0);  // one follower's
     phi_l.assign(static_cast<size_t>(l_per_joint ? m * nl : nl) + 1, 0.0);
     xl.assign(2 * m, 0.0);
     h.assign(n * m, 0.0);
@@ -449,6 +450,32 @@ inline void Engine::leader_estimate(const double* tl, const double* x, double* p
     }
 }
 
+inline void Engine::adaptive_rates() {
+    // adaptive laws (42), (44): S = P21 E_p + P22 E_v; rates g = r_f Hᵀ S (n, m) and
+    // gl = −r_l bᵀ S (m) after it in grad (from the errors E alone)
+    const int w2 = 2 * m;
+    for (int i = 0; i < n; ++i) {
+        const double* Ei = E + i * w2;
+        for (int j = 0; j < m; ++j) S[i * m + j] = p12[i * m + j] * Ei[j] + p22[i * m + j] * Ei[m + j];
+    }
+    double* g = grad.data();
+    for (int i = 0; i < n * m; ++i) g[i] = 0.0;
+    const int nz = static_cast<int>(H.v.size());
+    for (int z = 0; z < nz; ++z) {  // (Hᵀ S)_c += H_rc S_r
+        const double a = H.v[z];
+        const double* sr = &S[H.r[z] * m];
+        double* o = g + H.c[z] * m;
+        for (int j = 0; j < m; ++j) o[j] += a * sr[j];
+    }
+    for (int i = 0; i < n * m; ++i) g[i] *= rate_f;
+    double* gl = g + n * m;
+    for (int j = 0; j < m; ++j) gl[j] = 0.0;
+    if (!net.on)
+        for (int i = 0; i < n; ++i)
+            for (int j = 0; j < m; ++j) gl[j] += bgain[i] * S[i * m + j];
+    for (int j = 0; j < m; ++j) gl[j] *= -rate_l;
+}
+
 inline void Engine::law_eval(const double* y, double* k, bool base, const StageWeights* sw) {
     // commanded accelerations a_cmd (n, m) and, for the neuro law, the weight derivatives
     const int w2 = 2 * m, rq = nq + m;
@@ -465,8 +492,11 @@ inline void Engine::law_eval(const double* y, double* k, bool base, const StageW
         coords(yl, xl.data());
         for (int j = 0; j < m; ++j) xl[m + j] = yl[nq + j];
         leader_estimate(tl, xl.data(), phi_l.data(), al_est);
-        // follower inputs and features (23), outputs (25)
-        const int pf = per_joint ? m * nf : nf;
+        // follower inputs and features (23), outputs (25), and then at once, while the
+        // follower's weights and features are in cache, its weight derivative (42), (43)
+        adaptive_rates();
+        const double* g = grad.data();
+        const int per = m * nf;
         for (int i = 0; i < n; ++i) {
             const double* Ei = E + i * w2;
             double* x = &xf[i * df];
@@ -480,10 +510,10 @@ inline void Engine::law_eval(const double* y, double* k, bool base, const StageW
                 coords(yi, xs);
                 for (int j = 0; j < m; ++j) xs[m + j] = yi[nq + j];
             }
-            double* ph = &phi_f[i * pf];
-            const double* ti = th + i * m * nf;
+            double* ph = phi_f.data();  // this follower's features
+            const double* ti = th + i * per;
             if (sw != nullptr) {
-                stage_block(*sw, i * m * nf, m * nf, th_blk.data());
+                stage_block(*sw, i * per, per, th_blk.data());
                 ti = th_blk.data();
             }
             double* hi = &h[i * m];
@@ -519,6 +549,14 @@ inline void Engine::law_eval(const double* y, double* k, bool base, const StageW
                     hi[j] = s;
                 }
             }
+            double* d = sw != nullptr ? d_blk.data() : k + arm_k + i * per;
+            for (int j = 0; j < m; ++j) {
+                const double gij = g[i * m + j];
+                const double* pj = per_joint ? ph + j * nf : ph;
+                for (int f = 0; f < nf; ++f) d[j * nf + f] = gij * pj[f];
+            }
+            project_block(ti, d, per, rad_f);  // (43)
+            if (sw != nullptr) fold(*sw, i * per, per, d);
         }
         // (37)-(39): H τ3 = b ⊗ â_l − Kp E_p − Kv E_v
         if (!net.on) {
@@ -587,48 +625,11 @@ inline void Engine::law_eval(const double* y, double* k, bool base, const StageW
     }
     if (law != LAW_NEURO) return;
     for (int i = 0; i < n * m; ++i) a_cmd[i] -= h[i];  // (29): τ3 − ĥ
-    // adaptive laws (42), (44): S = P21 E_p + P22 E_v; rates r_f Hᵀ S and −r_l bᵀ S
+    // (44): the leader estimator's weights (the followers' (42) are done above)
     const double* th = y + arm_y;
     const double* tl = sw != nullptr ? tl_blk.data() : th + th_f;
-    double* dth = k + arm_k;
-    double* dtl = sw != nullptr ? dl_blk.data() : dth + th_f;
-    for (int i = 0; i < n; ++i) {
-        const double* Ei = E + i * w2;
-        for (int j = 0; j < m; ++j) S[i * m + j] = p12[i * m + j] * Ei[j] + p22[i * m + j] * Ei[m + j];
-    }
-    double* g = grad.data();
-    for (int i = 0; i < n * m; ++i) g[i] = 0.0;
-    const int nz = static_cast<int>(H.v.size());
-    for (int z = 0; z < nz; ++z) {  // (Hᵀ S)_c += H_rc S_r
-        const double a = H.v[z];
-        const double* sr = &S[H.r[z] * m];
-        double* o = g + H.c[z] * m;
-        for (int j = 0; j < m; ++j) o[j] += a * sr[j];
-    }
-    for (int i = 0; i < n * m; ++i) g[i] *= rate_f;
-    double* gl = g + n * m;
-    for (int j = 0; j < m; ++j) gl[j] = 0.0;
-    if (!net.on)
-        for (int i = 0; i < n; ++i)
-            for (int j = 0; j < m; ++j) gl[j] += bgain[i] * S[i * m + j];
-    for (int j = 0; j < m; ++j) gl[j] *= -rate_l;
-    const int pf = per_joint ? m * nf : nf;
-    const int per = m * nf;
-    for (int i = 0; i < n; ++i) {
-        const double* ph = &phi_f[i * pf];
-        double* d = sw != nullptr ? d_blk.data() : dth + i * per;
-        for (int j = 0; j < m; ++j) {
-            const double gij = g[i * m + j];
-            const double* pj = per_joint ? ph + j * nf : ph;
-            for (int f = 0; f < nf; ++f) d[j * nf + f] = gij * pj[f];
-        }
-        if (sw != nullptr) {  // (43) on this block, then folded (StageWeights)
-            double* tb = th_blk.data();
-            stage_block(*sw, i * per, per, tb);
-            project_block(tb, d, per, rad_f);
-            fold(*sw, i * per, per, d);
-        }
-    }
+    double* dtl = sw != nullptr ? dl_blk.data() : k + arm_k + th_f;
+    const double* gl = grad.data() + n * m;
     if (!net.on) {
         for (int j = 0; j < m; ++j) {
             const double* pl = l_per_joint ? &phi_l[j * nl] : phi_l.data();
@@ -650,9 +651,7 @@ inline void Engine::law_eval(const double* y, double* k, bool base, const StageW
             }
         }
     }
-    if (sw == nullptr)
-        for (int i = 0; i < n; ++i) project_block(th + i * per, dth + i * per, per, rad_f);  // (43)
-    project_block(tl, dtl, th_l, rad_l);                                                  // (45)
+    project_block(tl, dtl, th_l, rad_l);  // (45)
     if (sw != nullptr) fold(*sw, th_f, th_l, dtl);
     (void)base;
 }
