@@ -1,8 +1,8 @@
 """Where the compiled loop's time per arm-step goes as the team grows: counted, not timed.
 
-Run ``python benchmarks/native_profile.py [--sizes 4,64] [--integrator rk4]`` (needs
-Valgrind: ``apt-get install valgrind``; about 5-10 min under load, Valgrind runs the
-loop ~50x slower).
+Run ``python benchmarks/native_profile.py [--sizes 4,64] [--integrator rk4]
+[--functions K]`` (needs Valgrind: ``apt-get install valgrind``; about 5-10 min under
+load, Valgrind runs the loop ~50x slower).
 
 For each ``panda xN`` team of ``benchmarks/bench_sim.py`` it runs one short simulation
 under Valgrind's ``callgrind`` with collection switched on only inside the compiled
@@ -21,6 +21,9 @@ cache of the machine's L2 size, and prints per arm-step (steps x (followers + le
 * **heap calls** -- calls to ``malloc``/``calloc``/``realloc``/``memalign``/
   ``posix_memalign``/``aligned_alloc``/``free``/``operator new``/``delete`` made inside
   the loop, over the whole run (0: the loop allocates nothing per step).
+* **by function** (``--functions K``) -- instructions per arm-step by function (self
+  cost, from ``callgrind_annotate``) for the smallest and the largest team, the K largest
+  changes: where a follower's extra work in a large team is spent.
 
 The ratios of the largest team to the smallest are printed last. Valgrind's cache
 model is a simulation (two levels, LRU, no prefetcher): it says how much the working
@@ -87,6 +90,21 @@ def parse(path: Path) -> tuple[dict[str, int], int]:
     return dict(zip(events, totals, strict=False)), heap
 
 
+def functions(path: Path, arm_steps: int) -> dict[str, float]:
+    """Instructions per arm-step by function (self cost, ``callgrind_annotate``)."""
+    if shutil.which("callgrind_annotate") is None:
+        return {}
+    text = subprocess.run(["callgrind_annotate", "--threshold=100", "--auto=no", str(path)],
+                          capture_output=True, text=True, check=False).stdout
+    costs: dict[str, float] = {}
+    for line in text.splitlines():
+        m = re.match(r"\s*([\d,]+) \([\s\d.]+%\)\s+(\S.*?):(.+?)(?: \[.*\])?$", line)
+        if m and "PROGRAM TOTALS" not in line and "=>" not in line:
+            name = m.group(3).replace("(anonymous namespace)::", "").split("(")[0].strip()
+            costs[name] = costs.get(name, 0.0) + int(m.group(1).replace(",", "")) / arm_steps
+    return costs
+
+
 def profile(n: int, integ: str, duration: float, l2: int, workdir: Path) -> dict[str, float]:
     """Counts per arm-step of one ``panda x<n>`` run (see the module docstring)."""
     out = workdir / f"callgrind.{n}.out"
@@ -104,7 +122,8 @@ def profile(n: int, integ: str, duration: float, l2: int, workdir: Path) -> dict
                          "(build the extension: pip install -e .)")
     tot, heap = parse(out)
     arm_steps = int(m.group(1)) * (n + 1)
-    return {"n": n, "instr": tot["Ir"] / arm_steps, "step_instr": tot["Ir"] / int(m.group(1)),
+    return {"n": n, "functions": functions(out, arm_steps), "instr": tot["Ir"] / arm_steps,
+            "step_instr": tot["Ir"] / int(m.group(1)),
             "d1": (tot.get("D1mr", 0) + tot.get("D1mw", 0)) / arm_steps,
             "l2": (tot.get("DLmr", 0) + tot.get("DLmw", 0) + tot.get("ILmr", 0)) / arm_steps,
             "heap": heap, "arm_steps": arm_steps}
@@ -116,6 +135,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--integrator", default="rk4", choices=("rk4", "euler"))
     p.add_argument("--duration", type=float, default=0.05, help="simulated s per run")
     p.add_argument("--l2", type=int, default=512 * 1024, help="simulated last-level bytes")
+    p.add_argument("--functions", type=int, default=0, metavar="K",
+                   help="also print the K functions whose instructions per arm-step change "
+                        "most between the smallest and the largest team")
     args = p.parse_args(argv)
     if shutil.which("valgrind") is None:
         print("valgrind not found: apt-get install valgrind", file=sys.stderr)
@@ -143,6 +165,18 @@ def main(argv: list[str] | None = None) -> int:
     print(f"n={b['n']} / n={a['n']}: instructions {b['instr'] / a['instr']:.3f}, "
           f"D1 misses {b['d1'] / max(a['d1'], 1e-9):.2f}, L2 misses "
           f"{b['l2'] / max(a['l2'], 1e-9):.1f}")
+    if args.functions > 0:
+        fa, fb = a["functions"], b["functions"]
+        names = sorted(set(fa) | set(fb), key=lambda k: -abs(fb.get(k, 0) - fa.get(k, 0)))
+        print()
+        print(f"Instructions per arm-step by function (self cost), n={a['n']} and n={b['n']}, "
+              f"the {args.functions} largest changes:")
+        print()
+        print(f"| function | n={a['n']} | n={b['n']} | change |")
+        print("|---|---|---|---|")
+        for k in names[:args.functions]:
+            x, y = fa.get(k, 0.0), fb.get(k, 0.0)
+            print(f"| `{k}` | {x:.0f} | {y:.0f} | {y - x:+.0f} |")
     by_n = {r["n"]: r["step_instr"] for r in rows}
     if 1 in by_n and 2 in by_n:
         # the leader's share, as bench_sim.py --scaling measures it in time: C0 = 2 I(1) − I(2)
