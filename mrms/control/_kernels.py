@@ -28,11 +28,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms.control import _serial
 from mrms.control import adaptive as _ad
 from mrms.control._features import FUSED_PER_JOINT_MAX_DOF, FusedFeatures, PerJointFeatures
 from mrms.control._memory import joined
@@ -115,6 +116,9 @@ class _Projection:
         self.sq, self.ip = np.zeros(b), np.zeros(b)
         self.on, self.out = np.zeros(b, dtype=bool), np.zeros(b, dtype=bool)
         self.threshold = radius * radius * (1.0 - _ad.BOUNDARY_RTOL) ** 2
+        # the row sums of prod into sq / ip, on the calling thread (mrms.control._serial)
+        self.sum_sq = _serial.bound_matvec(self.prod, self.ones, self.sq)
+        self.sum_ip = _serial.bound_matvec(self.prod, self.ones, self.ip)
 
     def clip(self) -> None:
         """:func:`mrms.control.adaptive.clip_to_ball` of the weights, in place, allocation-free."""
@@ -123,7 +127,7 @@ class _Projection:
             return
         t, prod = self.t, self.prod
         np.multiply(t, t, out=prod)
-        np.dot(prod, self.ones, out=self.sq)
+        self.sum_sq()
         r2 = self.radius * self.radius
         np.greater(self.sq, r2, out=self.on)
         if not self.on.any():
@@ -135,14 +139,14 @@ class _Projection:
         if not self.views:  # pragma: no cover - the simulator's arrays are contiguous
             _ad.projected_update(self.theta, self.grad, self.radius, out=self.grad)
             return
-        t, g, prod, ones = self.t, self.g, self.prod, self.ones
+        t, g, prod = self.t, self.g, self.prod
         np.multiply(t, t, out=prod)
-        np.dot(prod, ones, out=self.sq)
+        self.sum_sq()
         np.greater_equal(self.sq, self.threshold, out=self.on)
         if not self.on.any():
             return
         np.multiply(t, g, out=prod)
-        np.dot(prod, ones, out=self.ip)
+        self.sum_ip()
         np.greater(self.ip, 0.0, out=self.out)
         np.logical_and(self.on, self.out, out=self.on)
         if not self.on.any():
@@ -296,6 +300,16 @@ class NeuroKernel:
         # one norm for both weight sets when they are adjacent and share the radius
         self._both: Any = (joined(self.theta_f, self.theta_l)
                       if self._radius[0] == self._radius[1] else None)
+        # ‖θ‖² of the weight sets on the calling thread (mrms.control._serial: np.vdot
+        # of more than 10,000 entries runs on every BLAS thread)
+        self._sq_f = _serial.bound_square_sum(self.theta_f)
+        self._sq_l = _serial.bound_square_sum(self.theta_l)
+        self._sq_both: Callable[[], float] | None = (
+            None if self._both is None else _serial.bound_square_sum(self._both))
+        if self.per_joint:   # (25) as row sums of θ̂ ∘ φ, on the calling thread
+            prod_f = cast(FloatArray, self._prod)[:n]
+            self._h_rows = _serial.bound_matvec(prod_f.reshape(-1, prod_f.shape[-1]),
+                                                self._ones, self._h.reshape(-1))
         self._wrap = ctl.unwraps_angles
         self._weights = {"theta_f": theta_f, "theta_l": theta_l}
         closure = self._closure()
@@ -309,8 +323,8 @@ class NeuroKernel:
     def project(self) -> None:
         """:meth:`NeuroSyncController.project` of this kernel's weights (one norm first
         when both weight sets are adjacent and share the radius)."""
-        both = self._both
-        if both is None or np.vdot(both, both) > self._radius[0] ** 2 * _ad.CLIP_GATE:
+        sq_both = self._sq_both
+        if sq_both is None or sq_both() > self._radius[0] ** 2 * _ad.CLIP_GATE:
             self.ctl.project(self._weights)
 
     def __call__(self, t: float) -> None:
@@ -346,31 +360,31 @@ class NeuroKernel:
         h_all, h, al, acc, grad, tau3 = (self._h_all, self._h, self._al, self._acc, self._grad,
                                          self._tau3)
         theta, d_theta = self._theta_all, self._d_all
-        theta_f, theta_l = self.theta_f, self.theta_l
         stack, he, kmat, pmat = self._stack, self._he, self._kmat, self._pmat
         he_f, he_g = he[:n], he[n:]
         grad3 = grad[:, :, None]
         rnea = self._rnea if self._rnea is not _nothing else None
         per_joint = self.per_joint
         if per_joint:
-            prod, ones = self._prod, self._ones
-            prod2 = prod.reshape(-1, prod.shape[-1])
-            h_flat = h_all.reshape(-1)
+            prod = self._prod
+            h_rows = _serial.bound_matvec(prod.reshape(-1, prod.shape[-1]), self._ones,
+                                          h_all.reshape(-1))
         rf, rl = self._radius
         gf, gl = self._gate
         clip_gate = rf * rf * _ad.CLIP_GATE
         # np.dot: the same BLAS products as np.matmul with less per-call overhead
-        dot, multiply, subtract, vdot, copyto, exp = (np.dot, np.multiply, np.subtract,
-                                                      np.vdot, np.copyto, np.exp)
+        dot, multiply, subtract, copyto, exp = (np.dot, np.multiply, np.subtract,
+                                                np.copyto, np.exp)
+        sq_f, sq_l, sq_both = self._sq_f, self._sq_l, self._sq_both
         project_f, project_l = self._project_f, self._project_l
         clip_f, clip_l = project_f.clip, project_l.clip
 
         def call(t: float) -> None:
-            norm2 = vdot(both, both) if both is not None else 0.0
+            norm2 = sq_both() if sq_both is not None else 0.0
             if clip_on_entry and norm2 > clip_gate:                 # after the last step
                 clip_f()                                            # = ctl.project(weights)
                 clip_l()
-                norm2 = vdot(both, both)
+                norm2 = sq_both() if sq_both is not None else 0.0
             subtract(xl, cl, out=xl_block)                          # (23)
             if direct:
                 leader_feats()
@@ -382,10 +396,10 @@ class NeuroKernel:
                 dot(Z, W, out=F)
                 exp(F, out=F)
             if per_joint:                                           # (25), (32)
-                # row-wise dot products as a product and one matrix-vector product
+                # row-wise dot products as a product and matrix-vector products
                 # (einsum's reduction buffers ~1 kB per call at this size)
                 multiply(theta, phi, out=prod)
-                dot(prod2, ones, out=h_flat)
+                h_rows()
             else:
                 _einsum("bij,bj->bi", theta, phi, out=h_all)
             dot(stack, e, out=he)                                # (37)-(39), (42), (44)
@@ -403,11 +417,11 @@ class NeuroKernel:
                 multiply(d_theta, phi, out=d_theta)
             else:
                 _einsum("bi,bj->bij", grad, phi, out=d_theta)
-            if both is not None and norm2 < gf:                     # (43), (45)
+            if sq_both is not None and norm2 < gf:                  # (43), (45)
                 return
-            if vdot(theta_f, theta_f) >= gf:
+            if sq_f() >= gf:
                 project_f()
-            if vdot(theta_l, theta_l) >= gl:
+            if sq_l() >= gl:
                 project_l()
 
         return call
@@ -465,9 +479,8 @@ class NeuroKernel:
         h, al = self._h, self._al
         theta_f, theta_l = self.theta_f, self.theta_l
         if self.per_joint:                                          # (25): ĥ_ik = θ̂_ik · φ_ik
-            prod = self._prod[:self.n]
-            np.multiply(theta_f, phi, out=prod)
-            np.dot(prod.reshape(-1, prod.shape[-1]), self._ones, out=h.reshape(-1))
+            np.multiply(theta_f, phi, out=self._prod[:self.n])
+            self._h_rows()
         else:                                                       # (25): ĥ_i = θ̂_i φ_i
             _einsum("bij,bj->bi", theta_f, phi, out=h)
         if self.leader_per_joint:                                   # (32), per joint
@@ -508,12 +521,12 @@ class NeuroKernel:
             np.multiply(grad[n][:, None], phi_l, out=dtl[0])        # (44)
         rf, rl = self._radius
         gf, gl = self._gate
-        both = self._both
-        if both is not None and np.vdot(both, both) < gf:
+        sq_both = self._sq_both
+        if sq_both is not None and sq_both() < gf:
             return                                                  # far inside both balls
-        if np.vdot(theta_f, theta_f) >= gf:                         # (43) near the ball only
+        if self._sq_f() >= gf:                                      # (43) near the ball only
             self._project_f()
-        if np.vdot(theta_l, theta_l) >= gl:                         # (45)
+        if self._sq_l() >= gl:                                      # (45)
             self._project_l()
 
 

@@ -64,6 +64,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mrms import _validate as _v
+from mrms.control import _serial
 from mrms.errors import DimensionError
 
 __all__ = [
@@ -89,16 +90,16 @@ CLIP_GATE: float = 1.0 - 1e-9
 
 
 def squared_norm(x: NDArray[np.float64]) -> float:
-    """``‖x‖²`` (sum of squares of every entry) without BLAS.
+    """``‖x‖²`` (sum of squares of every entry) on the calling thread.
 
     ``np.vdot``/``np.dot`` call OpenBLAS, which runs a dot product of more than 10,000
     entries on all its threads: on a loaded 2-core machine that took 4 ms against 4 µs
-    at 10,000 entries (the full-layout weights of panda9's team have 11,025). NumPy's
-    ``einsum`` sums in its own loops, on the calling thread. For contiguous ``x`` (views
-    of the simulator's state) nothing is allocated.
+    at 10,000 entries (the full-layout weights of panda9's team have 11,025). This is
+    :func:`mrms.control._serial.square_sum`: ``np.vdot`` up to 10,000 entries, pieces
+    below that above. For contiguous ``x`` (views of the simulator's state) no array is
+    allocated.
     """
-    flat = x.reshape(-1)
-    return float(np.einsum("i,i->", flat, flat))
+    return _serial.square_sum(x)
 
 
 def learning_rate(gamma: float, convention: RateConvention) -> float:

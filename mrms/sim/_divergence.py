@@ -25,6 +25,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms.control._serial import bound_square_sum
 from mrms.errors import SimulationDiverged
 
 __all__ = ["PROBE_DT_FACTORS", "PROBE_MAX_STEPS", "Violation", "bound_gate", "diverged_error",
@@ -56,13 +57,15 @@ class Violation(NamedTuple):
 def bound_gate(y: FloatArray, bound: float) -> Callable[[], bool]:
     """A function that is True while every entry of ``y`` (read at each call) is within
     ``bound``: one dot product, and the exact maximum only when the norm could exceed it
-    (every ``|entry| <= ‖y‖₂``; NaN and inf fail both comparisons)."""
+    (every ``|entry| <= ‖y‖₂``; NaN and inf fail both comparisons). The dot product stays
+    on the calling thread (:mod:`mrms.control._serial`: a large team's state has more
+    than the 10,000 entries OpenBLAS runs on all its threads)."""
     buf = np.zeros_like(y)
     bound2 = bound * bound
-    vdot, amax, absolute = np.vdot, np.maximum.reduce, np.absolute
+    square_sum, amax, absolute = bound_square_sum(y), np.maximum.reduce, np.absolute
 
     def within() -> bool:
-        return bool(vdot(y, y) <= bound2 or amax(absolute(y, out=buf)) <= bound)
+        return bool(square_sum() <= bound2 or amax(absolute(y, out=buf)) <= bound)
 
     return within
 

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mrms.control._serial import square_sum
 from mrms.results.result import Result
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -91,7 +92,7 @@ class Recorder:
             np.einsum("bpq,bpq->b", ad["theta_f"], ad["theta_f"], out=row)
             np.sqrt(row, out=row)
         if "theta_l" in ad:
-            self.theta_l_norm[k] = float(np.sqrt(np.vdot(ad["theta_l"], ad["theta_l"])))
+            self.theta_l_norm[k] = float(np.sqrt(square_sum(ad["theta_l"])))
         self.k += 1
 
     def result(self, team: Team, metadata: dict[str, Any]) -> Result:

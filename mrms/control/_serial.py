@@ -1,0 +1,137 @@
+"""Dot products that stay on the calling thread: the multi-threaded OpenBLAS trap.
+
+``np.vdot`` (and ``np.dot`` of two vectors) calls OpenBLAS's ``ddot``, which runs a
+product of more than :data:`DOT_SERIAL_MAX` entries on all its threads
+(``kernel/x86_64/ddot.c``: ``n <= 10000`` stays on one); ``np.dot(A, x)`` calls
+``dgemv``, which does so from :data:`MATVEC_SERIAL_LIMIT` entries of ``A``
+(``interface/gemv.c``: ``m n < 2304 · GEMM_MULTITHREAD_THRESHOLD``, 4 by default). In
+a loop that calls them every step on a loaded 2-core machine the threads' hand-off
+costs far more than the sum: an 11,375-entry ``np.vdot`` (the compact weights of 64
+Panda followers and the leader estimator) took 1.6–8.6 ms against 5 µs on one thread
+(load 5). Above the limit the helpers here split the product into pieces that stay
+below it, each one BLAS call on the calling thread:
+
+* :func:`square_sum` / :func:`bound_square_sum`: ``‖x‖²`` as ``np.vdot(x, x)`` up to
+  :data:`DOT_SERIAL_MAX` entries (the same call, so the same bits), else the sum, in
+  order, of ``np.vdot`` over consecutive pieces of :data:`DOT_PIECE` entries. A
+  threaded ``ddot`` adds one partial sum per thread, so its bits depend on the thread
+  count; the pieces' sum does not.
+* :func:`bound_matvec`: ``np.dot(A, x, out=out)`` for a C-contiguous ``(b, k)`` matrix,
+  split into blocks of rows below the limit (starting at multiples of 4 rows, none of a
+  single row; blocks of 4 rows of 2,304 entries or more still reach the limit).
+  ``dgemv`` computes every row's product by itself (one thread per block of rows when
+  threaded), so the blocks give the same bits as the whole call, threaded or not
+  (``tests/control/test_serial.py`` checks it at sizes on both sides of the limit).
+
+The ``bound_*`` functions bind fixed buffers once (the fast loop's) and return a
+callable that allocates nothing per call. :data:`ENABLED` = False makes them return
+the plain BLAS calls (the old code path, for ``benchmarks/bench_blas_trap.py``); it is
+read when a function is bound (by :func:`square_sum` at each call).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mrms.errors import DimensionError
+
+__all__ = ["DOT_PIECE", "DOT_SERIAL_MAX", "ENABLED", "MATVEC_SERIAL_LIMIT", "bound_matvec",
+           "bound_square_sum", "square_sum"]
+
+FloatArray = NDArray[np.float64]
+
+#: Largest ``ddot`` OpenBLAS runs on the calling thread [entries].
+DOT_SERIAL_MAX = 10_000
+#: Piece of a longer ``‖x‖²`` [entries]: below the limit, a multiple of the kernel's 32.
+DOT_PIECE = 8192
+#: Smallest ``dgemv`` OpenBLAS may run on all its threads [entries of the matrix].
+MATVEC_SERIAL_LIMIT = 9216
+#: False: the helpers are the plain (possibly threaded) BLAS calls (the old code path).
+ENABLED = True
+
+
+def _flat(x: FloatArray) -> FloatArray:
+    """``x`` as one flat array (a view when ``x`` is contiguous, else a copy)."""
+    return x.reshape(-1)
+
+
+def square_sum(x: FloatArray) -> float:
+    """``‖x‖²``, the sum of squares of every entry of ``x``, on the calling thread.
+
+    Equal bit for bit to ``np.vdot(x, x)`` up to :data:`DOT_SERIAL_MAX` entries; above,
+    the in-order sum of ``np.vdot`` over pieces of :data:`DOT_PIECE` entries. NaN and
+    inf propagate as in ``np.vdot``.
+    """
+    flat = _flat(x)
+    n = flat.size
+    if n <= DOT_SERIAL_MAX or not ENABLED:
+        return float(np.vdot(flat, flat))
+    total = 0.0
+    for i in range(0, n, DOT_PIECE):
+        piece = flat[i:i + DOT_PIECE]
+        total += float(np.vdot(piece, piece))
+    return total
+
+
+def bound_square_sum(x: FloatArray) -> Callable[[], float]:
+    """:func:`square_sum` of the array ``x``, read at each call (allocation-free when ``x``
+    is C-contiguous; otherwise each call flattens a copy, as ``np.vdot`` does)."""
+    if not x.flags.c_contiguous:
+        return functools.partial(square_sum, x)
+    flat = _flat(x)
+    vdot = np.vdot
+    if not ENABLED or flat.size <= DOT_SERIAL_MAX:
+        return cast(Callable[[], float], functools.partial(vdot, flat, flat))
+    pieces = tuple(flat[i:i + DOT_PIECE] for i in range(0, flat.size, DOT_PIECE))
+
+    def total() -> float:
+        s = 0.0
+        for p in pieces:
+            s += vdot(p, p)
+        return s
+
+    return total
+
+
+def _row_blocks(b: int, k: int) -> list[tuple[int, int]]:
+    """``(start, stop)`` of the row blocks of a ``(b, k)`` product: starts at multiples
+    of 4 (``dgemv`` works on groups of 4 rows), below the limit where 4 rows fit, and no
+    block of a single row (NumPy hands a 1-row product to ``ddot``, other bits)."""
+    rows = max(4, (MATVEC_SERIAL_LIMIT - 1) // max(k, 1) // 4 * 4)
+    starts = list(range(0, b, rows))
+    if len(starts) > 1 and b - starts[-1] == 1:
+        if rows > 4:
+            starts[-1] -= 4            # the last block takes 5 rows
+        else:
+            starts.pop()               # 4-row blocks: the last one takes 5
+    return list(zip(starts, [*starts[1:], b], strict=True))
+
+
+def bound_matvec(a: FloatArray, x: FloatArray, out: FloatArray) -> Callable[[], None]:
+    """``np.dot(a, x, out=out)`` of a C-contiguous ``(b, k)`` matrix ``a``, ``(k,)``
+    vector ``x`` and ``(b,)`` output, in blocks of rows that stay on the calling thread.
+
+    Raises:
+        DimensionError: If the shapes do not match or ``a``/``out`` are not C-contiguous.
+    """
+    if a.ndim != 2 or x.shape != (a.shape[1],) or out.shape != (a.shape[0],):
+        raise DimensionError(f"bound_matvec needs a (b, k) matrix, a (k,) vector and a (b,) "
+                         f"output; got {a.shape}, {x.shape}, {out.shape}")
+    if not (a.flags.c_contiguous and out.flags.c_contiguous):
+        raise DimensionError("bound_matvec needs a C-contiguous matrix and output")
+    dot = np.dot
+    b, k = a.shape
+    if not ENABLED or a.size < MATVEC_SERIAL_LIMIT:
+        return functools.partial(dot, a, x, out=out)
+    blocks = tuple((a[i:j], out[i:j]) for i, j in _row_blocks(b, k))
+
+    def product() -> None:
+        for block, part in blocks:
+            dot(block, x, out=part)
+
+    return product
