@@ -11,9 +11,7 @@ stderr and exit status 2 with the process's address space capped
 from __future__ import annotations
 
 import os
-import resource
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -21,8 +19,8 @@ import pytest
 from mrms import limits, load_arm
 from mrms.errors import URDFSecurityError, URDFStructureError, URDFSyntaxError, XacroError
 from mrms.robots.validation import check_description_bounds, parse_urdf
+from tests.adversarial._cli import GiB, one_line_exit_2, run_mrms
 
-GiB = 1024**3
 #: Address-space cap of the CLI processes below. `mrms inspect chain-6` needs about 0.6 GiB
 #: of address space; a 300-joint arm needs several (its Pinocchio data alone ~0.8 GB).
 CAP = 1 * GiB
@@ -139,14 +137,8 @@ def test_oversized_descriptions_are_refused_before_any_parser(
         load_arm(path)
 
 
-def _capped() -> None:
-    resource.setrlimit(resource.RLIMIT_AS, (CAP, CAP))
-
-
 def _inspect(path: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mrms.cli.main", "inspect", str(path)],
-                          capture_output=True, text=True, timeout=600, preexec_fn=_capped,
-                          env={**os.environ, **(env or {})})
+    return run_mrms("inspect", str(path), cap=CAP, env=env)
 
 
 @pytest.mark.parametrize("case", ["urdf-1000-joints", "urdf-1.9M-elements", "mjcf-1000-joints",
@@ -156,9 +148,7 @@ def test_cli_refuses_in_one_line_within_a_1_gib_address_space(tmp_path: Path, ca
     if "xacro" in case:
         pytest.importorskip("xacro")
     proc = _inspect(_write(tmp_path, name, content), env)
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("mrms: error: "), proc.stderr
+    one_line_exit_2(proc)
     assert "Traceback" not in proc.stderr
 
 

@@ -12,10 +12,11 @@ from __future__ import annotations
 import os
 import stat
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+from tests.adversarial._cli import one_line_exit_2, run_mrms
 
 COMMANDS = {
     "run": lambda run, d: ["run", "paper-case1", "--set", "sim.duration=0.2", "--quiet",
@@ -27,18 +28,7 @@ COMMANDS = {
 }
 
 
-def _mrms(*argv: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mrms.cli.main", *argv], capture_output=True,
-                          text=True, timeout=600, cwd=cwd,
-                          env={**os.environ, "MPLBACKEND": "Agg"})
-
-
-def _one_line_exit_2(proc: subprocess.CompletedProcess) -> str:
-    assert proc.returncode == 2, (proc.returncode, proc.stderr)
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("mrms: error: "), proc.stderr
-    assert "internal error" not in lines[0]
-    return lines[0]
+_mrms = run_mrms
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +76,7 @@ def test_full_and_read_only_disks_are_one_line_naming_the_output(run: Path, disk
     proc = _mrms(*argv)
     if command == "sweep" and folder.name == "full" and proc.returncode == 0:
         pytest.fail("the sweep's table fitted in the space left; shrink it")  # pragma: no cover
-    line = _one_line_exit_2(proc)
+    line = one_line_exit_2(proc)
     target = argv[-1]
     assert target in line and reason in line, line
     assert ".tmp" not in line
@@ -102,7 +92,7 @@ def test_dev_full_is_never_replaced(run: Path, tmp_path: Path, command: str,
                                     overwrite: bool) -> None:
     argv = COMMANDS[command](run, tmp_path)
     argv[-1] = "/dev/full"
-    line = _one_line_exit_2(_mrms(*argv, *(["--overwrite"] if overwrite else [])))
+    line = one_line_exit_2(_mrms(*argv, *(["--overwrite"] if overwrite else [])))
     assert "/dev/full is a character device" in line
     assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
 
@@ -113,16 +103,16 @@ def test_inputs_of_the_run_are_never_outputs(run: Path, tmp_path: Path) -> None:
     data = (run / "result.npz").read_bytes()
     for target in (link, run / "result.npz", run / "summary.json"):
         for extra in ([], ["--overwrite"]):
-            line = _one_line_exit_2(_mrms("replay", str(run), "--html", str(target), *extra))
+            line = one_line_exit_2(_mrms("replay", str(run), "--html", str(target), *extra))
             assert "is an input of this command" in line or "exists" in line, line
     for extra in ([], ["--overwrite"]):
-        line = _one_line_exit_2(_mrms("replay", str(run), "--html", str(run), *extra))
+        line = one_line_exit_2(_mrms("replay", str(run), "--html", str(run), *extra))
         assert "is a folder" in line
     assert (run / "result.npz").read_bytes() == data and link.is_symlink()
 
 
 def test_a_file_the_system_will_not_replace_is_one_line(run: Path) -> None:
     """/proc/self/status is a regular file whose folder takes no new files."""
-    line = _one_line_exit_2(_mrms("replay", str(run), "--html", "/proc/self/status",
+    line = one_line_exit_2(_mrms("replay", str(run), "--html", "/proc/self/status",
                                   "--overwrite"))
     assert "/status: No such file or directory" in line and ".tmp" not in line

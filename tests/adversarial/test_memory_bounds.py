@@ -11,7 +11,6 @@ with the memory budget raised exceeds.
 from __future__ import annotations
 
 import os
-import resource
 import subprocess
 import sys
 from pathlib import Path
@@ -25,8 +24,8 @@ from mrms.results import ARRAY_KEYS
 from mrms.scenarios.build import build_simulator
 from mrms.scenarios.toml_io import load_experiment_text
 from mrms.team.topology import Topology
+from tests.adversarial._cli import GiB, one_line_exit_2, run_mrms
 
-GiB = 1024**3
 CAP = 1 * GiB  # `mrms config check paper-case1` needs about 0.6 GiB of address space
 
 
@@ -42,19 +41,7 @@ HUGE_RECORDING = _toml('{generator = "chain", n = 64}', duration=4000, dt=1e-4)
 
 
 def _cli(tmp_path: Path, *args: str, env: dict | None = None, cap: int = CAP):
-    def limit() -> None:
-        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
-
-    return subprocess.run([sys.executable, "-m", "mrms.cli.main", *args], capture_output=True,
-                          text=True, timeout=600, preexec_fn=limit, cwd=tmp_path,
-                          env={**os.environ, "MPLBACKEND": "Agg", **(env or {})})
-
-
-def _one_line_exit_2(proc) -> str:
-    assert proc.returncode == 2, (proc.returncode, proc.stderr)
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("mrms: error: "), proc.stderr
-    return lines[0]
+    return run_mrms(*args, cap=cap, cwd=tmp_path, env=env)
 
 
 @pytest.mark.parametrize(("maker", "pattern"), [
@@ -143,7 +130,7 @@ def test_cli_refuses_in_one_line_within_the_cap(tmp_path: Path, command: str) ->
     (tmp_path / "huge.toml").write_text(HUGE_RECORDING)
     argv = ["config", "check", "huge.toml"] if command == "config-check" else \
         ["run", "huge.toml", "--out", "out", "--quiet"]
-    line = _one_line_exit_2(_cli(tmp_path, *argv))
+    line = one_line_exit_2(_cli(tmp_path, *argv))
     # no budget set: the headroom of the 1 GiB address space is what there is
     assert "the run's recording (40000001 samples of 65 arms x 2 joints) needs about 214 GiB" \
         in line and "(available memory; MRMS_MAX_MEMORY sets a budget)" in line
@@ -152,7 +139,7 @@ def test_cli_refuses_in_one_line_within_the_cap(tmp_path: Path, command: str) ->
 
 def test_cli_refuses_a_huge_team_within_the_cap(tmp_path: Path) -> None:
     (tmp_path / "team.toml").write_text(_toml('{generator = "chain", n = 1000000000000}'))
-    line = _one_line_exit_2(_cli(tmp_path, "config", "check", "team.toml"))
+    line = one_line_exit_2(_cli(tmp_path, "config", "check", "team.toml"))
     assert "team.toml: topology.n (number of followers): 1000000000000 followers" in line
 
 

@@ -12,12 +12,8 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import pickle
 import re
-import resource
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -26,8 +22,8 @@ import pytest
 
 from mrms.errors import ResultFileError
 from mrms.results import ARRAY_KEYS, Result
+from tests.adversarial._cli import GiB, one_line_exit_2, run_mrms
 
-GiB = 1024**3
 CAP = int(1.5 * GiB)  # `mrms plot` of a small run needs about 0.8 GiB of address space
 T, N, M = 50, 2, 2
 
@@ -48,20 +44,7 @@ def _result(t: np.ndarray | None = None, metadata: dict | None = None) -> Result
 
 
 def _cli(*args: str, cap: int | None = CAP, env: dict | None = None):
-    def limit() -> None:
-        if cap:
-            resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
-
-    return subprocess.run([sys.executable, "-m", "mrms.cli.main", *args], capture_output=True,
-                          text=True, timeout=600, preexec_fn=limit,
-                          env={**os.environ, "MPLBACKEND": "Agg", **(env or {})})
-
-
-def _one_line_exit_2(proc) -> str:
-    assert proc.returncode == 2, (proc.returncode, proc.stderr)
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("mrms: error: "), proc.stderr
-    return lines[0]
+    return run_mrms(*args, cap=cap, env=env)
 
 
 def _npy(array_or_header: np.ndarray) -> bytes:
@@ -128,7 +111,7 @@ def test_cli_refuses_the_bomb_in_a_capped_address_space(bomb: Path, tmp_path: Pa
     argv = {"plot": ["plot", str(bomb.parent), "--out", str(tmp_path / "plots")],
             "replay": ["replay", str(bomb.parent), "--html", str(tmp_path / "r.html")],
             "config-show": ["config", "show", str(bomb.parent)]}[command]
-    line = _one_line_exit_2(_cli(*argv))
+    line = one_line_exit_2(_cli(*argv))
     assert "reading this result needs about 2.15 GiB of memory" in line
 
 
@@ -181,7 +164,7 @@ def test_bad_times_are_refused_by_every_reader(tmp_path: Path, case: str) -> Non
         Result.load(run)
     for argv in (["plot", str(run), "--out", str(tmp_path / "plots")],
                  ["replay", str(run), "--html", str(tmp_path / "r.html")]):
-        assert re.search(pattern, _one_line_exit_2(_cli(*argv)))
+        assert re.search(pattern, one_line_exit_2(_cli(*argv)))
     assert not (tmp_path / "r.html").exists()
     assert not (tmp_path / "plots").exists()
 
@@ -191,7 +174,7 @@ def test_a_small_file_spanning_ten_million_seconds_is_not_replayed_blindly(
     """35 kB whose t spans 1e7 s: 3e8 frames at 30 fps; refused before any frame is made."""
     run = tmp_path / "run"
     _result(np.linspace(0, 1e7, T)).save(run)
-    line = _one_line_exit_2(_cli("replay", str(run), "--html", str(tmp_path / "r.html")))
+    line = one_line_exit_2(_cli("replay", str(run), "--html", str(tmp_path / "r.html")))
     assert ("replay: the replay would have 300000001 animation frames (simulated duration "
             "1e+07 s x fps 30 / speed 1), more than the limit of 20000 (MRMS_MAX_REPLAY_FRAMES)"
             ) in line
@@ -246,7 +229,7 @@ def test_cli_on_bad_metadata_is_one_line(tmp_path: Path, key, value) -> None:
     for argv in (["plot", str(run), "--out", str(tmp_path / "plots")],
                  ["replay", str(run), "--html", str(tmp_path / "r.html")],
                  ["config", "show", str(run)], ["run", str(run), "--quiet"]):
-        assert "must be" in _one_line_exit_2(_cli(*argv, cap=None))
+        assert "must be" in one_line_exit_2(_cli(*argv, cap=None))
 
 
 def test_deeply_nested_metadata_json_is_refused(tmp_path: Path) -> None:
@@ -271,7 +254,7 @@ def test_files_that_are_not_npz_are_named_for_what_they_are(tmp_path: Path, cont
     (run / "result.npz").write_bytes(content())
     with pytest.raises(ResultFileError, match=rf"not a result file: {what}, not a NumPy \.npz"):
         Result.load(run)
-    line = _one_line_exit_2(_cli("plot", str(run), "--out", str(tmp_path / "p"), cap=None))
+    line = one_line_exit_2(_cli("plot", str(run), "--out", str(tmp_path / "p"), cap=None))
     assert "pickled" not in line and what in line
 
 
