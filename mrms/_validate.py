@@ -82,6 +82,7 @@ __all__ = [
     "strings",
     "suggest",
     "table",
+    "to_table",
 ]
 
 _D = TypeVar("_D")
@@ -467,3 +468,14 @@ def from_table(cls: type[_D], data: Any, key: str, *, exclude: Collection[str] =
               if k not in extra}
     with at(key):
         return cls(**kwargs)
+
+
+def to_table(obj: Any, plain: Callable[[str, Any], Any]) -> dict[str, Any]:
+    """The fields of the dataclass ``obj`` as a table (the way back of :func:`from_table`):
+    unset (None) fields left out, every other one as ``plain(name, value)`` writes it."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if value is not None:
+            out[f.name] = plain(f.name, value)
+    return out

@@ -119,6 +119,35 @@ def test_from_table_checks_keys_and_values_under_the_key() -> None:
         RBFSpec(width=-1)
 
 
+def test_to_table_is_the_way_back_of_from_table() -> None:
+    """Unset fields are left out, the rest as the caller's ``plain`` writes them; the
+    configs that use it round-trip."""
+    from mrms.control.neuro import NeuroSyncConfig
+    from mrms.control.rbf import RBFSpec
+
+    @dataclasses.dataclass(frozen=True)
+    class Box:
+        size: tuple[float, ...] = (1.0, 2.0)
+        label: str | None = None
+
+    seen: list[str] = []
+
+    def plain(name: str, value: Any) -> Any:
+        seen.append(name)
+        return list(value) if isinstance(value, tuple) else value
+
+    assert v.to_table(Box(), plain) == {"size": [1.0, 2.0]} and seen == ["size"]
+    assert v.to_table(Box(label="x"), plain) == {"size": [1.0, 2.0], "label": "x"}
+    assert v.from_table(Box, v.to_table(Box(label="x"), plain), "box") == Box(label="x")
+    spec = RBFSpec(width=(1.0, 2.0), n_nodes=3)
+    assert spec.to_dict()["width"] == [1.0, 2.0] and "input_scale" not in spec.to_dict()
+    assert v.from_table(RBFSpec, spec.to_dict(), "rbf") == spec
+    cfg = NeuroSyncConfig(kp=(1.0, 2.0), gamma_f=3.0, rbf_f=spec)
+    d = cfg.to_dict()
+    assert d["kp"] == [1.0, 2.0] and d["rbf_f"] == spec.to_dict() and "kv" not in d
+    assert d["rate"] == "direct" and d["sweeps"] == 50
+
+
 # --------------------------------------------------- suggestions where users type
 def test_misspelt_scenario_key_kind_and_arm_get_suggestions() -> None:
     from mrms.errors import ArmNotFoundError

@@ -23,7 +23,7 @@ Weights are held as one batched tensor ``theta_f`` of shape
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -163,19 +163,17 @@ class NeuroSyncConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (TOML-friendly; unset fields left out)."""
-        out: dict[str, Any] = {}
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if v is None:
-                continue
-            if isinstance(v, RBFSpec):
-                v = v.to_dict()
-            elif f.name == "tuning":
-                v = v.to_dict()
-            elif isinstance(v, (tuple, np.ndarray)):
-                v = np.asarray(v).tolist()
-            out[f.name] = v
-        return out
+        return _v.to_table(self, _plain_field)
+
+
+def _plain_field(name: str, value: Any) -> Any:
+    """A :class:`NeuroSyncConfig` field as plain data: networks and tuning targets as
+    their tables, arrays and tuples as (nested) lists."""
+    if isinstance(value, RBFSpec) or name == "tuning":
+        return value.to_dict()
+    if isinstance(value, (tuple, np.ndarray)):
+        return np.asarray(value).tolist()
+    return value
 
 
 def _as_tuple(value: Any) -> Any:

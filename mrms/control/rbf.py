@@ -67,7 +67,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -196,13 +196,7 @@ class RBFSpec:
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as plain data (tuples as lists; unset boxes left out)."""
-        out: dict[str, Any] = {}
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if v is None:
-                continue
-            out[f.name] = list(v) if isinstance(v, tuple) else v
-        return out
+        return _v.to_table(self, lambda _name, v: list(v) if isinstance(v, tuple) else v)
 
     def with_box(self, scale: Sequence[float], center: Sequence[float]) -> RBFSpec:
         """This spec with the box fields that are None set to ``scale`` / ``center``."""
