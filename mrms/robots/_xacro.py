@@ -26,6 +26,7 @@ is swapped in only for the duration of one expansion.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import re
 import sys
 import threading
@@ -36,8 +37,8 @@ from typing import Any
 
 from mrms.errors import MrmsError, XacroError
 
-__all__ = ["duplicates_hint", "expand_in_process", "expand_xacro", "parse_xacro_args",
-           "undefined_names", "uses_xacro"]
+__all__ = ["XacroJob", "duplicates_hint", "expand_in_process", "expand_xacro",
+           "parse_xacro_args", "undefined_names", "uses_xacro"]
 
 _LOCK = threading.Lock()
 _SUBSTITUTION = re.compile(r"\$\{|\$\(")
@@ -168,16 +169,58 @@ def _patched_find(module: Any, find: Any) -> Iterator[None]:
         sub._eval_dict["find"] = saved[1]
 
 
-def expand_xacro(
-    path: Path,
-    *,
-    args: Mapping[str, str],
-    package_dirs: Sequence[Path],
-    package_map: Mapping[str, Path],
-    max_bytes: int,
-    properties: Mapping[str, str] | None = None,
-) -> str:
-    """Expand ``path`` with xacro in a child process with bounded memory and CPU time.
+@dataclasses.dataclass(frozen=True)
+class XacroJob:
+    """One expansion: what :func:`expand_xacro` sends its child and
+    :func:`expand_in_process` expands.
+
+    Attributes:
+        path: The xacro file.
+        args: Its arguments (``$(arg name)``).
+        package_dirs: Plain package folders (``$(find PKG)``).
+        package_map: Packages mapped to folders.
+        max_bytes: Largest expansion accepted.
+        properties: Properties the file uses without defining them
+            (defined before its content).
+    """
+
+    path: Path
+    args: Mapping[str, str]
+    package_dirs: Sequence[Path]
+    package_map: Mapping[str, Path]
+    max_bytes: int
+    properties: Mapping[str, str] = dataclasses.field(default_factory=dict)
+
+    def to_request(self) -> dict[str, Any]:
+        """The job as JSON data (for the child process)."""
+        return {"path": str(self.path), "args": dict(self.args),
+                "package_dirs": [str(p) for p in self.package_dirs],
+                "package_map": {k: str(v) for k, v in self.package_map.items()},
+                "max_bytes": self.max_bytes, "properties": dict(self.properties)}
+
+    @classmethod
+    def from_request(cls, request: Mapping[str, Any]) -> XacroJob:
+        """The job :meth:`to_request` wrote."""
+        return cls(Path(request["path"]), args=request["args"],
+                   package_dirs=[Path(p) for p in request["package_dirs"]],
+                   package_map={k: Path(v) for k, v in request["package_map"].items()},
+                   max_bytes=int(request["max_bytes"]), properties=request["properties"])
+
+
+def _import_xacro(path: Path) -> Any:
+    """The ``xacro`` module (with its ``$(find)`` hook's module); a missing package is
+    an :class:`~mrms.errors.XacroError` that says what to install."""
+    try:
+        import xacro
+        import xacro.substitution_args  # noqa: F401  (the $(find) hook lives there)
+    except ImportError as exc:
+        raise XacroError(f"{path}: is a xacro file (or its content is xacro); expanding it needs "
+                         f"the 'xacro' package: {INSTALL_HINT}") from exc
+    return xacro
+
+
+def expand_xacro(job: XacroJob) -> str:
+    """Expand ``job.path`` with xacro in a child process with bounded memory and CPU time.
 
     The child (:mod:`mrms.robots._xacro_child`) caps its address space and CPU
     time (the ``xacro_memory`` and ``xacro_cpu_s`` limits of :mod:`mrms.limits`)
@@ -198,17 +241,10 @@ def expand_xacro(
     from mrms import errors, limits
     from mrms._child import python_module_command
 
-    try:  # here too, so that the message says what to install without starting the child
-        import xacro  # noqa: F401
-    except ImportError as exc:
-        raise XacroError(f"{path}: is a xacro file (or its content is xacro); expanding it needs "
-                         f"the 'xacro' package: {INSTALL_HINT}") from exc
+    path = job.path
+    _import_xacro(path)  # here too: the message says what to install without starting the child
     memory, cpu = limits.get("xacro_memory"), limits.get("xacro_cpu_s")
-    request = json.dumps({
-        "path": str(path), "args": dict(args), "package_dirs": [str(p) for p in package_dirs],
-        "package_map": {k: str(v) for k, v in package_map.items()}, "max_bytes": max_bytes,
-        "properties": dict(properties or {}), "memory": memory, "cpu_s": cpu,
-    })
+    request = json.dumps({**job.to_request(), "memory": memory, "cpu_s": cpu})
     wall = 5 * cpu + 60  # a generous guard for a child blocked without using CPU
     try:
         proc = subprocess.run(python_module_command("mrms.robots._xacro_child"), input=request,
@@ -245,25 +281,8 @@ def expand_xacro(
     return str(answer["text"])
 
 
-def expand_in_process(
-    path: Path,
-    *,
-    args: Mapping[str, str],
-    package_dirs: Sequence[Path],
-    package_map: Mapping[str, Path],
-    max_bytes: int,
-    properties: Mapping[str, str] | None = None,
-) -> str:
-    """Expand ``path`` with xacro in this process; returns the URDF text.
-
-    Args:
-        path: The xacro file.
-        args: Its arguments (``$(arg name)``).
-        package_dirs: Plain package folders (``$(find PKG)``).
-        package_map: Packages mapped to folders.
-        max_bytes: Largest expansion accepted.
-        properties: Properties the file uses without defining them
-            (defined before its content).
+def expand_in_process(job: XacroJob) -> str:
+    """Expand ``job.path`` with xacro in this process; returns the URDF text.
 
     Raises:
         XacroError: ``xacro`` is not installed (the message says what to
@@ -272,14 +291,10 @@ def expand_in_process(
             defined by the files or not used by them, or the output is
             larger than ``max_bytes``.
     """
-    try:
-        import xacro
-        import xacro.substitution_args  # noqa: F401  (the $(find) hook lives there)
-    except ImportError as exc:
-        raise XacroError(f"{path}: is a xacro file (or its content is xacro); expanding it needs "
-                         f"the 'xacro' package: {INSTALL_HINT}") from exc
-    find = _finder(path, package_dirs, package_map)
-    properties = dict(properties or {})
+    path, args, max_bytes = job.path, job.args, job.max_bytes
+    xacro = _import_xacro(path)
+    find = _finder(path, job.package_dirs, job.package_map)
+    properties = dict(job.properties)
     with _LOCK, _patched_find(xacro, find):
         try:
             xacro.all_includes = []  # module state: the files this expansion includes

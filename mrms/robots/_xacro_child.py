@@ -58,11 +58,7 @@ def main() -> int:
     except ImportError:
         pass  # expand_in_process says what to install
     try:
-        text = _xacro.expand_in_process(
-            Path(request["path"]), args=request["args"],
-            package_dirs=[Path(p) for p in request["package_dirs"]],
-            package_map={k: Path(v) for k, v in request["package_map"].items()},
-            max_bytes=int(request["max_bytes"]), properties=request["properties"])
+        text = _xacro.expand_in_process(_xacro.XacroJob.from_request(request))
         answer = {"text": text}
     except MemoryError:
         answer = {"error": "memory"}

@@ -269,10 +269,9 @@ def _describe(
         if path is None:
             raise XacroError(f"{source}: xacro content can only be expanded from a file")
         properties = _xacro.parse_xacro_args(xacro_properties, what="property")
-        text = _xacro.expand_xacro(path, args=_xacro.parse_xacro_args(xacro_args),
-                                   package_dirs=plain, package_map=mapped,
-                                   max_bytes=_val.max_urdf_bytes(),
-                                   properties=properties)
+        text = _xacro.expand_xacro(_xacro.XacroJob(
+            path, args=_xacro.parse_xacro_args(xacro_args), package_dirs=plain,
+            package_map=mapped, max_bytes=_val.max_urdf_bytes(), properties=properties))
         findings.append(finding("info", "xacro-expanded", "file",
                                  f"{source}: expanded with xacro (arguments "
                                  f"{_xacro.parse_xacro_args(xacro_args) or 'none'}"
