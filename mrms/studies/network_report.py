@@ -10,7 +10,7 @@ from typing import Any
 
 from mrms.results._atomic import atomic_write_bytes, atomic_write_text
 from mrms.studies.network import NETWORK_COLUMNS, largest_synchronized_delay
-from mrms.studies.report import read_rows, write_rows
+from mrms.studies.report import CELL_FORMATS, cell, read_rows, write_rows
 
 __all__ = ["network_markdown", "plot_network", "read_network_csv", "write_network_csv",
            "write_network_outputs"]
@@ -41,22 +41,14 @@ def read_network_csv(path: str | Path) -> list[dict[str, Any]]:
                      flags=("synchronized", "diverged", "jointly_connected"))
 
 
-def _fmt(key: str, v: Any) -> str:
-    if v is None:
-        return "—"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "—"
-        if key == "wall_s":
-            return f"{v:.1f}"
-        if key == "lost_fraction":
-            return f"{100 * v:.3g} %"
-        if key == "messages_per_s":
-            return f"{v:.4g}"
-        return f"{v:.3g}"
-    return str(v)
+#: The network table's cell formats: the scaling table's, a fraction as a percentage,
+#: message rates to 4 digits.
+_FORMATS = {**CELL_FORMATS, "lost_fraction": lambda v: f"{100 * v:.3g} %",
+            "messages_per_s": lambda v: f"{v:.4g}"}
+
+
+def _cell(key: str, v: Any) -> str:
+    return "—" if v is None else cell(key, v, _FORMATS)
 
 
 def network_markdown(rows: Sequence[dict[str, Any]], study: str, *, command: str = "") -> str:
@@ -90,7 +82,7 @@ def network_markdown(rows: Sequence[dict[str, Any]], study: str, *, command: str
     lines.append("| " + " | ".join(heads.get(k, h) for k, h in cols) + " |")
     lines.append("|" + "|".join("---" for _ in cols) + "|")
     for r in sorted(rows, key=lambda r: (r["scenario"], r["variant"], r["x"])):
-        lines.append("| " + " | ".join(_fmt(k, r.get(k)) for k, _ in cols) + " |")
+        lines.append("| " + " | ".join(_cell(k, r.get(k)) for k, _ in cols) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Collection, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -13,8 +13,8 @@ from mrms.errors import ResultFileError
 from mrms.results._atomic import atomic_write_bytes, atomic_write_text
 from mrms.studies.scaling import COLUMNS
 
-__all__ = ["markdown_table", "output_paths", "plot_rows", "read_csv", "read_rows", "write_csv",
-           "write_outputs", "write_rows"]
+__all__ = ["CELL_FORMATS", "cell", "markdown_table", "output_paths", "plot_rows", "read_csv",
+           "read_rows", "write_csv", "write_outputs", "write_rows"]
 
 _MD_COLUMNS: tuple[tuple[str, str], ...] = (
     ("arm", "arm"), ("dof", "DOF"), ("n_followers", "n"), ("topology", "topology"),
@@ -95,13 +95,22 @@ def _cell(v: str, kind: str) -> Any:
     return float(v)
 
 
-def _fmt(key: str, value: Any) -> str:
+#: Cell formats of the scaling table's float columns (else 3 significant digits).
+CELL_FORMATS: dict[str, Callable[[float], str]] = {"wall_s": lambda v: f"{v:.1f}"}
+
+
+def cell(key: str, value: Any,
+         formats: Mapping[str, Callable[[float], str]] = CELL_FORMATS) -> str:
+    """A Markdown table cell of column ``key``: booleans as yes/no, NaN as "—", other
+    floats as ``formats[key]`` writes them (3 significant digits if it has no entry),
+    anything else as ``str``."""
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, float):
         if math.isnan(value):
             return "—"
-        return f"{value:.1f}" if key == "wall_s" else f"{value:.3g}"
+        write = formats.get(key)
+        return write(value) if write is not None else f"{value:.3g}"
     return str(value)
 
 
@@ -120,7 +129,7 @@ def markdown_table(rows: Sequence[dict[str, Any]], *, title: str = "",
     lines.append("| " + " | ".join(h for _, h in _MD_COLUMNS) + " |")
     lines.append("|" + "|".join("---" for _ in _MD_COLUMNS) + "|")
     for row in rows:
-        lines.append("| " + " | ".join(_fmt(k, row.get(k, "")) for k, _ in _MD_COLUMNS) + " |")
+        lines.append("| " + " | ".join(cell(k, row.get(k, "")) for k, _ in _MD_COLUMNS) + " |")
     return "\n".join(lines) + "\n"
 
 
