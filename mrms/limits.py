@@ -29,6 +29,7 @@ import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+from mrms._validate import range_text
 from mrms.errors import ConfigError, MrmsError
 
 __all__ = ["LIMITS", "Limit", "check", "format_bytes", "get", "override", "table"]
@@ -65,7 +66,7 @@ class Limit:
         """The limit in force: the environment variable if set, else the default.
 
         Raises:
-            ConfigError: The variable is set but is not a positive integer (bytes
+            ConfigError: The variable is set but is not an integer >= 1 (bytes
                 may carry a K/M/G/KiB/MiB/GiB suffix).
         """
         raw = os.environ.get(self.env, "").strip()
@@ -75,7 +76,8 @@ class Limit:
         if parsed is None or parsed < 1:
             suffix = " (bytes; K/M/G/KiB/MiB/GiB suffixes are understood)" \
                 if self.unit == "bytes" else ""
-            raise ConfigError(f"{self.env} must be a positive integer{suffix}, got {raw!r}")
+            raise ConfigError(f"{self.env} must be an integer {range_text(1)}{suffix}, "
+                              f"got {raw!r}")
         return parsed
 
 

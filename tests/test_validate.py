@@ -9,6 +9,7 @@ suggest the closest one to a misspelt name.
 from __future__ import annotations
 
 import dataclasses
+import re
 from typing import Any, ClassVar
 
 import numpy as np
@@ -269,3 +270,21 @@ def test_experiment_and_toml_reader_share_the_finite_check() -> None:
         Experiment.from_dict(data)
     with pytest.raises(ConfigError, match=r"^e\.toml: controller\.kp must be finite, got nan$"):
         load_experiment_text('name = "x"\n[controller]\nkp = nan\n', source="e.toml")
+
+
+@pytest.mark.parametrize(("name", "raw", "note"), [
+    ("joints", "lots", ""), ("joints", "0", ""), ("joints", "2.5", ""), ("followers", "-3", ""),
+    ("memory", "abc", " (bytes; K/M/G/KiB/MiB/GiB suffixes are understood)"),
+    ("memory", "0G", " (bytes; K/M/G/KiB/MiB/GiB suffixes are understood)"),
+])
+def test_limit_variables_are_refused_in_the_catalogue_wording(
+        monkeypatch: pytest.MonkeyPatch, name: str, raw: str, note: str) -> None:
+    """An ``MRMS_MAX_*`` variable says what :func:`mrms._validate.integer` says of a
+    count: "must be an integer >= 1"."""
+    from mrms import limits
+
+    env = limits.LIMITS[name].env
+    monkeypatch.setenv(env, raw)
+    with pytest.raises(ConfigError, match=f"^{env} must be an integer >= 1"
+                                          f"{re.escape(note)}, got '{re.escape(raw)}'$"):
+        limits.get(name)

@@ -171,7 +171,7 @@ def test_limits_are_overridable_both_ways(monkeypatch) -> None:
     monkeypatch.setenv("MRMS_MAX_JOINTS", "6")
     assert load_arm("chain-6").nv == 6
     monkeypatch.setenv("MRMS_MAX_JOINTS", "lots")
-    with pytest.raises(Exception, match=r"MRMS_MAX_JOINTS must be a positive integer, got 'lots'"):
+    with pytest.raises(Exception, match=r"MRMS_MAX_JOINTS must be an integer >= 1, got 'lots'"):
         load_arm("chain-6")
 
 
