@@ -13,11 +13,13 @@ same experiment (``n`` Panda followers on a seeded random tree, the high-DOF rec
 ``bench_sim.py``, neuro law, ``mode="fast"``, ``compiled=False``) twice per repetition,
 interleaved: once with ``mrms.control._serial.ENABLED = False`` (the helpers hand back
 the plain BLAS calls: the old code path) and once as shipped, and prints the median wall
-and CPU time of each and the median of the ratios old / new taken within each
-repetition (a load change between repetitions cancels out). It also prints the largest
-difference of the two runs' positions and weight norms (0 expected: the helpers give
-the same bits as the BLAS calls on one thread; the old ``np.vdot`` over 10,000 entries
-sums one part per thread, see ``mrms/control/_serial.py``) and the load average.
+and CPU time of each run's loop (from its first recorded sample to its end: without the
+set-up, which the two share) and the median of the ratios old / new taken within each
+repetition (a load change between repetitions cancels out; ``_interleave.py``). It also
+prints the largest difference of the last two runs' positions and weight norms (0
+expected: the helpers give the same bits as the BLAS calls on one thread, and the
+threaded ``np.vdot`` of more than 10,000 entries, whose bits differ, only feeds gates
+with a margin; see ``mrms/control/_serial.py``) and the load average.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _interleave import interleave, load_average, spread  # noqa: E402
 from bench_sim import panda_team  # noqa: E402
 
 from mrms.control import _serial  # noqa: E402
@@ -48,23 +51,23 @@ def _run(followers: int, duration: float, integrator: str, serial: bool
         [f"sim.duration={duration}", f"sim.integrator={integrator}"])
     sim = build_simulator(exp, progress=False)
     sim.mode, sim.compiled = "fast", False
+    # the loop's time: from the first recorded sample (after the set-up) to the end
+    start: list[tuple[float, float]] = []
+
+    def first_sample(t: float, q: Any) -> None:
+        if not start:
+            start.append((time.perf_counter(), time.process_time()))
+
+    sim.observer = first_sample
     _serial.ENABLED = serial          # read when the kernels bind their arrays (in run)
     try:
-        w0, c0 = time.perf_counter(), time.process_time()
         res = sim.run()
-        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        wall, cpu = time.perf_counter() - start[0][0], time.process_time() - start[0][1]
     finally:
         _serial.ENABLED = True
     if sim.engine != "python":
         raise SystemExit(f"expected the Python fast loop, ran {sim.engine!r}")
     return wall, cpu, sim, res
-
-
-def _load() -> str:
-    try:
-        return " ".join(f"{x:.2f}" for x in os.getloadavg())
-    except OSError:  # pragma: no cover - not on every platform
-        return "?"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,32 +85,33 @@ def main(argv: list[str] | None = None) -> int:
           f"(dt 1 ms), interleaved; python {platform.python_version()} on "
           f"{platform.machine()}, {os.cpu_count()} CPUs, OPENBLAS_NUM_THREADS="
           f"{os.environ.get('OPENBLAS_NUM_THREADS', '(unset)')}")
-    print(f"# load average at start: {_load()}")
-    _run(n, 0.01, args.integrator, True)                 # warm-up (imports, caches)
-    _run(n, 0.01, args.integrator, False)
-    rows: dict[str, list[float]] = {k: [] for k in
-                                    ("old_wall", "new_wall", "old_cpu", "new_cpu",
-                                     "ratio_wall", "ratio_cpu")}
-    diff, path = 0.0, ""
-    for _ in range(reps):
-        ow, oc, _sim, old = _run(n, duration, args.integrator, False)
-        nw, nc, sim, new = _run(n, duration, args.integrator, True)
-        for key, value in (("old_wall", ow), ("new_wall", nw), ("old_cpu", oc),
-                           ("new_cpu", nc), ("ratio_wall", ow / nw), ("ratio_cpu", oc / nc)):
-            rows[key].append(value)
-        diff = max(diff, float(np.max(np.abs(old.q - new.q))),
-                   float(np.max(np.abs(old.theta_f_norm - new.theta_f_norm))),
-                   float(np.max(np.abs(old.theta_l_norm - new.theta_l_norm))))
-        path = f"{sim.engine} ({sim.path.get('kernel')}, {sim.path.get('integrator')})"
-    med = {k: statistics.median(v) for k, v in rows.items()}
+    print(f"# load average at start: {load_average()}")
+    walls: dict[bool, list[float]] = {False: [], True: []}
+    last: dict[bool, Any] = {}
+
+    def timed(serial: bool) -> Any:
+        def run(d: float) -> tuple[float, Any]:
+            wall, cpu, sim, res = _run(n, d, args.integrator, serial)
+            walls[serial].append(wall)
+            last[serial] = res
+            return cpu, sim
+        return run
+
+    pairs = interleave(timed(False), timed(True), duration, reps, warm_up=0.01)
+    sim, old, new = pairs.last_b, last[False], last[True]
+    diff = max(float(np.max(np.abs(old.q - new.q))),       # the same run: the last pair
+               float(np.max(np.abs(old.theta_f_norm - new.theta_f_norm))),
+               float(np.max(np.abs(old.theta_l_norm - new.theta_l_norm))))
+    old_wall, new_wall = walls[False][1:], walls[True][1:]       # without the warm-ups
+    wall_ratios = [o / w for o, w in zip(old_wall, new_wall, strict=True)]
+    path = f"{sim.engine} ({sim.path.get('kernel')}, {sim.path.get('integrator')})"
     print("| loop (kernel, integrator) | BLAS calls: wall s | CPU s | _serial: wall s | CPU s "
           "| old / new wall (min-max) | old / new CPU (min-max) |")
     print("|---|---|---|---|---|---|---|")
-    print(f"| {path} | {med['old_wall']:.2f} | {med['old_cpu']:.2f} | {med['new_wall']:.2f} | "
-          f"{med['new_cpu']:.2f} | {med['ratio_wall']:.2f} ({min(rows['ratio_wall']):.2f}-"
-          f"{max(rows['ratio_wall']):.2f}) | {med['ratio_cpu']:.2f} "
-          f"({min(rows['ratio_cpu']):.2f}-{max(rows['ratio_cpu']):.2f}) |")
-    print(f"# load average at end: {_load()}")
+    print(f"| {path} | {statistics.median(old_wall):.2f} | {statistics.median(pairs.a):.2f} | "
+          f"{statistics.median(new_wall):.2f} | {statistics.median(pairs.b):.2f} | "
+          f"{spread(wall_ratios)} | {spread(pairs.speedups())} |")
+    print(f"# load average at end: {load_average()}")
     print(f"# largest difference of q / weight norms between the two runs: {diff:.1e}")
     return 0
 

@@ -21,6 +21,7 @@ losses; with event-triggered sending; and ``paper-case1`` with the first network
 from __future__ import annotations
 
 import argparse
+import json
 import platform
 import statistics
 import sys
@@ -29,6 +30,9 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _interleave import interleave, load_average, spread  # noqa: E402
 
 from mrms.scenarios.build import build_simulator  # noqa: E402
 from mrms.scenarios.builtin import get_scenario  # noqa: E402
@@ -44,17 +48,15 @@ NETWORKS: dict[str, dict[str, Any]] = {
 
 
 def _run(scenario: str, integrator: str, duration: float, network: dict[str, Any] | None
-         ) -> tuple[float, Any, Any]:
+         ) -> tuple[float, tuple[Any, Any]]:
     exp = get_scenario(scenario).with_overrides(
         [f"sim.duration={duration}", f"sim.integrator={integrator}"])
     if network is not None:
-        import json
-
         exp = exp.with_overrides([f"network={json.dumps(network)}"])
     sim = build_simulator(exp, progress=False)
     t0 = time.process_time()
     res = sim.run()
-    return time.process_time() - t0, sim, res
+    return time.process_time() - t0, (sim, res)
 
 
 def _estimator(sim: Any) -> str:
@@ -68,25 +70,17 @@ def measure(scenario: str, integrator: str, duration: float, name: str, reps: in
             ) -> dict[str, Any]:
     """Interleaved repetitions of the run without and with the network ``name``."""
     net = NETWORKS[name]
-    _run(scenario, integrator, min(duration, 0.05), None)   # warm-up (imports, caches)
-    _run(scenario, integrator, min(duration, 0.05), net)
-    plain, networked, ratios = [], [], []
-    sim_n = res_n = sim_p = None
-    for _ in range(reps):
-        tp, sim_p, _res = _run(scenario, integrator, duration, None)
-        tn, sim_n, res_n = _run(scenario, integrator, duration, net)
-        plain.append(tp)
-        networked.append(tn)
-        ratios.append(tn / tp)
-    assert sim_n is not None and res_n is not None and sim_p is not None
+    pairs = interleave(lambda d: _run(scenario, integrator, d, None),
+                       lambda d: _run(scenario, integrator, d, net), duration, reps)
+    (sim_p, _res), (sim_n, res_n) = pairs.last_a, pairs.last_b
+    ratios = pairs.ratios()
     msg = res_n.metadata["network"]["messages"]
     return {"case": scenario, "integrator": integrator, "network": name,
             "engine": f"{sim_p.engine} / {sim_n.engine}"
-                      f"{_estimator(sim_n)}", "plain_s": statistics.median(plain),
-            "network_s": statistics.median(networked), "ratio": statistics.median(ratios),
-            "ratio_min": min(ratios), "ratio_max": max(ratios), "sent": msg["sent"],
-            "lost": msg["lost"], "diverged": res_n.diverged,
-            "reason": sim_n.engine_reason}
+                      f"{_estimator(sim_n)}", "plain_s": statistics.median(pairs.a),
+            "network_s": statistics.median(pairs.b), "ratio": statistics.median(ratios),
+            "ratios": ratios, "sent": msg["sent"], "lost": msg["lost"],
+            "diverged": res_n.diverged, "reason": sim_n.engine_reason}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -100,12 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     cases.append(("paper-case1", "rk4", next(iter(NETWORKS))))
     print(f"# bench_network.py: {reps} repetitions of {duration:g} s runs, CPU time, medians; "
           f"python {platform.python_version()} on {platform.machine()}")
-    try:
-        import os
-
-        print(f"# load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    except OSError:  # pragma: no cover - not on every platform
-        pass
+    print(f"# load average at start: {load_average()}")
     print("| case | int. | network | engine (plain / network (leader estimator)) | plain s | "
           "network s | ratio "
           "(min-max) | messages sent | lost | target ≤ 1.5 |")
@@ -117,17 +106,12 @@ def main(argv: list[str] | None = None) -> int:
         if scenario == "panda9":
             worst = max(worst, r["ratio"])
         print(f"| {r['case']} | {integ} | {name} | {r['engine']} | {r['plain_s']:.3f} | "
-              f"{r['network_s']:.3f} | {r['ratio']:.2f} ({r['ratio_min']:.2f}-{r['ratio_max']:.2f})"
+              f"{r['network_s']:.3f} | {spread(r['ratios'])}"
               f" | {r['sent']} | {r['lost']} | {'yes' if ok else 'no'}"
               f"{' (diverged)' if r['diverged'] else ''} |", flush=True)
         if r["reason"]:
             print(f"|  | | reason | {r['reason']} | | | | | | |")
-    try:
-        import os
-
-        print(f"# load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    except OSError:  # pragma: no cover
-        pass
+    print(f"# load average at end: {load_average()}")
     print(f"# panda9: worst median ratio {worst:.2f} (target <= 1.5): "
           f"{'met' if worst <= 1.5 else 'NOT met'}")
     return 0

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 import statistics
 import sys
@@ -33,6 +32,9 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _interleave import interleave, load_average, spread  # noqa: E402
 
 from mrms.scenarios.build import build_simulator  # noqa: E402
 from mrms.scenarios.builtin import get_scenario  # noqa: E402
@@ -45,7 +47,8 @@ CASES: tuple[tuple[str, str | None], ...] = (
 )
 
 
-def _run(scenario: str, law: str | None, duration: float, mode: str) -> tuple[float, Any, Any]:
+def _run(scenario: str, law: str | None, duration: float, mode: str
+         ) -> tuple[float, tuple[Any, Any]]:
     overrides = [f"sim.duration={duration}", f"network={json.dumps(NETWORK)}"]
     if law is not None:
         overrides.append(f"controller={law}")
@@ -55,37 +58,21 @@ def _run(scenario: str, law: str | None, duration: float, mode: str) -> tuple[fl
     sim.compiled = False
     t0 = time.process_time()
     res = sim.run()
-    return time.process_time() - t0, sim, res
+    return time.process_time() - t0, (sim, res)
 
 
 def measure(scenario: str, law: str | None, duration: float, reps: int) -> dict[str, Any]:
     """Interleaved repetitions of the simple and the Python fast loop."""
-    _run(scenario, law, min(duration, 0.05), "fast")        # warm-up (imports, caches)
-    _run(scenario, law, min(duration, 0.05), "simple")
-    simple, python, speedups = [], [], []
-    sim_p = res_p = res_s = None
-    for _ in range(reps):
-        ts, _sim, res_s = _run(scenario, law, duration, "simple")
-        tp, sim_p, res_p = _run(scenario, law, duration, "fast")
-        simple.append(ts)
-        python.append(tp)
-        speedups.append(ts / tp)
-    assert sim_p is not None and res_p is not None and res_s is not None
+    pairs = interleave(lambda d: _run(scenario, law, d, "simple"),
+                       lambda d: _run(scenario, law, d, "fast"), duration, reps)
+    (_sim, res_s), (sim_p, res_p) = pairs.last_a, pairs.last_b
     msg = res_p.metadata["network"]["messages"]
     return {"case": scenario, "law": law or sim_p.controller.name,
             "loop": f"{sim_p.engine} ({sim_p.path.get('kernel')}, "
                     f"network: {sim_p.path.get('network')})",
-            "simple_s": statistics.median(simple), "python_s": statistics.median(python),
-            "speedup": statistics.median(speedups), "speedup_min": min(speedups),
-            "speedup_max": max(speedups), "dq_max": float(np.max(np.abs(res_p.q - res_s.q))),
+            "simple_s": statistics.median(pairs.a), "python_s": statistics.median(pairs.b),
+            "speedups": pairs.speedups(), "dq_max": float(np.max(np.abs(res_p.q - res_s.q))),
             "sent": msg["sent"], "lost": msg["lost"]}
-
-
-def _load() -> str:
-    try:
-        return " ".join(f"{x:.2f}" for x in os.getloadavg())
-    except OSError:  # pragma: no cover - not on every platform
-        return "?"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# bench_network_python.py: {reps} repetitions of {duration:g} s runs, CPU time, "
           f"medians; network {json.dumps(NETWORK)}; python {platform.python_version()} on "
           f"{platform.machine()}")
-    print(f"# load average at start: {_load()}")
+    print(f"# load average at start: {load_average()}")
     print("| case | law | loop (kernel) | simple s | Python s | speed-up (min-max) | "
           "max abs dq [rad] | messages sent | lost |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -107,10 +94,10 @@ def main(argv: list[str] | None = None) -> int:
         r = measure(scenario, law, duration, reps)
         worst = max(worst, r["dq_max"])
         print(f"| {r['case']} | {r['law']} | {r['loop']} | {r['simple_s']:.2f} | "
-              f"{r['python_s']:.2f} | {r['speedup']:.2f} ({r['speedup_min']:.2f}-"
-              f"{r['speedup_max']:.2f}) | {r['dq_max']:.1e} | {r['sent']} | {r['lost']} |",
+              f"{r['python_s']:.2f} | {spread(r['speedups'])} | {r['dq_max']:.1e} | "
+              f"{r['sent']} | {r['lost']} |",
               flush=True)
-    print(f"# load average at end: {_load()}")
+    print(f"# load average at end: {load_average()}")
     print(f"# largest position difference between the loops: {worst:.1e} rad "
           f"(bound 1e-12: {'met' if worst <= 1e-12 else 'NOT met'})")
     return 0 if worst <= 1e-12 else 1
