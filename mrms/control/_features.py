@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from mrms.control import _serial
+
 if TYPE_CHECKING:  # pragma: no cover
     from mrms.control.rbf import RBFNetwork
 
@@ -72,12 +74,15 @@ class FusedFeatures:
             r += rows
             c += net.n_features
         self.W = W
+        #: ``F = Z @ W`` on the calling thread (mrms.control._serial: a large team's
+        #: product is more than OpenBLAS runs on one thread)
+        self.product = _serial.bound_matmul(self.Z, W, self.F)
 
     def finish(self) -> None:
         """Features from the centred inputs written into :attr:`x_blocks`."""
         np.multiply(self.x, self.x, out=self.x2)
         F = self.F
-        np.dot(self.Z, self.W, out=F)
+        self.product()
         # no clamp at 0 as in RBFNetwork.features: −‖z − c‖² rounds to at most ~1e-15 > 0,
         # so a feature exceeds 1 by at most that
         np.exp(F, out=F)

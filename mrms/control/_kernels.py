@@ -352,8 +352,8 @@ class NeuroKernel:
             phi_row, phi_l_src = self._phi_rows[self.n], self._phi_l
             leader_feats = self.feats.finish
         else:
-            W, F = self.feats.W, self.feats.F
-            x, x2, Z, xf = self.feats.x, self.feats.x2, self.feats.Z, self._xf_block
+            features, F = self.feats.product, self.feats.F          # F = Z @ W (23)
+            x, x2, xf = self.feats.x, self.feats.x2, self._xf_block
         n = self.n
         e, xl, cl, xl_block = self.e, self._leader_x, self._cl, self._xl_block
         phi = self._phi_all
@@ -393,7 +393,7 @@ class NeuroKernel:
             else:
                 copyto(xf, e)
                 multiply(x, x, out=x2)
-                dot(Z, W, out=F)
+                features()
                 exp(F, out=F)
             if per_joint:                                           # (25), (32)
                 # row-wise dot products as a product and matrix-vector products

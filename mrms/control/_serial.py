@@ -4,12 +4,15 @@
 product of more than :data:`DOT_SERIAL_MAX` entries on all its threads
 (``kernel/x86_64/ddot.c``: ``n <= 10000`` stays on one); ``np.dot(A, x)`` calls
 ``dgemv``, which does so from :data:`MATVEC_SERIAL_LIMIT` entries of ``A``
-(``interface/gemv.c``: ``m n < 2304 · GEMM_MULTITHREAD_THRESHOLD``, 4 by default). In
-a loop that calls them every step on a loaded 2-core machine the threads' hand-off
-costs far more than the sum: an 11,375-entry ``np.vdot`` (the compact weights of 64
-Panda followers and the leader estimator) took 1.6–8.6 ms against 5 µs on one thread
-(load 5). Above the limit the helpers here split the product into pieces that stay
-below it, each one BLAS call on the calling thread:
+(``interface/gemv.c``: ``m n < 2304 · GEMM_MULTITHREAD_THRESHOLD``, 4 by default), and
+a matrix product ``dgemm`` beyond :data:`MATMUL_SERIAL_MAX` multiply-adds. In a loop
+that calls them every step on a loaded 2-core machine the threads' hand-off costs far
+more than the sum: an 11,375-entry ``np.vdot`` (the compact weights of 64 Panda
+followers and the leader estimator) took 1.6–8.6 ms against 5 µs on one thread (load
+5), the RBF features' ``(65, 58) @ (58, 175)`` 23 ms a call (a 64-follower Euler run
+of the Python fast loop: 3.5 s for 0.1 s, 0.72 s split). Above the limit the helpers
+here split the product into pieces that stay below it, each one BLAS call on the
+calling thread:
 
 * :func:`square_sum` / :func:`bound_square_sum`: ``‖x‖²`` as ``np.vdot(x, x)`` up to
   :data:`DOT_SERIAL_MAX` entries (the same call, so the same bits), else the sum, in
@@ -22,6 +25,10 @@ below it, each one BLAS call on the calling thread:
   ``dgemv`` computes every row's product by itself (one thread per block of rows when
   threaded), so the blocks give the same bits as the whole call, threaded or not
   (``tests/control/test_serial.py`` checks it at sizes on both sides of the limit).
+* :func:`bound_matmul`: ``np.dot(A, W, out=out)`` in blocks of rows, the same way; the
+  bits are those of one single-threaded ``dgemm`` (a threaded one differs in the last
+  bits of some entries, so there the old bits are not kept: they depended on the
+  thread count).
 
 The ``bound_*`` functions bind fixed buffers once (the fast loop's) and return a
 callable that allocates nothing per call. :data:`ENABLED` = False makes them return
@@ -40,8 +47,8 @@ from numpy.typing import NDArray
 
 from mrms.errors import DimensionError
 
-__all__ = ["DOT_PIECE", "DOT_SERIAL_MAX", "ENABLED", "MATVEC_SERIAL_LIMIT", "bound_matvec",
-           "bound_square_sum", "square_sum"]
+__all__ = ["DOT_PIECE", "DOT_SERIAL_MAX", "ENABLED", "MATMUL_SERIAL_MAX", "MATVEC_SERIAL_LIMIT",
+           "bound_matmul", "bound_matvec", "bound_square_sum", "square_sum"]
 
 FloatArray = NDArray[np.float64]
 
@@ -51,6 +58,9 @@ DOT_SERIAL_MAX = 10_000
 DOT_PIECE = 8192
 #: Smallest ``dgemv`` OpenBLAS may run on all its threads [entries of the matrix].
 MATVEC_SERIAL_LIMIT = 9216
+#: Largest ``dgemm`` OpenBLAS runs on the calling thread [multiply-adds m n k]
+#: (``interface/gemm.c``: ``SMP_THRESHOLD_MIN`` 65536 · ``GEMM_MULTITHREAD_THRESHOLD`` 4).
+MATMUL_SERIAL_MAX = 65536 * 4
 #: False: the helpers are the plain (possibly threaded) BLAS calls (the old code path).
 ENABLED = True
 
@@ -98,11 +108,12 @@ def bound_square_sum(x: FloatArray) -> Callable[[], float]:
     return total
 
 
-def _row_blocks(b: int, k: int) -> list[tuple[int, int]]:
-    """``(start, stop)`` of the row blocks of a ``(b, k)`` product: starts at multiples
-    of 4 (``dgemv`` works on groups of 4 rows), below the limit where 4 rows fit, and no
-    block of a single row (NumPy hands a 1-row product to ``ddot``, other bits)."""
-    rows = max(4, (MATVEC_SERIAL_LIMIT - 1) // max(k, 1) // 4 * 4)
+def _row_blocks(b: int, per_row: int, limit: int) -> list[tuple[int, int]]:
+    """``(start, stop)`` of the row blocks of a product of ``b`` rows that costs
+    ``per_row`` a row: below ``limit`` where 4 rows fit, starts at multiples of 4 (BLAS
+    works on groups of 4 rows), and no block of a single row (NumPy hands a 1-row
+    product to another BLAS routine, which sums in another order)."""
+    rows = max(4, (limit - 1) // max(per_row, 1) // 4 * 4)
     starts = list(range(0, b, rows))
     if len(starts) > 1 and b - starts[-1] == 1:
         if rows > 4:
@@ -128,10 +139,43 @@ def bound_matvec(a: FloatArray, x: FloatArray, out: FloatArray) -> Callable[[], 
     b, k = a.shape
     if not ENABLED or a.size < MATVEC_SERIAL_LIMIT:
         return functools.partial(dot, a, x, out=out)
-    blocks = tuple((a[i:j], out[i:j]) for i, j in _row_blocks(b, k))
+    blocks = tuple((a[i:j], out[i:j]) for i, j in _row_blocks(b, k, MATVEC_SERIAL_LIMIT))
 
     def product() -> None:
         for block, part in blocks:
             dot(block, x, out=part)
+
+    return product
+
+
+def bound_matmul(a: FloatArray, w: FloatArray, out: FloatArray) -> Callable[[], None]:
+    """``np.dot(a, w, out=out)`` of a ``(b, k)`` matrix ``a`` (any BLAS layout: a
+    transposed view is fine), a ``(k, n)`` matrix ``w`` and a C-contiguous ``(b, n)``
+    output, in blocks of rows of :data:`MATMUL_SERIAL_MAX` multiply-adds at most.
+
+    Single-threaded ``dgemm`` gives every block the same bits as the whole product on
+    one thread; a threaded ``dgemm`` sums some entries in another order (seen: 275 of
+    the 11,375 features of 64 Panda followers differ in the last bits), so where the
+    old call ran threaded the result is the single-threaded one, not the old bits.
+
+    Raises:
+        DimensionError: If the shapes do not match or ``out`` is not C-contiguous.
+    """
+    if (a.ndim != 2 or w.ndim != 2 or a.shape[1] != w.shape[0]
+            or out.shape != (a.shape[0], w.shape[1])):
+        raise DimensionError(f"bound_matmul needs (b, k) and (k, n) matrices and a (b, n) "
+                             f"output; got {a.shape}, {w.shape}, {out.shape}")
+    if not out.flags.c_contiguous:
+        raise DimensionError("bound_matmul needs a C-contiguous output")
+    dot = np.dot
+    b, k = a.shape
+    per_row = k * w.shape[1]
+    if not ENABLED or b * per_row <= MATMUL_SERIAL_MAX:
+        return functools.partial(dot, a, w, out=out)
+    blocks = tuple((a[i:j], out[i:j]) for i, j in _row_blocks(b, per_row, MATMUL_SERIAL_MAX + 1))
+
+    def product() -> None:
+        for block, part in blocks:
+            dot(block, w, out=part)
 
     return product

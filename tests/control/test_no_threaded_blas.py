@@ -24,16 +24,13 @@ _MATMUL = "a matrix product of team-sized matrices (dgemm), not a reduction over
 #: module -> {call as ``ast.unparse`` writes it: why it may call BLAS}
 ALLOWED: dict[str, dict[str, str]] = {
     "mrms/control/_kernels.py": {
-        "dot(Z, W, out=F)": "(23): inputs x RBF centre matrix; " + _MATMUL,
         "dot(stack, e, out=he)": "(37)-(39): [H^-1; r_f H^T; -r_l b^T] E; " + _MATMUL,
         "dot(he_f, kmat, out=tau3)": "H^-1 E [Kp; Kv]; " + _MATMUL,
         "dot(he_g, pmat, out=grad)": "(42), (44): ... E [P21; P22]; " + _MATMUL,
         "np.dot(self._h_inv, rhs, out=self._tau3)": "PD law, H^-1 (n x n) times (n, m); "
                                                     + _MATMUL,
     },
-    "mrms/control/_features.py": {
-        "np.dot(self.Z, self.W, out=F)": "(23): the fused hidden layers; " + _MATMUL,
-    },
+    "mrms/control/_features.py": {},
     "mrms/control/neuro.py": {},
     "mrms/control/adaptive.py": {},
     "mrms/sim/_divergence.py": {},

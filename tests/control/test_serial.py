@@ -25,7 +25,9 @@ from mrms.control import _serial
 from mrms.control._serial import (
     DOT_PIECE,
     DOT_SERIAL_MAX,
+    MATMUL_SERIAL_MAX,
     MATVEC_SERIAL_LIMIT,
+    bound_matmul,
     bound_matvec,
     bound_square_sum,
     square_sum,
@@ -153,6 +155,10 @@ def test_disabled_helpers_are_the_plain_blas_calls(monkeypatch: pytest.MonkeyPat
     f, g = bound_square_sum(x), bound_matvec(a, v, out)
     assert isinstance(f, functools.partial) and f.func is np.vdot
     assert isinstance(g, functools.partial) and g.func is np.dot and g.keywords == {"out": out}
+    big = np.zeros((65, 175))
+    h = bound_matmul(np.ones((65, 58)), np.ones((58, 175)), big)
+    assert isinstance(h, functools.partial) and h.func is np.dot and h.keywords == {"out": big}
+    assert square_sum(x) == np.vdot(x, x)
     assert f() == 20_000.0
     g()
     assert np.all(out == 175.0)
@@ -161,7 +167,7 @@ def test_disabled_helpers_are_the_plain_blas_calls(monkeypatch: pytest.MonkeyPat
 _THREADS_PROBE = textwrap.dedent("""
     import json, sys
     import numpy as np
-    from mrms.control._serial import bound_matvec, square_sum
+    from mrms.control._serial import bound_matmul, bound_matvec, square_sum
     rng = np.random.default_rng(11)
     out = {}
     for n in (11_375, 79_625):
@@ -173,6 +179,14 @@ _THREADS_PROBE = textwrap.dedent("""
         bound_matvec(a, v, split)()
         out[f"matvec {b}x{k}"] = split.tobytes().hex()
         out[f"np.dot {b}x{k}"] = np.dot(a, v).tobytes().hex()
+    # the fused RBF features of 64 / 128 Panda followers: (rows, 58) @ (58, 175), Z held
+    # transposed as in mrms.control._features; every row count 1..139 once
+    for b in (65, 129, *range(1, 140)):
+        zt, w = rng.standard_normal((58, b)), rng.standard_normal((58, 175))
+        split = np.zeros((b, 175))
+        bound_matmul(zt.T, w, split)()
+        out[f"matmul {b}"] = split.tobytes().hex()
+        out[f"np.dot {b}"] = np.dot(zt.T, w).tobytes().hex()
     json.dump(out, sys.stdout)
 """)
 
@@ -186,13 +200,14 @@ def _probe(threads: int) -> dict[str, str]:
 
 def test_results_do_not_depend_on_the_blas_thread_count() -> None:
     """Above the limits the helpers' bits are the same with 1 and 2 BLAS threads, and
-    the split matrix-vector product equals one ``np.dot`` call on one thread (so also
-    the old call: dgemv gives each row's product to one thread)."""
+    the split products equal one ``np.dot`` call on one thread (a threaded ``dgemm``
+    may differ in the last bits: only the single-threaded result is reproducible)."""
     one, two = _probe(1), _probe(2)
-    assert one == two
     for key in one:
-        if key.startswith("matvec"):
-            assert one[key] == one["np.dot" + key[len("matvec"):]], key
+        if not key.startswith("np.dot"):
+            assert one[key] == two[key], key                      # the helpers' bits
+        if key.startswith(("matvec", "matmul")):                 # == one call, 1 thread
+            assert one[key] == one["np.dot" + key[6:]], key
 
 
 
@@ -205,3 +220,29 @@ def test_bound_matvec_equals_np_dot_at_every_row_count() -> None:
             a, x, out = rng.standard_normal((b, k)), rng.standard_normal(k), np.zeros(b)
             bound_matvec(a, x, out)()
             assert np.array_equal(out, np.dot(a, x)), (b, k)
+
+
+def test_bound_matmul_is_np_dot_below_the_limit_and_close_above() -> None:
+    rng = np.random.default_rng(13)
+    for b, k, n in ((9, 58, 175), (25, 58, 175), (65, 58, 175), (4097, 3, 25), (6, 700, 100)):
+        zt, w = rng.standard_normal((k, b)), rng.standard_normal((k, n))
+        out = np.full((b, n), np.nan)
+        product = bound_matmul(zt.T, w, out)
+        assert isinstance(product, functools.partial) == (b * k * n <= MATMUL_SERIAL_MAX)
+        product()
+        full = np.dot(zt.T, w)
+        if b * k * n <= MATMUL_SERIAL_MAX:
+            assert np.array_equal(out, full)
+        else:   # a threaded dgemm rounds some entries differently (measured 2e-14)
+            np.testing.assert_allclose(out, full, rtol=1e-12, atol=1e-12 * np.abs(full).max())
+        zt[...] = 0.0                                  # the bound arrays are read at each call
+        product()
+        assert not out.any()
+
+
+def test_bound_matmul_refuses_arrays_it_cannot_split() -> None:
+    with pytest.raises(DimensionError, match=r"\(b, k\) and \(k, n\) matrices and a \(b, n\) "
+                                             r"output; got \(4, 3\), \(2, 5\), \(4, 5\)"):
+        bound_matmul(np.zeros((4, 3)), np.zeros((2, 5)), np.zeros((4, 5)))
+    with pytest.raises(DimensionError, match="C-contiguous output"):
+        bound_matmul(np.zeros((4, 3)), np.zeros((3, 5)), np.zeros((5, 4)).T)
