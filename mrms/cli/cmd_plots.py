@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import functools
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -17,25 +19,32 @@ def _formats(args: argparse.Namespace) -> tuple[str, ...]:
     return tuple(args.format or ("png",))
 
 
-def _written(out: Path, paths: list[Path]) -> list[Path]:
-    """Paths of the files as installed in ``out`` (they were written in a temporary folder)."""
-    return [out / p.name for p in paths]
+def _into_folder(folder: Path, policy: dict[str, Any],
+                 prepare: Callable[[], Callable[[Path], list[Path]]]) -> list[Path]:
+    """The files a writer writes into ``folder``, as one unit; their installed paths.
+
+    The output ``policy`` is checked first, then ``prepare()`` loads the inputs and
+    returns the writer, which writes into a temporary folder that then becomes
+    ``folder`` (:func:`mrms.results._outputs.write_output_dir`): a refused output costs
+    no loading, an input that does not load leaves no folder behind."""
+    from mrms.results._outputs import check_output_dir, write_output_dir
+
+    check_output_dir(folder, **policy)
+    write = prepare()
+    with write_output_dir(folder, **policy) as tmp:
+        return [folder / p.name for p in write(tmp)]
 
 
 def _compare(paths: list[str], out: str | None, args: argparse.Namespace) -> list[Path]:
     from mrms.analysis.compare import COMPARE_FILES, compare_runs, run_labels
-    from mrms.results._outputs import check_output_dir, run_files, write_output_dir
+    from mrms.results._outputs import run_files
     from mrms.results.result import Result
 
-    folder = Path(out) if out else Path("compare")
     policy = {"overwrite": args.overwrite, "markers": [f"{m}*" for m in COMPARE_FILES],
               "inputs": [f for p in paths for f in run_files(p)], "what": "comparison"}
-    check_output_dir(folder, **policy)
-    results = [Result.load(p) for p in paths]
-    with write_output_dir(folder, **policy) as tmp:
-        written = compare_runs(results, tmp, labels=run_labels(paths), formats=_formats(args),
-                               dpi=args.dpi)
-    return _written(folder, written)
+    return _into_folder(Path(out) if out else Path("compare"), policy, lambda: functools.partial(
+        compare_runs, [Result.load(p) for p in paths], labels=run_labels(paths),
+        formats=_formats(args), dpi=args.dpi))
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -47,36 +56,32 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         if len(targets) != 1:
             raise ConfigError(f"plot one sweep table at a time, got {targets}")
         from mrms.analysis.sweep_plots import plot_sweep
-        from mrms.results._outputs import check_output_dir, write_output_dir
         from mrms.sweep.table import sidecar_path
 
         axes = [a.strip() for a in args.axes.split(",")] if args.axes else None
         csv = Path(targets[0])
-        out = Path(args.out) if args.out else csv.with_name(csv.stem + "-plots")
         policy = {"overwrite": args.overwrite, "markers": ["sweep_*"],
                   "inputs": [csv, sidecar_path(csv)], "what": "set of sweep plots"}
-        check_output_dir(out, **policy)
-        with write_output_dir(out, **policy) as tmp:
-            paths = _written(out, plot_sweep(csv, tmp, metric=args.metric, axes=axes,
-                                             formats=_formats(args), dpi=args.dpi))
+        paths = _into_folder(
+            Path(args.out) if args.out else csv.with_name(csv.stem + "-plots"), policy,
+            lambda: functools.partial(plot_sweep, csv, metric=args.metric, axes=axes,
+                                      formats=_formats(args), dpi=args.dpi))
     elif len(targets) > 1:
         _no_sweep_options(args)
         paths = _compare(targets, args.out, args)
     else:
         _no_sweep_options(args)
         from mrms.analysis.plots import FIGURES, TABLES, plot_result
-        from mrms.results._outputs import check_output_dir, run_files, write_output_dir
+        from mrms.results._outputs import run_files
         from mrms.results.result import Result
 
-        out = Path(args.out) if args.out else Path(targets[0]) / "plots"
         policy = {"overwrite": args.overwrite,
                   "markers": [*(f"{stem}.*" for stem in FIGURES), *TABLES],
                   "inputs": run_files(targets[0]), "what": "set of plots"}
-        check_output_dir(out, **policy)
-        result = Result.load(targets[0])
-        with write_output_dir(out, **policy) as tmp:
-            paths = _written(out, plot_result(result, tmp, formats=_formats(args),
-                                              dpi=args.dpi))
+        paths = _into_folder(
+            Path(args.out) if args.out else Path(targets[0]) / "plots", policy,
+            lambda: functools.partial(plot_result, Result.load(targets[0]),
+                                      formats=_formats(args), dpi=args.dpi))
     for p in paths:
         print(p)
     return 0
