@@ -132,20 +132,10 @@ def bound_matvec(a: FloatArray, x: FloatArray, out: FloatArray) -> Callable[[], 
     """
     if a.ndim != 2 or x.shape != (a.shape[1],) or out.shape != (a.shape[0],):
         raise DimensionError(f"bound_matvec needs a (b, k) matrix, a (k,) vector and a (b,) "
-                         f"output; got {a.shape}, {x.shape}, {out.shape}")
+                             f"output; got {a.shape}, {x.shape}, {out.shape}")
     if not (a.flags.c_contiguous and out.flags.c_contiguous):
         raise DimensionError("bound_matvec needs a C-contiguous matrix and output")
-    dot = np.dot
-    b, k = a.shape
-    if not ENABLED or a.size < MATVEC_SERIAL_LIMIT:
-        return functools.partial(dot, a, x, out=out)
-    blocks = tuple((a[i:j], out[i:j]) for i, j in _row_blocks(b, k, MATVEC_SERIAL_LIMIT))
-
-    def product() -> None:
-        for block, part in blocks:
-            dot(block, x, out=part)
-
-    return product
+    return _by_rows(a, x, out, a.shape[1], MATVEC_SERIAL_LIMIT)
 
 
 def bound_matmul(a: FloatArray, w: FloatArray, out: FloatArray) -> Callable[[], None]:
@@ -167,15 +157,19 @@ def bound_matmul(a: FloatArray, w: FloatArray, out: FloatArray) -> Callable[[], 
                              f"output; got {a.shape}, {w.shape}, {out.shape}")
     if not out.flags.c_contiguous:
         raise DimensionError("bound_matmul needs a C-contiguous output")
+    return _by_rows(a, w, out, a.shape[1] * w.shape[1], MATMUL_SERIAL_MAX + 1)
+
+
+def _by_rows(a: FloatArray, x: FloatArray, out: FloatArray, per_row: int, limit: int
+             ) -> Callable[[], None]:
+    """``np.dot(a, x, out=out)``, split by rows when it costs ``limit`` or more."""
     dot = np.dot
-    b, k = a.shape
-    per_row = k * w.shape[1]
-    if not ENABLED or b * per_row <= MATMUL_SERIAL_MAX:
-        return functools.partial(dot, a, w, out=out)
-    blocks = tuple((a[i:j], out[i:j]) for i, j in _row_blocks(b, per_row, MATMUL_SERIAL_MAX + 1))
+    if not ENABLED or a.shape[0] * per_row < limit:
+        return functools.partial(dot, a, x, out=out)
+    blocks = tuple((a[i:j], out[i:j]) for i, j in _row_blocks(a.shape[0], per_row, limit))
 
     def product() -> None:
         for block, part in blocks:
-            dot(block, w, out=part)
+            dot(block, x, out=part)
 
     return product
