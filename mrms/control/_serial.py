@@ -139,7 +139,7 @@ def bound_matvec(a: FloatArray, x: FloatArray, out: FloatArray) -> Callable[[], 
 
 
 def bound_matmul(a: FloatArray, w: FloatArray, out: FloatArray) -> Callable[[], None]:
-    """``np.dot(a, w, out=out)`` of a ``(b, k)`` matrix ``a`` (any BLAS layout: a
+    """``np.dot(a, w, out=out)`` of a C- or F-contiguous ``(b, k)`` matrix ``a`` (a
     transposed view is fine), a ``(k, n)`` matrix ``w`` and a C-contiguous ``(b, n)``
     output, in blocks of rows of :data:`MATMUL_SERIAL_MAX` multiply-adds at most.
 
@@ -149,7 +149,8 @@ def bound_matmul(a: FloatArray, w: FloatArray, out: FloatArray) -> Callable[[], 
     old call ran threaded the result is the single-threaded one, not the old bits.
 
     Raises:
-        DimensionError: If the shapes do not match or ``out`` is not C-contiguous.
+        DimensionError: If the shapes do not match, ``out`` is not C-contiguous or ``a``
+            (when it is split) neither C- nor F-contiguous.
     """
     if (a.ndim != 2 or w.ndim != 2 or a.shape[1] != w.shape[0]
             or out.shape != (a.shape[0], w.shape[1])):
@@ -162,14 +163,32 @@ def bound_matmul(a: FloatArray, w: FloatArray, out: FloatArray) -> Callable[[], 
 
 def _by_rows(a: FloatArray, x: FloatArray, out: FloatArray, per_row: int, limit: int
              ) -> Callable[[], None]:
-    """``np.dot(a, x, out=out)``, split by rows when it costs ``limit`` or more."""
-    dot = np.dot
+    """``np.dot(a, x, out=out)``, split by rows when it costs ``limit`` or more.
+
+    Rows of a C-contiguous ``a`` are views. A transposed (F-contiguous) ``a`` such as
+    the features' ``Z`` is copied block by block into its own transposed buffers at
+    each call (NumPy would copy a strided row block into a temporary itself: an
+    allocation per call); the product then reads them as it read ``a``."""
+    dot, copyto = np.dot, np.copyto
     if not ENABLED or a.shape[0] * per_row < limit:
         return functools.partial(dot, a, x, out=out)
-    blocks = tuple((a[i:j], out[i:j]) for i, j in _row_blocks(a.shape[0], per_row, limit))
+    spans = _row_blocks(a.shape[0], per_row, limit)
+    if a.flags.c_contiguous:
+        blocks = tuple((a[i:j], out[i:j]) for i, j in spans)
 
-    def product() -> None:
-        for block, part in blocks:
-            dot(block, x, out=part)
+        def product() -> None:
+            for block, part in blocks:
+                dot(block, x, out=part)
 
-    return product
+        return product
+    if not a.T.flags.c_contiguous:
+        raise DimensionError("a product split by rows needs a C- or F-contiguous matrix")
+    at = a.T
+    staged = tuple((at[:, i:j], np.zeros((at.shape[0], j - i)), out[i:j]) for i, j in spans)
+
+    def staged_product() -> None:
+        for src, buf, part in staged:
+            copyto(buf, src)
+            dot(buf.T, x, out=part)
+
+    return staged_product

@@ -17,6 +17,7 @@ import subprocess
 import sys
 import textwrap
 import tracemalloc
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -93,22 +94,27 @@ def test_square_sum_takes_any_shape_and_layout() -> None:
     assert square_sum(strided[:9000]) == np.vdot(strided[:9000], strided[:9000])
 
 
+def _temporaries(f: Callable[[], object], calls: int) -> int:
+    """The largest temporary allocation [bytes] of ``calls`` calls of ``f`` (after one)."""
+    f()
+    tracemalloc.start()
+    try:
+        tracemalloc.reset_peak()
+        for _ in range(calls):
+            f()
+        current, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    return peak - current
+
+
 def test_bound_square_sum_reads_the_array_at_each_call_and_allocates_nothing() -> None:
     x = np.ones((64, 7, 25))
     f = bound_square_sum(x)
     assert f() == 11_200.0
     x[3, 2, 1] = 3.0
     assert f() == 11_208.0
-    f()
-    tracemalloc.start()
-    try:
-        tracemalloc.reset_peak()
-        for _ in range(100):
-            f()
-        current, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    assert peak - current < 1024     # Python floats only, no array (one would be 89.6 kB)
+    assert _temporaries(f, 100) < 1024   # Python floats only, no array (one would be 89.6 kB)
 
 
 #: (rows, row length): below and above the dgemv limit, row counts not multiples of 4,
@@ -246,3 +252,15 @@ def test_bound_matmul_refuses_arrays_it_cannot_split() -> None:
         bound_matmul(np.zeros((4, 3)), np.zeros((2, 5)), np.zeros((4, 5)))
     with pytest.raises(DimensionError, match="C-contiguous output"):
         bound_matmul(np.zeros((4, 3)), np.zeros((3, 5)), np.zeros((5, 4)).T)
+
+
+def test_bound_matmul_of_a_transposed_matrix_allocates_nothing() -> None:
+    """The features' Z is held transposed: NumPy would copy each strided row block into
+    a temporary (11 kB a block of 24 rows); the staged blocks allocate nothing."""
+    zt, w = np.random.default_rng(14).standard_normal((58, 65)), np.ones((58, 175))
+    out = np.zeros((65, 175))
+    product = bound_matmul(zt.T, w, out)
+    assert not isinstance(product, functools.partial)            # split: 660k multiply-adds
+    assert _temporaries(product, 10) < 1024
+    with pytest.raises(DimensionError, match="C- or F-contiguous matrix"):
+        bound_matmul(np.zeros((130, 116))[::2, ::2], w, out)
