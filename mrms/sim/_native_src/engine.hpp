@@ -48,7 +48,7 @@ struct Sparse {  // nonzero entries (row, col, value) of an (n, n) matrix
 };
 
 // An RK4 stage's adaptive weights, not materialized (issue 20): the stage reads its
-// weights as θ0 + c · src (what axpy would have written into Y[stage]) block by block,
+// weights as θ0 + c · src (what a materialized Y[stage] would hold) block by block,
 // and folds its weight derivative into the running combination acc += w · dθ (acc
 // starts as K0's weight block, so it ends as K0 + 2K1 + 2K2 + K3 summed left to right,
 // as the materialized step summed it) and, for the next stage, into next. Without
@@ -142,7 +142,6 @@ struct Engine {
     // state helpers
     void difference(const double* q0, const double* q1, double* out) const;  // q1 ⊖ q0
     void integrate(const double* q, const double* v, double c, double* out) const;
-    void axpy(const double* y, double c, const double* k, double* out) const;
     void axpy_arms(const double* y, double c, const double* k, double* out) const;
     void coords(const double* q, double* s) const;  // s_home + (q ⊖ q_home) or q
     // the Python callable that fills recv_buf (issue 18's network layer), may be null
@@ -262,21 +261,16 @@ inline void Engine::coords(const double* q, double* s) const {
     for (int j = 0; j < m; ++j) s[j] = s_home[j] + s[j];
 }
 
-inline void Engine::axpy(const double* y, double c, const double* k, double* out) const {
-    // out = y ⊕ c k over the whole state (arm configurations on the manifold)
-    axpy_arms(y, c, k, out);
-    for (int j = 0; j < n_ad; ++j) out[arm_y + j] = y[arm_y + j] + c * k[arm_k + j];
-}
-
 inline void Engine::stage_block(const StageWeights& sw, int off, int size, double* out) const {
     const double* a = sw.th0 + off;
     const double* b = sw.src + off;
     const double c = sw.c;
-    for (int q = 0; q < size; ++q) out[q] = a[q] + c * b[q];  // as axpy's weight part
+    for (int q = 0; q < size; ++q) out[q] = a[q] + c * b[q];  // as Y[stage] would hold it
 }
 
 inline void Engine::axpy_arms(const double* y, double c, const double* k, double* out) const {
-    // out = y ⊕ c k over the arm rows
+    // out = y ⊕ c k over the arm rows (configurations on the manifold); the weights of
+    // a stage are read through StageWeights, not written here
     const int rq = nq + m, rk = 2 * m;
     if (cont_q.empty()) {
         for (int i = 0; i <= n; ++i) {
@@ -655,7 +649,6 @@ inline void Engine::law_eval(const double* y, double* k, bool base, const StageW
     if (sw != nullptr) fold(*sw, th_f, th_l, dtl);
     (void)base;
 }
-
 
 inline void Engine::evaluate(int stage, double t, int which, int row, bool base,
                              const StageWeights* sw) {
