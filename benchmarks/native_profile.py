@@ -91,7 +91,8 @@ def parse(path: Path) -> tuple[dict[str, int], int]:
 
 
 def functions(path: Path, arm_steps: int) -> dict[str, float]:
-    """Instructions per arm-step by function (self cost, ``callgrind_annotate``)."""
+    """Instructions per arm-step by function (self cost, ``callgrind_annotate``; main()
+    checks that it is installed when ``--functions`` asks for it)."""
     if shutil.which("callgrind_annotate") is None:
         return {}
     text = subprocess.run(["callgrind_annotate", "--threshold=100", "--auto=no", str(path)],
@@ -142,6 +143,12 @@ def main(argv: list[str] | None = None) -> int:
     if shutil.which("valgrind") is None:
         print("valgrind not found: apt-get install valgrind", file=sys.stderr)
         return 2
+    if args.functions < 0:
+        p.error(f"--functions must be 0 (off) or a count >= 1, not {args.functions}")
+    if args.functions and shutil.which("callgrind_annotate") is None:
+        print("--functions needs callgrind_annotate (Valgrind's): apt-get install valgrind",
+              file=sys.stderr)
+        return 2
     sizes = sorted(int(x) for x in args.sizes.split(","))
     if len(sizes) < 2 or sizes[0] < 1 or not args.duration > 0:
         p.error("--sizes needs two or more positive sizes and --duration a positive time")
@@ -168,6 +175,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.functions > 0:
         fa, fb = a["functions"], b["functions"]
         names = sorted(set(fa) | set(fb), key=lambda k: -abs(fb.get(k, 0) - fa.get(k, 0)))
+        if not names:
+            print("--functions: no per-function costs could be read from callgrind_annotate's "
+                  "output", file=sys.stderr)
+            return 1
         print()
         print(f"Instructions per arm-step by function (self cost), n={a['n']} and n={b['n']}, "
               f"the {args.functions} largest changes:")
