@@ -31,7 +31,7 @@ sender, ``[q, q̇]``, edges in ``topology.edges`` order) instead of the live sta
 ``e_i = Σ_{e: j→i} w_e (x_i ⊖ x̂_e)``. A callable ``on_stage(t, stage)``
 (:meth:`NativeLoop.set_received_callback`) refills it before every evaluation; it
 may read :attr:`NativeLoop.stage_states` ``[stage]`` (``(n + 1, nq + nv)`` rows of
-the state being evaluated, leader first).
+the state being evaluated, leader first; stages 0-3 with RK4, stage 0 with Euler).
 """
 
 from __future__ import annotations
@@ -391,10 +391,15 @@ class NativeLoop:
         self.engine = _ext().Engine(ints, floats)
         sizes = self.engine.sizes()
         self.sizes = sizes
-        ly, lk = sizes["ly"], sizes["lk"]
-        self.Y = np.zeros((4, ly))
-        self.K = np.zeros((4, lk))
-        self._acc = np.zeros(lk)
+        ly, arm_y = sizes["ly"], sizes["arm_y"]
+        # the engine's stage layout (Engine::stage_layout): only the base stage holds the
+        # adaptive weights; RK4 stages 1-3 are their arm rows alone, their weights are
+        # read as θ0 + c·K without being materialized
+        self.Y = np.zeros(sizes["y_len"])
+        self.K = np.zeros(sizes["k_len"])
+        self._acc = np.zeros(sizes["acc_len"])
+        #: the base stage: arm rows, then the adaptive weights
+        self.base = self.Y[:ly]
         self.E = np.zeros((n, 2 * m))
         self.tau_all = np.zeros((n + 1, m))
         self._a_cmd = np.zeros((n, m))
@@ -405,9 +410,10 @@ class NativeLoop:
         n_edges = len(team.topology.edges)
         #: ``(n_edges, nq + nv)`` received states (``received=True``), edges in topology order
         self.received = np.zeros((max(n_edges, 1), nq + m))
-        arm_y = sizes["arm_y"]
-        #: views ``(n + 1, nq + nv)`` of the four stage states (leader first)
-        self.stage_states = [self.Y[s, :arm_y].reshape(n + 1, nq + m) for s in range(4)]
+        #: views ``(n + 1, nq + nv)`` of the stage states (leader first): four with RK4,
+        #: one with Euler
+        starts = [0] + ([ly + s * arm_y for s in range(3)] if self.rk4 else [])
+        self.stage_states = [self.Y[a:a + arm_y].reshape(n + 1, nq + m) for a in starts]
         #: the network layer's runtime (:class:`mrms.network.runtime.NetworkRuntime`) from
         #: the setup, whose arrays the engine reads and writes (None: no network)
         self.network = sim.network
@@ -470,12 +476,12 @@ class NativeLoop:
             if ctl.net_f.mask is not None:  # per joint: the diagonal blocks
                 nj = ctl.net_f.centers.shape[1]
                 theta = theta.reshape(n, m, m, nj)[:, np.arange(m), np.arange(m), :]
-            self.Y[0, arm_y:arm_y + tf] = np.ascontiguousarray(theta).ravel()
+            self.base[arm_y:arm_y + tf] = np.ascontiguousarray(theta).ravel()
             theta_l = ad["theta_l"]
             if ctl.net_l.mask is not None:  # per joint: the diagonal blocks
                 nl = ctl.net_l.centers.shape[1]
                 theta_l = theta_l.reshape(1, m, m, nl)[:, np.arange(m), np.arange(m), :]
-            self.Y[0, arm_y + tf:] = np.ascontiguousarray(theta_l).ravel()
+            self.base[arm_y + tf:] = np.ascontiguousarray(theta_l).ravel()
 
     def run(self, ql: FloatArray, vl: FloatArray, Q: FloatArray, V: FloatArray,
             ad: dict[str, FloatArray], rec: Any, bar: Any) -> tuple[float, Any]:

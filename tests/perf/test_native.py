@@ -258,26 +258,37 @@ def test_projection_margin_is_pythons_boundary_rtol() -> None:
     assert src.count("1e-9") == 1 and "constexpr double BOUNDARY_RTOL = 1e-9;" in src
 
 
+@pytest.mark.parametrize("integrator", ["rk4", "euler"])
 @pytest.mark.parametrize("name", ["panda9", "paper-case1"])
-def test_rk4_stage_weights_are_not_materialized(name: str) -> None:
+def test_stage_weights_are_not_materialized(name: str, integrator: str) -> None:
     """RK4's stages 1-3 read their weights as θ0 + c K_{s-1} and fold their derivatives
-    into the running combination (engine.hpp, StageWeights): the weight blocks of the
-    stage states Y[1..3] and of K[2], K[3] are never written, which keeps a 64-follower
-    team's working set inside the L2 (benchmarks/RESULTS.md, "Team-size scaling"); the
-    run equals the simple loop's (test_fast_equals_simple.py) and the default run."""
-    sim = build_simulator(_short(name), progress=False)
+    into the running combination (engine.hpp, StageWeights), so only the base stage holds
+    weights: the engine's buffers are the base stage and the RK4 stages' arm rows
+    (Y: ly + 3 arm_y; K: K0 and K1 whole, K2 and K3 arm rows; acc: arm rows), not four
+    whole states each, which keeps a 64-follower team's working set inside the L2
+    (benchmarks/RESULTS.md, "Team-size scaling"); Euler binds one stage. The run equals
+    the simple loop's (test_fast_equals_simple.py) and the default run."""
+    exp = _short(name)
+    exp = dataclasses.replace(exp, sim={**exp.sim, "integrator": integrator})
+    sim = build_simulator(exp, progress=False)
     loop = _native.NativeLoop(sim)
+    z = loop.sizes
+    ly, lk, arm_y, arm_k = z["ly"], z["lk"], z["arm_y"], z["arm_k"]
+    assert z["theta_f"] > 0 and ly > arm_y and lk > arm_k         # a law with weights
+    rk4 = integrator == "rk4"
+    want = (ly + 3 * arm_y, 2 * lk + 2 * arm_k, arm_k) if rk4 else (ly, lk, 0)
+    assert (loop.Y.size, loop.K.size, loop._acc.size) == want
+    assert len(loop.stage_states) == (4 if rk4 else 1)
     sim.controller.bind(sim.team)
     ql, vl, Q, V = sim.initial_state()
     cfg = sim.sim
     rec = Recorder(cfg.n_steps // cfg.record_every + 1, sim.team.n_followers, sim.team.nv,
                    sim.team.nq)
     loop.run(ql, vl, Q, V, sim.controller.initial_state(), rec, None)
-    arm_y, arm_k = loop.sizes["arm_y"], loop.sizes["arm_k"]
-    assert loop.sizes["theta_f"] > 0                      # a law with weights
-    assert np.any(loop.Y[0, arm_y:] != 0) and np.any(loop.K[1, arm_k:] != 0)
-    assert not np.any(loop.Y[1:, arm_y:]) and not np.any(loop.K[2:, arm_k:])
-    assert np.any(loop.Y[1:, :arm_y]) and np.any(loop.K[1:, :arm_k])  # arm rows are used
-    ref = build_simulator(_short(name), progress=False).run()
+    assert np.any(loop.base[arm_y:] != 0)                        # the weights live there
+    if rk4:
+        assert np.any(loop.K[lk + arm_k:2 * lk] != 0)            # K1's weight block is used
+        assert all(np.any(s) for s in loop.stage_states[1:])     # stage arm rows are used
+    ref = build_simulator(exp, progress=False).run()
     for key in ("q", "dq", "theta_f_norm", "theta_l_norm"):
         np.testing.assert_array_equal(getattr(rec, key)[:rec.k], getattr(ref, key), err_msg=key)

@@ -54,7 +54,8 @@ struct Sparse {  // nonzero entries (row, col, value) of an (n, n) matrix
 // as the materialized step summed it) and, for the next stage, into next. Without
 // this the nine whole-state buffers of a 64-follower team (175 weights per follower)
 // overflow the L2 cache; with it the weights touched per step are θ0, acc, one stage
-// derivative and the features.
+// derivative and the features, and the only weight buffers bound are those three
+// (Y[0]'s, K[0]'s and K[1]'s weight blocks; stage_layout()).
 struct StageWeights {
     const double* th0 = nullptr;  // Y[0]'s weights
     const double* src = nullptr;  // the previous stage's weight derivative
@@ -99,10 +100,13 @@ struct Engine {
     std::vector<double> s_home, q_home;
     // layout
     int arm_y = 0, arm_k = 0, n_ad = 0, ly = 0, lk = 0, th_f = 0, th_l = 0;
-    // bound buffers (owned by Python)
+    // lengths of the bound Y, K and acc buffers (stage_layout())
+    long long y_len = 0, k_len = 0, acc_len = 0;
+    // bound buffers (owned by Python). Only Y[0] holds weights; K[0] and, with RK4, K[1]
+    // hold weight derivatives (StageWeights); every other stage is its arm rows alone
     double* Y[4] = {nullptr, nullptr, nullptr, nullptr};
     double* K[4] = {nullptr, nullptr, nullptr, nullptr};
-    double* acc = nullptr;             // (lk) RK4 combination
+    double* acc = nullptr;             // (arm_k) RK4 combination of the arm rows
     double *E = nullptr, *tau_all = nullptr, *a_cmd = nullptr, *al_est = nullptr;
     double *tab_q = nullptr, *tab_v = nullptr, *tab_a = nullptr;  // (3, chunk, nq | m)
     int chunk = 0;
@@ -119,6 +123,9 @@ struct Engine {
     std::vector<double> th_blk, d_blk, tl_blk, dl_blk;
 
     void setup();
+    // the stage pointers into the bound Y, K buffers of y_len, k_len doubles: Euler uses
+    // Y[0] (ly), K[0] (lk); RK4 also Y[1..3] (arm_y each), K[1] (lk), K[2..3] (arm_k each)
+    void stage_layout(double* yb, double* kb);
     // K[stage] = f(Y[stage]); with sw, the weights are read and their derivative folded
     // as sw says (RK4 stages 1-3 of step()) and only the arm rows of Y, K are used
     void evaluate(int stage, double t, int which, int row, bool base,
@@ -171,6 +178,10 @@ inline void Engine::setup() {
     n_ad = th_f + th_l;
     ly = arm_y + n_ad;
     lk = arm_k + n_ad;
+    const bool rk4 = integrator != 0;
+    y_len = ly + (rk4 ? 3LL * arm_y : 0);
+    k_len = lk + (rk4 ? lk + 2LL * arm_k : 0);
+    acc_len = rk4 ? arm_k : 0;
     int nj = 1;
     for (int i = 0; i <= n; ++i) {
         ArmRow& a = arms[i];
@@ -358,6 +369,17 @@ inline void sparse_apply(const Sparse& A, const double* x, double* out, int n, i
     }
 }
 
+inline void Engine::stage_layout(double* yb, double* kb) {
+    for (int s = 0; s < 4; ++s) Y[s] = K[s] = nullptr;
+    Y[0] = yb;
+    K[0] = kb;
+    if (integrator == 0) return;
+    for (int s = 1; s < 4; ++s) Y[s] = yb + ly + static_cast<size_t>(s - 1) * arm_y;
+    K[1] = kb + lk;
+    K[2] = kb + 2 * static_cast<size_t>(lk);
+    K[3] = K[2] + arm_k;
+}
+
 inline void Engine::clip(double* y) {
     // NeuroSyncController.project: every weight matrix outside its ball back onto it
     if (law != LAW_NEURO) return;
@@ -475,11 +497,14 @@ inline void Engine::law_eval(const double* y, double* k, bool base, const StageW
     const int w2 = 2 * m, rq = nq + m;
     double* r = rhs.data();
     if (law == LAW_NEURO) {
-        const double* th = y + arm_y;
-        const double* tl = th + th_f;
+        // a stage with sw has its arm rows alone in y: its weights come from sw
+        const double* th = sw != nullptr ? nullptr : y + arm_y;
+        const double* tl = nullptr;
         if (sw != nullptr) {
             stage_block(*sw, th_f, th_l, tl_blk.data());
             tl = tl_blk.data();
+        } else {
+            tl = th + th_f;
         }
         // leader estimator (32): x_l = [s_l, q̇_l]
         const double* yl = y;
@@ -505,10 +530,12 @@ inline void Engine::law_eval(const double* y, double* k, bool base, const StageW
                 for (int j = 0; j < m; ++j) xs[m + j] = yi[nq + j];
             }
             double* ph = phi_f.data();  // this follower's features
-            const double* ti = th + i * per;
+            const double* ti = nullptr;
             if (sw != nullptr) {
                 stage_block(*sw, i * per, per, th_blk.data());
                 ti = th_blk.data();
+            } else {
+                ti = th + i * per;
             }
             double* hi = &h[i * m];
             if (per_joint) {
@@ -620,8 +647,7 @@ inline void Engine::law_eval(const double* y, double* k, bool base, const StageW
     if (law != LAW_NEURO) return;
     for (int i = 0; i < n * m; ++i) a_cmd[i] -= h[i];  // (29): τ3 − ĥ
     // (44): the leader estimator's weights (the followers' (42) are done above)
-    const double* th = y + arm_y;
-    const double* tl = sw != nullptr ? tl_blk.data() : th + th_f;
+    const double* tl = sw != nullptr ? tl_blk.data() : y + arm_y + th_f;
     double* dtl = sw != nullptr ? dl_blk.data() : k + arm_k + th_f;
     const double* gl = grad.data() + n * m;
     if (!net.on) {

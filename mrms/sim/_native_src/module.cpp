@@ -252,7 +252,8 @@ PyObject* Engine_bind(PyEngine* self, PyObject* args) {
     const int n = e.n, m = e.m, nq = e.nq;
     const Py_ssize_t ne = std::max<Py_ssize_t>(1, static_cast<Py_ssize_t>(e.e_w.size()));
     // sizes in doubles; the recorder's (index 11 on) are multiples of its length n_rec
-    const Py_ssize_t sizes[11] = {4 * e.ly, 4 * e.lk, e.lk, n * 2 * m, (n + 1) * m, n * m, m,
+    const Py_ssize_t sizes[11] = {static_cast<Py_ssize_t>(e.y_len), static_cast<Py_ssize_t>(e.k_len),
+                                  static_cast<Py_ssize_t>(e.acc_len), n * 2 * m, (n + 1) * m, n * m, m,
                                   3 * e.chunk * nq, 3 * e.chunk * m, 3 * e.chunk * m,
                                   ne * (nq + m)};
     const Py_ssize_t per_rec[11] = {1, (n + 1) * nq, (n + 1) * m, (n + 1) * m, n * m, n * m, nq, m, m, n, 1};
@@ -281,7 +282,7 @@ PyObject* Engine_bind(PyEngine* self, PyObject* args) {
         }
         ptr[k] = static_cast<double*>(view.buf);
     }
-    for (int s = 0; s < 4; ++s) { e.Y[s] = ptr[0] + s * e.ly; e.K[s] = ptr[1] + s * e.lk; }
+    e.stage_layout(ptr[0], ptr[1]);
     e.acc = ptr[2]; e.E = ptr[3]; e.tau_all = ptr[4]; e.a_cmd = ptr[5]; e.al_est = ptr[6];
     e.tab_q = ptr[7]; e.tab_v = ptr[8]; e.tab_a = ptr[9]; e.recv_buf = ptr[10];
     e.r_t = ptr[11]; e.r_q = ptr[12]; e.r_dq = ptr[13]; e.r_tau = ptr[14]; e.r_ep = ptr[15];
@@ -362,26 +363,6 @@ PyObject* Engine_run(PyEngine* self, PyObject* args) {
         return nullptr;
     }
     return Py_BuildValue("LiL", k, status, rk);
-}
-
-// evaluate(stage, t, which, row): one closed-loop evaluation K[stage] = f(Y[stage])
-PyObject* Engine_evaluate(PyEngine* self, PyObject* args) {
-    int stage, which, row;
-    double t;
-    if (!PyArg_ParseTuple(args, "idii", &stage, &t, &which, &row)) return nullptr;
-    if (!ready(self)) return nullptr;
-    Engine& e = *self->engine;
-    if (stage < 0 || stage > 3 || which < 0 || which > 2 || row < 0 || row >= e.chunk) {
-        PyErr_SetString(PyExc_ValueError, "evaluate(): stage, table or row out of range");
-        return nullptr;
-    }
-    try {
-        e.evaluate(stage, t, which, row, false);
-    } catch (const std::exception& ex) {
-        if (!PyErr_Occurred()) PyErr_SetString(PyExc_RuntimeError, ex.what());
-        return nullptr;
-    }
-    Py_RETURN_NONE;
 }
 
 // dynamics(row, algorithm, plant, q, v, x, out): one RNEA (algorithm 0) or ABA (1) of an
@@ -576,14 +557,14 @@ PyObject* Engine_bind_chunk(PyEngine* self, PyObject* args) {
 
 PyObject* Engine_sizes(PyEngine* self, PyObject*) {
     Engine& e = *self->engine;
-    return Py_BuildValue("{s:i,s:i,s:i,s:i,s:i,s:i}", "ly", e.ly, "lk", e.lk, "arm_y", e.arm_y,
-                         "arm_k", e.arm_k, "theta_f", e.th_f, "theta_l", e.th_l);
+    return Py_BuildValue("{s:i,s:i,s:i,s:i,s:i,s:i,s:L,s:L,s:L}", "ly", e.ly, "lk", e.lk,
+                         "arm_y", e.arm_y, "arm_k", e.arm_k, "theta_f", e.th_f, "theta_l", e.th_l,
+                         "y_len", e.y_len, "k_len", e.k_len, "acc_len", e.acc_len);
 }
 
 PyMethodDef Engine_methods[] = {
     {"bind", reinterpret_cast<PyCFunction>(Engine_bind), METH_VARARGS, "Bind the run's arrays."},
     {"run", reinterpret_cast<PyCFunction>(Engine_run), METH_VARARGS, "Run steps of one chunk."},
-    {"evaluate", reinterpret_cast<PyCFunction>(Engine_evaluate), METH_VARARGS, "One evaluation."},
     {"set_received", reinterpret_cast<PyCFunction>(Engine_set_received), METH_VARARGS,
      "Errors from received states, refilled by a callable(t, stage)."},
     {"dynamics", reinterpret_cast<PyCFunction>(Engine_dynamics), METH_VARARGS, "One RNEA or ABA."},
