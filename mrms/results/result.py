@@ -460,14 +460,14 @@ class Result:
             network_keys = network_members(members, path)
             if mmap is None:
                 mmap = "recording" in members
-            mapped = TIME_KEYS if mmap else ()
+            mapped = (*TIME_KEYS, *network_keys) if mmap else ()
             _T, n, nq, nv = check_declared(members, ARRAY_KEYS, path, extra=network_keys,
                                            mapped=mapped)
             try:
                 fh.seek(0)
                 with np.load(fh, allow_pickle=False) as npz:
                     arrays = {k: npz[k] for k in ARRAY_KEYS if k not in mapped}
-                    network = {k: npz[k] for k in network_keys}
+                    network = {k: npz[k] for k in network_keys if k not in mapped}
                     meta_text = str(npz["metadata_json"])
                     save_id = str(npz["save_id"]) if "save_id" in npz.files else None
             except ValueError as exc:
@@ -483,7 +483,8 @@ class Result:
         if mapped:
             from mrms.results._npz import map_members
 
-            arrays.update(map_members(path, mapped))
+            arrays.update(map_members(path, TIME_KEYS))
+            network.update(map_members(path, network_keys))
         metadata = parse_json(meta_text, path, "metadata_json")
         if not isinstance(metadata, dict):
             raise ResultFileError(f"{path}: metadata must be a JSON object")

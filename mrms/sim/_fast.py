@@ -594,13 +594,14 @@ class FastLoop:
                 st.t = t
                 al_est = (estimate if estimate is not None
                           else ctl.leader_acceleration_estimate(st, s1.adaptive))
-                e_rec = self.e
-                if net is not None:
-                    # the true errors (11) of the states; the law's go to the network recorder
-                    rec.network.record(rec.k, net, self.e)
-                    e_rec = self._true_errors(s1)
+                # under a network the true errors (11) of the states are recorded; the
+                # law's go to the network recorder, at the sample just recorded (a
+                # streamed recorder flushes a full chunk before it records)
+                e_rec = self.e if net is None else self._true_errors(s1)
                 rec.record_team(t, s1.Q, s1.V, self.tau_all, e_rec, self._tables[0][0][row],
                                 s1.Ka[0], al_est, s1.adaptive)
+                if net is not None:
+                    rec.network.record(rec.k - 1, net, self.e)
                 if observer is not None:
                     observer(t, rec.q[rec.k - 1])
             if not within():

@@ -14,13 +14,39 @@ from numpy.typing import NDArray
 
 from mrms.network.runtime import NetworkRuntime
 
-__all__ = ["NetworkRecorder", "network_stats"]
+__all__ = ["SOURCES", "NetworkRecorder", "network_bytes", "network_rows", "network_stats"]
 
 FloatArray = NDArray[np.float64]
 
 
+#: Which recorder buffer each result array is made from (``net_up`` from the times).
+SOURCES: dict[str, str] = {
+    "net_held_time": "held_time", "net_sent": "counters", "net_lost": "counters",
+    "net_dropped": "counters", "net_delivered": "counters", "net_used": "counters",
+    "net_up": "t", "net_broadcasts": "broadcasts", "net_e_p": "e", "net_e_v": "e"}
+_COUNTER = {"net_sent": 0, "net_lost": 1, "net_dropped": 2, "net_delivered": 3, "net_used": 4}
+
+
+def network_rows(key: str, rows: FloatArray, net: NetworkRuntime, m: int) -> FloatArray:
+    """Rows of the result array ``key`` (:data:`NETWORK_KEYS`) from the same rows of its
+    recorder buffer :data:`SOURCES` ``[key]`` (the recorded times for ``net_up``); a new
+    array. Row by row, so a streamed recording builds its arrays a block at a time."""
+    if key == "net_up":
+        return net.plan.timeline.up_matrix(np.asarray(rows) / net.dt).astype(float)
+    if key in _COUNTER:
+        return rows[:, _COUNTER[key]].copy()
+    if key == "net_e_p":
+        return rows[:, :, :m].copy()
+    if key == "net_e_v":
+        return rows[:, :, m:].copy()
+    return np.array(rows)
+
+
 class NetworkRecorder:
     """Preallocated buffers of the network's arrays (one row per recorded sample)."""
+
+    #: the buffers, in the order a streamed recording writes them
+    BUFFERS = ("held_time", "counters", "broadcasts", "e")
 
     def __init__(self, n_rec: int, E: int, n: int, m: int) -> None:
         self.held_time = np.zeros((n_rec, E))
@@ -38,17 +64,14 @@ class NetworkRecorder:
 
     def arrays(self, count: int, t: FloatArray, net: NetworkRuntime) -> dict[str, FloatArray]:
         """The :data:`NETWORK_KEYS` arrays of the first ``count`` samples at times ``t``."""
-        m = self.m
-        c = self.counters[:count]
-        up = net.plan.timeline.up_matrix(np.asarray(t[:count]) / net.dt).astype(float)
-        return {
-            "net_held_time": self.held_time[:count].copy(),
-            "net_sent": c[:, 0].copy(), "net_lost": c[:, 1].copy(),
-            "net_dropped": c[:, 2].copy(), "net_delivered": c[:, 3].copy(),
-            "net_used": c[:, 4].copy(), "net_up": up,
-            "net_broadcasts": self.broadcasts[:count].copy(),
-            "net_e_p": self.e[:count, :, :m].copy(), "net_e_v": self.e[:count, :, m:].copy(),
-        }
+        return {key: network_rows(key, t[:count] if src == "t" else getattr(self, src)[:count],
+                                  net, self.m)
+                for key, src in SOURCES.items()}
+
+
+def network_bytes(n_samples: int, E: int, n: int, m: int) -> int:
+    """Bytes of the recorder's buffers for ``n_samples`` samples (``E`` edges)."""
+    return 8 * n_samples * (6 * E + n + 1 + 2 * n * m)
 
 
 def _num(x: float) -> float | None:

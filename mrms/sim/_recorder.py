@@ -56,6 +56,11 @@ class Recorder:
     #: True for a recorder that streams its samples to disk (:mod:`mrms.sim._stream`)
     streamed = False
 
+    def attach_network(self, recorder: Any) -> None:
+        """Record the network layer's arrays too (:class:`mrms.sim._netrecord.NetworkRecorder`
+        of this recorder's length), row ``k`` with sample ``k``."""
+        self.network = recorder
+
     def fit(self, k: int, stop: int, every: int, n_steps: int) -> int:
         """The end of a compiled loop's step range from ``k`` whose samples fit in the
         buffers: ``stop`` (all of them fit; a streamed recorder may shorten it)."""
@@ -95,7 +100,11 @@ class Recorder:
             self.theta_l_norm[k] = float(np.sqrt(square_sum(ad["theta_l"])))
         self.k += 1
 
-    def result(self, team: Team, metadata: dict[str, Any]) -> Result:
+    def result(self, team: Team, metadata: dict[str, Any],
+               network: tuple[Any, dict[str, Any]] | None = None) -> Result:
+        """The :class:`~mrms.results.Result` of the finite samples recorded; ``network``:
+        (runtime, connectivity report) of a run with a network layer, whose ``net_*`` arrays
+        and ``metadata["network"]`` (:func:`mrms.sim._netrecord.network_stats`) it gets."""
         k = self.k
         # a diverged last sample may hold non-finite values: keep only finite samples
         # (leader_acc_est is NaN by design for laws without an estimate)
@@ -105,7 +114,7 @@ class Recorder:
             k -= 1
         # views of the buffers, not copies: the recording is held once (the memory
         # estimate of a run, Simulator.memory_needed, counts it once)
-        return Result(
+        result = Result(
             t=self.t[:k], q=self.q[:k], dq=self.dq[:k], tau=self.tau[:k], e_p=self.e_p[:k],
             e_v=self.e_v[:k], H=np.array(team.topology.H, dtype=float),
             b=team.topology.leader_gains.astype(float), q_desired=self.q_desired[:k],
@@ -113,3 +122,11 @@ class Recorder:
             theta_f_norm=self.theta_f_norm[:k], theta_l_norm=self.theta_l_norm[:k],
             metadata=metadata,
         )
+        if network is not None:
+            from mrms.sim._netrecord import network_stats
+
+            net, report = network
+            result.network = self.network.arrays(result.t.size, result.t, net)
+            t_end = float(result.t[-1]) if result.t.size else 0.0
+            metadata["network"] = network_stats(net, t_end, report)
+        return result

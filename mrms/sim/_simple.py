@@ -173,13 +173,16 @@ class SimpleLoop:
             if k % every == 0 or k == n_steps:
                 al_est = self.setup.controller.leader_acceleration_estimate(st, ad)
                 if net is not None:
-                    # the true errors (11) of the states; the law's go to the network recorder
-                    rec.network.record(rec.k, net, self._net_e)
+                    # the true errors (11) of the states are recorded; the law's go to the
+                    # network recorder, at the sample just recorded (a streamed recorder
+                    # flushes a full chunk before it records)
                     st = dataclasses.replace(
                         st, e_p=self._errors.position(Q, st.q_leader, ep_true),
                         e_v=self._errors.velocity(V, st.v_leader, ev_true))
                 rec.record(t, st.q_leader, st.v_leader, Q, V, self._tau_l, self._tau, st,
                            self._qd, al1, al_est, ad)
+                if net is not None:
+                    rec.network.record(rec.k - 1, net, self._net_e)
                 if self.setup.observer is not None:
                     self.setup.observer(t, rec.q[rec.k - 1])
             bad = first_violation(ql, vl, Q, V, arm, cfg.divergence_bound)

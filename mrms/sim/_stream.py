@@ -97,6 +97,25 @@ class StreamRecorder(Recorder):
         except OSError as exc:
             raise self._error(exc) from exc
 
+    def attach_network(self, recorder: Any) -> None:
+        """Record the network layer's buffers too (:class:`~mrms.sim._netrecord.NetworkRecorder`
+        of this recorder's chunk length): flushed with the chunks, finalized into the
+        ``net_*`` members of ``result.npz``."""
+        self.network = recorder
+        self._net_rows = {k: getattr(recorder, k).shape[1:] for k in recorder.BUFFERS}
+        try:
+            for k in recorder.BUFFERS:
+                self._files[f"network.{k}"] = open(  # noqa: SIM115 - closed in result()
+                    self.partial / f"network.{k}.f64", "wb")
+        except OSError as exc:
+            raise self._error(exc) from exc
+
+    def _buffer(self, name: str) -> np.ndarray:
+        """The buffer a partial file ``name`` holds the chunks of."""
+        if name.startswith("network."):
+            return getattr(self.network, name[len("network."):])  # type: ignore[no-any-return]
+        return getattr(self, name)  # type: ignore[no-any-return]
+
     def _error(self, exc: OSError) -> ResultFileError:
         return ResultFileError(f"{self.folder}: cannot write the streamed recording "
                                f"({exc.strerror or exc})")
@@ -108,7 +127,7 @@ class StreamRecorder(Recorder):
         if k:
             try:
                 for key, fh in self._files.items():
-                    fh.write(np.ascontiguousarray(getattr(self, key)[:k]).data)
+                    fh.write(np.ascontiguousarray(self._buffer(key)[:k]).data)
             except OSError as exc:
                 raise self._error(exc) from exc
         self.flushed += k
@@ -139,9 +158,13 @@ class StreamRecorder(Recorder):
         return first + (free - 1) * every + 1
 
     # ---------------------------------------------------------------- end
-    def result(self, team: Team, metadata: dict[str, Any]) -> Result:
-        """Write ``result.npz`` from the chunks (finite samples only) and map it."""
+    def result(self, team: Team, metadata: dict[str, Any],
+               network: tuple[Any, dict[str, Any]] | None = None) -> Result:
+        """Write ``result.npz`` from the chunks (finite samples only) and map it;
+        ``network``: (runtime, connectivity report) of a run with a network layer, whose
+        ``net_*`` arrays and ``metadata["network"]`` go into the file too."""
         from mrms.results._npz import map_members
+        from mrms.results.network import NETWORK_KEYS
         from mrms.results.result import Result, _jsonable
 
         self.flush()
@@ -150,6 +173,10 @@ class StreamRecorder(Recorder):
         total = self._finite_samples(self.flushed)
         H = np.array(team.topology.H, dtype=float)
         b = team.topology.leader_gains.astype(float)
+        if network is not None:
+            from mrms.sim._netrecord import network_stats
+
+            metadata["network"] = network_stats(network[0], self._last_time(total), network[1])
         metadata = dict(metadata)
         metadata["recording"] = {"streamed": True, "chunk_samples": self.chunk}
         save_id = uuid.uuid4().hex
@@ -157,27 +184,39 @@ class StreamRecorder(Recorder):
                  "save_id": np.array(save_id), "recording": np.array("streamed")}
         npz = self.folder / "result.npz"
         try:
-            self._write(npz, total, small)
+            self._write(npz, total, small, None if network is None else network[0])
             shutil.rmtree(self.partial)
         except OSError as exc:
             raise self._error(exc) from exc
         arrays: dict[str, Any] = dict(map_members(npz, STREAMED_KEYS))
-        result = Result(**arrays, H=H, b=b, metadata=metadata)
+        net_arrays = dict(map_members(npz, NETWORK_KEYS)) if network is not None else {}
+        result = Result(**arrays, H=H, b=b, metadata=metadata, network=net_arrays)
         result._file = (npz.resolve(), save_id)
         return result
+
+    def _map(self, name: str, count: int) -> np.memmap:
+        """The first ``count`` samples of the partial file ``name``, mapped read-only."""
+        rows = (self._net_rows[name[len("network."):]] if name.startswith("network.")
+                else self._rows[name])
+        return np.memmap(self.partial / f"{name}.f64", dtype=np.float64, mode="r",
+                         shape=(count, *rows))
+
+    def _last_time(self, total: int) -> float:
+        """The time of the last kept sample (0 with none), as the in-memory run reports it."""
+        return float(self._map("t", total)[total - 1]) if total else 0.0
 
     def _finite_samples(self, total: int) -> int:
         """``total`` less the trailing samples holding a non-finite value (a diverged end)."""
         if not total:
             return 0
-        maps = {k: np.memmap(self.partial / f"{k}.f64", dtype=np.float64, mode="r",
-                             shape=(self.flushed, *self._rows[k])) for k in _CHECKED}
+        maps = {k: self._map(k, self.flushed) for k in _CHECKED}
         while total > 0 and not all(np.all(np.isfinite(a[total - 1])) for a in maps.values()):
             total -= 1
         del maps
         return total
 
-    def _write(self, npz: Path, total: int, small: dict[str, np.ndarray]) -> None:
+    def _write(self, npz: Path, total: int, small: dict[str, np.ndarray],
+               net: Any = None) -> None:
         from mrms.results._atomic import atomic_write
 
         with atomic_write(npz, "wb") as fh, \
@@ -190,6 +229,8 @@ class StreamRecorder(Recorder):
             for key in ("q_desired", "leader_acc", "leader_acc_est", "theta_f_norm",
                         "theta_l_norm"):
                 self._member(zf, key, total)
+            if net is not None:
+                self._network_members(zf, total, net)
             for key in ("metadata_json", "save_id", "recording"):
                 with zf.open(f"{key}.npy", "w", force_zip64=True) as out:
                     np.lib.format.write_array(out, small[key], allow_pickle=False)
@@ -208,3 +249,24 @@ class StreamRecorder(Recorder):
                     raise OSError("a chunk file is shorter than its samples")
                 out.write(block)
                 left -= len(block)
+
+    def _network_members(self, zf: zipfile.ZipFile, total: int, net: Any) -> None:
+        """The ``net_*`` members (the in-memory run's order), built from the partial files
+        a block of samples at a time (:func:`mrms.sim._netrecord.network_rows`)."""
+        from mrms.sim._netrecord import SOURCES, network_rows
+
+        m = self.network.m
+        for key, src in SOURCES.items():
+            name = "t" if src == "t" else f"network.{src}"
+            row = network_rows(key, self._buffer(name)[:0], net, m).shape[1:]  # no samples
+            rows = max(1, _BLOCK // max(8 * int(np.prod(row, dtype=np.int64)), 1))
+            with zf.open(f"{key}.npy", "w", force_zip64=True) as out:
+                np.lib.format.write_array_header_1_0(
+                    out, {"descr": np.lib.format.dtype_to_descr(np.dtype(np.float64)),
+                          "fortran_order": False, "shape": (total, *row)})
+                if total:
+                    source = self._map(name, total)
+                    for a in range(0, total, rows):
+                        block = network_rows(key, source[a:a + rows], net, m)
+                        out.write(np.ascontiguousarray(block, dtype=np.float64).data)
+                    del source

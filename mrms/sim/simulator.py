@@ -101,7 +101,8 @@ class Simulator:
             are held in memory, the run ends with ``stream_to/result.npz`` and its
             :class:`Result` maps the arrays from that file (``result.save(stream_to)``
             then adds ``summary.json`` without writing the arrays again). The folder
-            must not hold a result; a run with a network layer cannot stream yet.
+            must not hold a result. With a network layer its ``net_*`` arrays stream
+            with the chunks too (a chunk's samples count their bytes).
     """
 
     def __init__(
@@ -160,10 +161,6 @@ class Simulator:
         self.network, self._net_report = self._network_setup(network)
         #: the folder the recording streams into (None: held in memory)
         self.stream_to = stream_to
-        if stream_to is not None and self.network is not None:
-            raise ConfigError("a run with a network layer cannot stream its recording to disk "
-                              "yet (its net_* arrays are held in memory): run it without "
-                              "streaming, or record fewer samples (sim.record_every)")
         controller.run_context = RunContext(
             trajectory=trajectory, dt=self.sim.dt, duration=self.sim.duration,
             initial_offset=self.initial.offset, initial_velocity=self.initial.velocity,
@@ -299,7 +296,8 @@ class Simulator:
         Streamed (``stream_to``): ``recording`` is the chunk held in memory
         (:func:`~mrms.sim._stream.chunk_samples`) and ``summary`` what the summary's
         per-sample reductions hold (:func:`mrms.results._blocks.summary_bytes`; the
-        arrays themselves are mapped from the file).
+        arrays themselves are mapped from the file), and ``network`` counts the chunk's
+        network buffers instead of the recorded arrays.
         """
         team = self.team
         n, m, nq = team.n_followers, team.nv, team.nq
@@ -308,27 +306,45 @@ class Simulator:
         summary = 0
         if streamed is None:
             streamed = self.stream_to is not None
+        chunk = 0
         if streamed:
             from mrms.results._blocks import summary_bytes
             from mrms.sim._stream import chunk_samples
 
-            recording = chunk_samples(sample_bytes(n, m, nq), samples) * sample_bytes(n, m, nq)
+            chunk = chunk_samples(self._sample_bytes(), samples)
+            recording = chunk * sample_bytes(n, m, nq)
             summary = summary_bytes(samples, n, m, nq)
         topology = 6 * 8 * n * n
         network = 0
         if self.network is not None:
+            from mrms.sim._netrecord import network_bytes
+
             E = len(team.topology.edges)
-            # recorded arrays, held twice; the runtime's history rings (as many steps as the
+            # recorded arrays, held twice (streamed: the chunk's buffers, the arrays are
+            # mapped from the file); the runtime's history rings (as many steps as the
             # longest delay, at most the run's, plus 3) and its (n, E) incidence
             ring = min(int(np.ceil(self.network.max_delay / self.sim.dt)), self.sim.n_steps) + 3
-            network = (samples * 8 * (2 * (6 * E + n + 1 + 2 * n * m) + E)
-                       + ring * (n + 1) * (8 * (nq + 2 * m) + 1) + 8 * n * E)
+            held = (network_bytes(chunk, E, n, m) if streamed
+                    else samples * 8 * (2 * (6 * E + n + 1 + 2 * n * m) + E))
+            network = held + ring * (n + 1) * (8 * (nq + 2 * m) + 1) + 8 * n * E
         controller = 12 * sum(int(a.nbytes) for a in self.controller.initial_state().values())
         setup = setup_bytes(n, m) if self.controller.derives_settings() else 0
         arms = 2 * sum(data_bytes(a) for a in (team.leader, *team.followers))
         parts = {"recording": recording, "topology": topology, "network": network,
                  "summary": summary, "controller": controller, "setup": setup, "arms": arms}
         return {"samples": samples, **parts, "total": sum(parts.values())}
+
+    def _sample_bytes(self) -> int:
+        """Bytes a run records per sample: :func:`~mrms.sim._recorder.sample_bytes` and,
+        with a network layer, its recorder's row (what a streamed chunk holds per sample)."""
+        team = self.team
+        n, m, nq = team.n_followers, team.nv, team.nq
+        per = sample_bytes(n, m, nq)
+        if self.network is not None:
+            from mrms.sim._netrecord import network_bytes
+
+            per += network_bytes(1, len(team.topology.edges), n, m)
+        return per
 
     def check_memory(self, where: str = "run", streamed: bool | None = None) -> dict[str, int]:
         """Refuse a run whose :meth:`memory_needed` exceeds the memory available.
@@ -381,7 +397,7 @@ class Simulator:
         if self.stream_to is not None:
             from mrms.sim._stream import StreamRecorder, check_target, chunk_samples
 
-            chunk = chunk_samples(sample_bytes(team.n_followers, team.nv, team.nq), n_rec)
+            chunk = chunk_samples(self._sample_bytes(), n_rec)
             rec = StreamRecorder(check_target(self.stream_to), n_rec, team.n_followers,
                                  team.nv, team.nq, chunk)
         else:
@@ -390,7 +406,7 @@ class Simulator:
         if net is not None:
             from mrms.sim._netrecord import NetworkRecorder
 
-            rec.network = NetworkRecorder(n_rec, net.E, team.n_followers, team.nv)
+            rec.attach_network(NetworkRecorder(len(rec.t), net.E, team.n_followers, team.nv))
         wall0 = _time.perf_counter()
         bar = _progress(cfg, n_steps)
         diverged: SimulationDiverged | None = None
@@ -409,15 +425,12 @@ class Simulator:
         self.path = dict(loop.path)
         wall = _time.perf_counter() - wall0
         metadata = self._metadata(wall, diverged)
-        result = rec.result(self.team, metadata)
-        if net is not None:
-            from mrms.sim._netrecord import network_stats
-
-            result.network = rec.network.arrays(result.t.size, result.t, net)
-            t_end = float(result.t[-1]) if result.t.size else 0.0
-            metadata["network"] = network_stats(net, t_end, self._net_report or {})
-        elif self.network_config is not None:
+        if net is None and self.network_config is not None:
             metadata["network"] = {"config": self.network_config.to_dict(), "model": "ideal"}
+        # a run with a network layer: the recorder adds its net_* arrays and
+        # metadata["network"] (a streamed one writes them into its result.npz)
+        result = rec.result(self.team, metadata,
+                            None if net is None else (net, self._net_report or {}))
         if diverged is not None:
             if self.advise_dt:
                 from mrms.sim._divergence import dt_hint

@@ -5,7 +5,8 @@ appends full chunks to ``DIR/result.npz.partial/`` and ends with an ordinary
 ``DIR/result.npz`` whose arrays its :class:`Result` maps from the file. Checked
 here: bit-identical arrays and the same summary as the in-memory run, for the three
 loops (simple, Python fast, compiled) and chunk sizes that do and do not divide the
-samples; a diverged run trimmed as in memory; an interrupted run leaves no file
+samples, and with a network layer its ``net_*`` arrays and ``metadata["network"]``
+too; a diverged run trimmed as in memory; an interrupted run leaves no file
 that looks like a result and readers say what it is; `plot`, `replay --html`,
 `compare` read the result; and, in a subprocess under a memory cap, a run whose
 in-memory recording exceeds the cap is refused with the number, and completes when
@@ -28,11 +29,13 @@ import pytest
 import mrms
 from mrms.cli.main import main
 from mrms.control import controller_from_dict
-from mrms.errors import ConfigError, ResultFileError, SimulationDiverged
+from mrms.errors import ResultFileError, SimulationDiverged
 from mrms.plant import InertialScaling
 from mrms.results import ARRAY_KEYS, Result
+from mrms.results.network import NETWORK_KEYS
 from mrms.robots import load_arm
 from mrms.sim import SimConfig, Simulator
+from mrms.sim._netrecord import SOURCES
 from mrms.sim._recorder import recorded_samples, sample_bytes
 from mrms.team import Team, Topology
 from mrms.trajectories import Sinusoid
@@ -71,6 +74,23 @@ def _summary_without_clock(s: dict) -> dict:
 
 
 LOOPS = [("simple", None, "simple"), ("fast", False, "python"), ("fast", None, "compiled")]
+
+#: delays, Bernoulli losses and a link that fails for a while: every net_* array moves
+NETWORK = {"delay": {"kind": "uniform", "min": 0.001, "max": 0.004}, "loss": 0.2, "seed": 3,
+           "schedule": {"failures": [{"edge": [3, 2], "at": 0.05, "until": 0.15}]}}
+
+
+def _net_sim(team, network=NETWORK, **kw):
+    sim = _sim(team, **kw)
+    return Simulator(sim.team, sim.controller, sim.trajectory, sim=sim.sim, mode=sim.mode,
+                     compiled=sim.compiled, stream_to=sim.stream_to, network=network)
+
+
+def _same_network(a: Result, b: Result) -> None:
+    assert list(a.network) == list(b.network) == list(NETWORK_KEYS)
+    for k in NETWORK_KEYS:
+        x, y = a.network[k], b.network[k]
+        assert x.shape == y.shape and np.array_equal(x, y, equal_nan=True), k
 
 
 @pytest.mark.parametrize(("mode", "compiled", "engine"), LOOPS)
@@ -130,10 +150,12 @@ def test_a_diverged_streamed_run_is_trimmed_as_in_memory(tmp_path, monkeypatch, 
     assert Result.load(tmp_path / "s").diverged
 
 
-def test_an_interrupted_run_leaves_no_result_and_readers_say_so(tmp_path, monkeypatch, team):
-    n, m, nq = team.n_followers, team.nv, team.nq
-    monkeypatch.setenv("MRMS_MAX_STREAM_CHUNK", str(10 * sample_bytes(n, m, nq)))
-    sim = _sim(team, stream_to=tmp_path / "s")
+@pytest.mark.parametrize("network", [None, NETWORK])
+def test_an_interrupted_run_leaves_no_result_and_readers_say_so(tmp_path, monkeypatch, team,
+                                                               network):
+    """Without and with a network layer (whose rows are in the partial folder too)."""
+    sim = _net_sim(team, network=network, stream_to=tmp_path / "s")
+    monkeypatch.setenv("MRMS_MAX_STREAM_CHUNK", str(10 * sim._sample_bytes()))
 
     def stop(t, q):
         if t >= 0.1:
@@ -143,6 +165,8 @@ def test_an_interrupted_run_leaves_no_result_and_readers_say_so(tmp_path, monkey
     with pytest.raises(KeyboardInterrupt):
         sim.run()
     assert sorted(os.listdir(tmp_path / "s")) == ["result.npz.partial"]
+    parts = os.listdir(tmp_path / "s" / "result.npz.partial")
+    assert ("network.e.f64" in parts) == (network is not None)
     pattern = (r"holds the partial recording of a streamed run that did not finish "
                r"\(result\.npz\.partial/, 100 samples written\), not a result")
     for target in (tmp_path / "s", tmp_path / "s" / "result.npz",
@@ -155,15 +179,104 @@ def test_an_interrupted_run_leaves_no_result_and_readers_say_so(tmp_path, monkey
         _sim(team, stream_to=tmp_path / "s").run()
 
 
-def test_targets_and_network_are_refused(tmp_path, team):
+def test_a_target_holding_a_result_is_refused(tmp_path, team):
     _sim(team, duration=0.01).run().save(tmp_path)
     with pytest.raises(ResultFileError, match=r"already holds result\.npz; stream a run into "
                                               r"an empty folder"):
         _sim(team, duration=0.01, stream_to=tmp_path).run()
-    with pytest.raises(ConfigError, match="a run with a network layer cannot stream"):
-        Simulator(team, controller_from_dict({"name": "pd"}), Sinusoid.paper(),
-                  sim=SimConfig(duration=0.01, progress=False), stream_to=tmp_path / "n",
-                  network={"delay": {"kind": "constant", "value": 0.002}})
+
+
+def test_network_arrays_are_built_a_row_at_a_time():
+    """The streamed recording builds each net_* array from blocks of rows: its sources
+    cover every key, in the result file's order."""
+    assert tuple(SOURCES) == NETWORK_KEYS
+
+
+@pytest.mark.parametrize(("mode", "compiled", "engine"), LOOPS)
+@pytest.mark.parametrize(("chunk_samples", "every"), [(7, 1), (1, 3), (100_000, 1)])
+def test_streamed_network_run_equals_the_in_memory_one(tmp_path, monkeypatch, team, mode,
+                                                       compiled, engine, chunk_samples, every):
+    """With a network layer the net_* arrays stream with the chunks: arrays, net_* arrays,
+    metadata["network"] and summary as in memory, in the three loops."""
+    memory = _net_sim(team, mode=mode, compiled=compiled, every=every)
+    per = memory._sample_bytes()
+    assert per > sample_bytes(team.n_followers, team.nv, team.nq)  # the network's row counts
+    monkeypatch.setenv("MRMS_MAX_STREAM_CHUNK", str(chunk_samples * per))
+    ref = memory.run()
+    streamed = _net_sim(team, mode=mode, compiled=compiled, every=every,
+                        stream_to=tmp_path / "s")
+    res = streamed.run()
+    assert memory.engine == streamed.engine == engine
+    assert memory.path.get("network") == "layer" or engine != "compiled"
+    _same(ref, res)
+    _same_network(ref, res)
+    assert ref.metadata["network"]["messages"]["lost"] > 0          # the layer did something
+    assert np.any(ref.network["net_up"] == 0) and np.isnan(ref.network["net_held_time"]).any()
+    assert isinstance(res.network["net_e_p"], np.memmap)           # mapped, not held
+    assert res.metadata["recording"]["chunk_samples"] == min(chunk_samples, ref.t.size)
+    assert res.metadata["network"] == ref.metadata["network"]
+    assert sorted(os.listdir(tmp_path / "s")) == ["result.npz"]
+    loaded = Result.load(tmp_path / "s")
+    assert isinstance(loaded.network["net_sent"], np.memmap)
+    _same(ref, loaded)
+    _same_network(ref, loaded)
+    assert loaded.metadata["network"] == ref.metadata["network"]
+    assert _summary_without_clock(res.summary()) == _summary_without_clock(ref.summary())
+    res.save(tmp_path / "s")
+    ref.save(tmp_path / "m")
+    a, b = Result.load(tmp_path / "m", mmap=False), Result.load(tmp_path / "s", mmap=False)
+    _same(a, b)
+    _same_network(a, b)
+
+
+def test_a_diverged_streamed_network_run_is_trimmed_as_in_memory(tmp_path, monkeypatch, team):
+    """A stiff PD (Euler, dt 2 ms) that diverges at 0.72 s, over several chunks."""
+    monkeypatch.setenv("MRMS_MAX_STREAM_CHUNK", "4KiB")
+    runs = []
+    for stream in (None, tmp_path / "s"):
+        sim = Simulator(team, controller_from_dict({"name": "pd", "kp": 2e4, "kv": 200.0}),
+                        Sinusoid.paper(), network=NETWORK, stream_to=stream,
+                        sim=SimConfig(duration=1.0, dt=2e-3, integrator="euler",
+                                      record_every=1, progress=False))
+        sim.advise_dt = False
+        with pytest.raises(SimulationDiverged) as info:
+            sim.run()
+        runs.append(info.value.result)
+    assert 100 < runs[0].t.size < 501 and runs[0].diverged
+    assert runs[1].metadata["recording"]["chunk_samples"] < runs[0].t.size / 4
+    _same(*runs)
+    _same_network(*runs)
+    # NaN rates (none here) compare equal as JSON
+    assert json.dumps(runs[0].metadata["network"]) == json.dumps(runs[1].metadata["network"])
+    assert runs[0].network["net_sent"].shape[0] == runs[0].t.size
+    assert Result.load(tmp_path / "s").diverged
+
+
+def test_an_ideal_network_is_in_the_streamed_file(tmp_path, team):
+    """A network that changes nothing runs without the layer; its metadata entry is in
+    the streamed result.npz as in the in-memory run's (it was missing before)."""
+    ideal = {"delay": 0.0}
+    ref = _net_sim(team, network=ideal, duration=0.05).run()
+    res = _net_sim(team, network=ideal, duration=0.05, stream_to=tmp_path / "s").run()
+    assert ref.metadata["network"]["model"] == "ideal" and not ref.network
+    assert Result.load(tmp_path / "s").metadata["network"] == ref.metadata["network"]
+    assert res.metadata["network"] == ref.metadata["network"]
+
+
+def test_streamed_network_estimate_counts_the_chunk(monkeypatch, team):
+    """The memory estimate of a streamed network run counts the chunk's network buffers,
+    not the recorded net_* arrays (held twice in memory); the chunk counts both rows."""
+    monkeypatch.setenv("MRMS_MAX_STREAM_CHUNK", "64KiB")
+    sim = _net_sim(team, duration=20.0, every=1)
+    whole, streamed = sim.memory_needed(streamed=False), sim.memory_needed(streamed=True)
+    E = len(team.topology.edges)
+    n, m = team.n_followers, team.nv
+    row = 8 * (6 * E + n + 1 + 2 * n * m)
+    chunk = (64 * 1024) // sim._sample_bytes()
+    assert streamed["recording"] == chunk * sample_bytes(n, m, team.nq)
+    fixed = whole["network"] - whole["samples"] * (2 * row + 8 * E)  # rings and incidence
+    assert streamed["network"] - chunk * row == fixed
+    assert streamed["network"] < whole["network"] / 100
 
 
 def test_cli_stream_then_plot_replay_compare(tmp_path, monkeypatch, capsys):
