@@ -41,10 +41,10 @@ from mrms.sim._native import available
 
 #: Trajectories q, q̇ [rad, rad/s] and synchronization errors of the two modes, absolute
 #: up to magnitudes of 1 and relative to the array's largest magnitude above (chain-16's
-#: light tip joint reaches 3.3 rad/s). Measured: 4e-16 (paper arm) to 4e-15 (panda9)
-#: after 0.2 s, 2e-12 rad/s at 3.3 rad/s on chain-16 with Euler (its stiff tip joint,
-#: M⁻¹ ~ 1e4, turns torque rounding into acceleration differences of that size; they
-#: decay again, they do not grow).
+#: light tip joint reaches 3.3 rad/s). ``python benchmarks/loop_agreement.py`` prints what
+#: the loops differ by: at most 5e-14 for every pair after 0.2 s (chain-16 with Euler,
+#: whose stiff tip joint, M⁻¹ ~ 1e4, turns torque rounding into acceleration differences;
+#: they decay again, they do not grow).
 TRAJ_ATOL = 1e-12
 #: Torques [N·m], leader accelerations [rad/s²] and weight norms, relative to the
 #: largest value of the array: the kernels sum in another order, and the adaptive
@@ -114,8 +114,8 @@ def _check(exp: Experiment, threads: int = 1, compiled: bool = True) -> None:
     native = _run(exp, "fast", threads, compiled=None,
                   engine="compiled" if compiled else "python")
     _assert_same(native, simple)
-    # both within the tolerances of the reference, so of each other within twice them:
-    # measured 3e-14 relative except chain-16's stiff tip joint (Euler), 1.07e-12
+    # both within the tolerances of the reference, so of each other within twice them
+    # (benchmarks/loop_agreement.py: at most 5e-14 on the trajectories)
     _assert_same(native, python, pair=2.0)
 
 
