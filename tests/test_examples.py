@@ -306,6 +306,7 @@ def test_delays_and_failures(tmp_path: Path) -> None:
     assert_figure(tmp_path / "delays_and_failures.png", min_colours=5)
 
 
+@pytest.mark.slow  # 69 s in headless Chromium (tests/viz renders an MP4 by default)
 def test_replay_and_video(tmp_path: Path) -> None:
     import shutil
 

@@ -173,6 +173,7 @@ def _panda9_check(run: Path, tmp_path: Path) -> list[list[int]]:
     return heights
 
 
+@pytest.mark.slow  # 87 s in headless Chromium; the corpus replays check arms whole by default
 @needs_chromium
 def test_panda9_default_replay_draws_each_arm_at_least_150_px_tall(panda9_short, tmp_path):
     _panda9_check(panda9_short, tmp_path)
@@ -186,6 +187,7 @@ def test_panda9_full_run_default_replay_draws_each_arm_at_least_150_px_tall(tmp_
     _panda9_check(run, tmp_path)
 
 
+@pytest.mark.slow  # 64 s; test_the_ghost_is_the_leader_drawn_translucent_on_every_follower is fast
 @needs_chromium
 def test_the_ghost_shows_gold_over_each_follower(paper_run, tmp_path):
     from mrms.viz._browser import HeadlessBrowser
@@ -238,11 +240,11 @@ def test_mp4_of_a_short_clip_has_every_frame_and_they_differ(paper_run, tmp_path
         len(frames) - 2
 
 
+@pytest.mark.slow  # 62 s; the MP4 test above renders a clip by default
 @needs_chromium
-def test_gif_frames_differ_and_bad_options_are_refused(paper_run, tmp_path):
+def test_gif_frames_differ(paper_run, tmp_path):
     from PIL import Image, ImageSequence
 
-    from mrms.errors import ConfigError
     from mrms.viz import render_video  # the public name (examples use it)
 
     out = render_video(paper_run, tmp_path / "clip.gif", width=240, height=180, fps=2,
@@ -251,6 +253,13 @@ def test_gif_frames_differ_and_bad_options_are_refused(paper_run, tmp_path):
         frames = [np.asarray(f.convert("RGB"), dtype=np.int16) for f in ImageSequence.Iterator(gif)]
     assert len(frames) == int(3.5 * 2 / 2) + 1
     assert _changed(frames[0], frames[-1]) > 50
+
+
+@needs_chromium
+def test_bad_video_options_are_refused(paper_run, tmp_path):
+    from mrms.errors import ConfigError
+    from mrms.viz import render_video
+
     with pytest.raises(ConfigError, match=r"video file must end in one of \['.mp4', '.gif'\]"):
         render_video(paper_run, tmp_path / "x.avi")
     with pytest.raises(ConfigError, match=r"video width must be an even number"):
