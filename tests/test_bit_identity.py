@@ -2,24 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import pytest
+
+from tests._scripts import load_script
 
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "bit_identity.py"
 
 
 @pytest.fixture(scope="module")
 def tool():  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location("bit_identity", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bit_identity"] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
+    return load_script(SCRIPT)
 
 
 def test_every_builtin_scenario_in_both_modes_and_integrators(tool) -> None:  # type: ignore[no-untyped-def]

@@ -264,16 +264,11 @@ def _close(doc: str, value: float) -> bool:
 def test_high_dof_five_scenarios_table_is_what_the_runs_give() -> None:
     """docs/high-dof.md's five scenarios: the neuro RMS and max of `mrms run NAME` and the
     "first round" RMS of docs/high-dof/first_round.py are the table's, to its digits."""
-    import importlib.util
-
     from mrms.scenarios import get_scenario
     from mrms.scenarios.build import build_simulator
+    from tests._scripts import load_script
 
-    spec = importlib.util.spec_from_file_location(
-        "first_round", ROOT / "docs" / "high-dof" / "first_round.py")
-    assert spec is not None and spec.loader is not None
-    first_round = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(first_round)
+    first_round = load_script(ROOT / "docs" / "high-dof" / "first_round.py")
     rows = _five_scenario_rows()
     assert {"panda9", "ur5x5", "kinova5", "xarm7-ring", "mixed6"} <= set(rows)
     bad = []

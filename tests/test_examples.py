@@ -92,13 +92,9 @@ def test_examples_exist_and_are_indexed() -> None:
 
 def test_every_figure_has_a_regenerating_command() -> None:
     """examples/figures/regenerate.py knows every example's figure, and nothing else."""
-    import importlib.util
+    from tests._scripts import load_script
 
-    spec = importlib.util.spec_from_file_location("regenerate",
-                                                  EXAMPLES_DIR / "figures" / "regenerate.py")
-    assert spec and spec.loader
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_script(EXAMPLES_DIR / "figures" / "regenerate.py")
     assert set(module.FIGURES) == {p.stem for p in EXAMPLES}
     shown = {p.stem for p in (EXAMPLES_DIR / "figures").glob("*.png")}
     assert shown == set(module.FIGURES), "examples/figures/ holds a PNG no example makes"

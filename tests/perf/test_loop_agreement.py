@@ -2,26 +2,20 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from mrms.sim._native import available
+from tests._scripts import load_script
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "loop_agreement.py"
 
 
 @pytest.fixture(scope="module")
 def tool():  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location("loop_agreement", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["loop_agreement"] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_script(SCRIPT)
 
 
 def test_a_row_is_each_pair_on_the_tests_scales(tool, capsys) -> None:  # type: ignore[no-untyped-def]
