@@ -83,12 +83,13 @@ class StreamRecorder(Recorder):
         self.partial = self.folder / PARTIAL
         #: samples already on disk
         self.flushed = 0
-        self._rows = {k: getattr(self, k).shape[1:] for k in STREAMED_KEYS}
+        #: the buffer each partial file holds the chunks of (``network.*``: the network's)
+        self._buffers: dict[str, np.ndarray] = {k: getattr(self, k) for k in STREAMED_KEYS}
         try:
             self.partial.mkdir()
             info = {"what": "the chunks of a streamed mrms run; not a result until the run "
                             "ends (then they become result.npz)",
-                    "shapes": {k: list(v) for k, v in self._rows.items()},
+                    "shapes": {k: list(v.shape[1:]) for k, v in self._buffers.items()},
                     "planned_samples": n_rec}
             (self.partial / "README.json").write_text(json.dumps(info, indent=1) + "\n")
             self._files: dict[str, BinaryIO] = {
@@ -102,19 +103,13 @@ class StreamRecorder(Recorder):
         of this recorder's chunk length): flushed with the chunks, finalized into the
         ``net_*`` members of ``result.npz``."""
         self.network = recorder
-        self._net_rows = {k: getattr(recorder, k).shape[1:] for k in recorder.BUFFERS}
         try:
             for k in recorder.BUFFERS:
+                self._buffers[f"network.{k}"] = getattr(recorder, k)
                 self._files[f"network.{k}"] = open(  # noqa: SIM115 - closed in result()
                     self.partial / f"network.{k}.f64", "wb")
         except OSError as exc:
             raise self._error(exc) from exc
-
-    def _buffer(self, name: str) -> np.ndarray:
-        """The buffer a partial file ``name`` holds the chunks of."""
-        if name.startswith("network."):
-            return getattr(self.network, name[len("network."):])  # type: ignore[no-any-return]
-        return getattr(self, name)  # type: ignore[no-any-return]
 
     def _error(self, exc: OSError) -> ResultFileError:
         return ResultFileError(f"{self.folder}: cannot write the streamed recording "
@@ -127,7 +122,7 @@ class StreamRecorder(Recorder):
         if k:
             try:
                 for key, fh in self._files.items():
-                    fh.write(np.ascontiguousarray(self._buffer(key)[:k]).data)
+                    fh.write(np.ascontiguousarray(self._buffers[key][:k]).data)
             except OSError as exc:
                 raise self._error(exc) from exc
         self.flushed += k
@@ -196,10 +191,8 @@ class StreamRecorder(Recorder):
 
     def _map(self, name: str, count: int) -> np.memmap:
         """The first ``count`` samples of the partial file ``name``, mapped read-only."""
-        rows = (self._net_rows[name[len("network."):]] if name.startswith("network.")
-                else self._rows[name])
         return np.memmap(self.partial / f"{name}.f64", dtype=np.float64, mode="r",
-                         shape=(count, *rows))
+                         shape=(count, *self._buffers[name].shape[1:]))
 
     def _last_time(self, total: int) -> float:
         """The time of the last kept sample (0 with none), as the in-memory run reports it."""
@@ -236,7 +229,7 @@ class StreamRecorder(Recorder):
                     np.lib.format.write_array(out, small[key], allow_pickle=False)
 
     def _member(self, zf: zipfile.ZipFile, key: str, total: int) -> None:
-        shape = (total, *self._rows[key])
+        shape = (total, *self._buffers[key].shape[1:])
         left = 8 * int(np.prod(shape))
         with zf.open(f"{key}.npy", "w", force_zip64=True) as out, \
                 open(self.partial / f"{key}.f64", "rb") as src:
@@ -258,7 +251,7 @@ class StreamRecorder(Recorder):
         m = self.network.m
         for key, src in SOURCES.items():
             name = "t" if src == "t" else f"network.{src}"
-            row = network_rows(key, self._buffer(name)[:0], net, m).shape[1:]  # no samples
+            row = network_rows(key, self._buffers[name][:0], net, m).shape[1:]  # no samples
             rows = max(1, _BLOCK // max(8 * int(np.prod(row, dtype=np.int64)), 1))
             with zf.open(f"{key}.npy", "w", force_zip64=True) as out:
                 np.lib.format.write_array_header_1_0(

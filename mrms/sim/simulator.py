@@ -325,7 +325,7 @@ class Simulator:
             # longest delay, at most the run's, plus 3) and its (n, E) incidence
             ring = min(int(np.ceil(self.network.max_delay / self.sim.dt)), self.sim.n_steps) + 3
             held = (network_bytes(chunk, E, n, m) if streamed
-                    else samples * 8 * (2 * (6 * E + n + 1 + 2 * n * m) + E))
+                    else 2 * network_bytes(samples, E, n, m) + 8 * samples * E)
             network = held + ring * (n + 1) * (8 * (nq + 2 * m) + 1) + 8 * n * E
         controller = 12 * sum(int(a.nbytes) for a in self.controller.initial_state().values())
         setup = setup_bytes(n, m) if self.controller.derives_settings() else 0
